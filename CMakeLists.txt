@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(crumble VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(CRUMBLE_NATIVE "Tune for the build machine's instruction set (-march=native)" ON)
+option(CRUMBLE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(CRUMBLE_TESTS "Build the unit tests" ON)
+option(CRUMBLE_BENCHMARKS "Build the kernel microbenchmarks" ON)
+
+# Every dependency is a Debian package; nothing is downloaded at build time.
+find_package(TBB REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(xtl REQUIRED)   # xsimd 8 links it
+find_package(xsimd REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(zstd REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json REQUIRED)
+
+add_library(crumble_options INTERFACE)
+target_compile_options(crumble_options INTERFACE -Wall -Wextra -Wpedantic)
+if(CRUMBLE_NATIVE)
+  target_compile_options(crumble_options INTERFACE -march=native)
+endif()
+if(CRUMBLE_SANITIZE)
+  target_compile_options(crumble_options INTERFACE -fsanitize=address,undefined
+                         -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(crumble_options INTERFACE -fsanitize=address,undefined)
+endif()
+
+execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE CRUMBLE_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT CRUMBLE_COMMIT)
+  set(CRUMBLE_COMMIT unknown)
+endif()
+
+add_subdirectory(kernels)
+add_subdirectory(engine)
+add_subdirectory(io)
+add_subdirectory(apps)
+
+if(CRUMBLE_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CRUMBLE_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

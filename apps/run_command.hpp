@@ -1,0 +1,19 @@
+#pragma once
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace crumble {
+
+struct RunOptions {
+    std::filesystem::path scene;
+    std::filesystem::path output; // empty: out/<scene stem>
+    std::vector<std::string> overrides;
+    int threads = 0; // 0: all cores
+    bool force = false;
+};
+
+// `crumble run`: returns the process exit status.
+int run_command(const RunOptions& options);
+
+} // namespace crumble

@@ -1,0 +1,11 @@
+add_library(crumble_engine
+  broad_phase.cpp
+  forces.cpp
+  integrator.cpp
+  materials.cpp
+  packing.cpp
+  simulation.cpp
+  stress.cpp
+)
+add_library(crumble::engine ALIAS crumble_engine)
+target_link_libraries(crumble_engine PUBLIC crumble::kernels TBB::tbb Eigen3::Eigen)

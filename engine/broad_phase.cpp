@@ -1,0 +1,276 @@
+#include "engine/broad_phase.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+namespace crumble {
+
+namespace {
+
+// Fixed-size blocks make the build's output independent of the thread count.
+constexpr std::size_t block_size = 512;
+
+double max_displacement2(const Particles& p, const Vec3Column& at_build) {
+    return tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, p.size(), 4096), 0.0,
+        [&](const tbb::blocked_range<std::size_t>& r, double m) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const double dx = p.position.x[i] - at_build.x[i];
+                const double dy = p.position.y[i] - at_build.y[i];
+                const double dz = p.position.z[i] - at_build.z[i];
+                m = std::max(m, dx * dx + dy * dy + dz * dz);
+            }
+            return m;
+        },
+        [](double a, double b) { return std::max(a, b); });
+}
+
+struct IdPairKey {
+    std::uint64_t a, b;
+    auto operator<=>(const IdPairKey&) const = default;
+};
+
+struct SavedSpring {
+    IdPairKey key;
+    Vec3 shear;
+    bool operator<(const SavedSpring& o) const { return key < o.key; }
+};
+
+// Springs of the pairs that carry one, keyed independently of storage order.
+template <class KeyOf>
+std::vector<SavedSpring> save_springs(const ContactColumns& c, KeyOf key_of) {
+    std::vector<SavedSpring> saved;
+    for (std::size_t k = 0; k < c.size(); ++k) {
+        const Vec3 s = c.shear.get(k);
+        if (s.x != 0.0 || s.y != 0.0 || s.z != 0.0)
+            saved.push_back({key_of(k), s});
+    }
+    std::sort(saved.begin(), saved.end());
+    return saved;
+}
+
+template <class KeyOf>
+void restore_springs(ContactColumns& c, const std::vector<SavedSpring>& saved, KeyOf key_of) {
+    if (saved.empty())
+        return;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, c.size(), 4096),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                              const SavedSpring probe{key_of(k), {}};
+                              auto it = std::lower_bound(saved.begin(), saved.end(), probe);
+                              if (it != saved.end() && it->key == probe.key)
+                                  c.shear.set(k, it->shear);
+                          }
+                      });
+}
+
+// Gathers per-particle candidate lists built block by block into rows.
+template <class Fill>
+void build_rows(std::size_t n, std::vector<std::uint32_t>& offset, Fill fill,
+                std::vector<std::uint32_t>& flat) {
+    const std::size_t blocks = (n + block_size - 1) / block_size;
+    std::vector<std::vector<std::uint32_t>> block_items(blocks);
+    std::vector<std::vector<std::uint32_t>> block_counts(blocks);
+    tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
+        const std::size_t lo = b * block_size, hi = std::min(n, lo + block_size);
+        auto& items = block_items[b];
+        auto& counts = block_counts[b];
+        counts.resize(hi - lo);
+        for (std::size_t i = lo; i < hi; ++i) {
+            const std::size_t before = items.size();
+            fill(i, items);
+            counts[i - lo] = static_cast<std::uint32_t>(items.size() - before);
+        }
+    });
+    offset.assign(n + 1, 0);
+    for (std::size_t b = 0; b < blocks; ++b)
+        for (std::size_t k = 0; k < block_counts[b].size(); ++k)
+            offset[b * block_size + k + 1] = block_counts[b][k];
+    for (std::size_t i = 0; i < n; ++i)
+        offset[i + 1] += offset[i];
+    flat.resize(offset[n]);
+    tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
+        std::copy(block_items[b].begin(), block_items[b].end(),
+                  flat.begin() + offset[b * block_size]);
+    });
+}
+
+} // namespace
+
+bool BroadPhase::needs_rebuild(const Particles& p, const std::vector<WallDef>& walls) const {
+    if (rebuilds_ == 0 || p.size() != position_at_build_.x.size())
+        return true;
+    if (settings_.rebuild_every > 0 && steps_since_build_ >= settings_.rebuild_every)
+        return true;
+    const double half = 0.5 * settings_.skin;
+    const double move = std::sqrt(max_displacement2(p, position_at_build_));
+    if (move > half)
+        return true;
+    double wall_move = 0.0;
+    for (std::size_t w = 0; w < walls.size(); ++w)
+        wall_move = std::max(wall_move, norm(walls[w].point - wall_point_at_build_[w]));
+    return move + wall_move > settings_.skin;
+}
+
+void BroadPhase::rebuild(const Particles& p, const std::vector<WallDef>& walls,
+                         ContactColumns& pair_contacts, ContactColumns& wall_contacts) {
+    const auto pair_key = [&](std::size_t k) {
+        const std::uint64_t a = p.id[pairs_.first[k]], b = p.id[pairs_.partner[k]];
+        return IdPairKey{std::min(a, b), std::max(a, b)};
+    };
+    const auto wall_key = [&](std::size_t k) {
+        return IdPairKey{p.id[wall_pairs_.particle[k]], wall_pairs_.wall[k]};
+    };
+    // The keys read whichever lists are current: the old ones to save, the
+    // new ones to restore.
+    const auto saved_pairs = save_springs(pair_contacts, pair_key);
+    const auto saved_walls = save_springs(wall_contacts, wall_key);
+
+    build_pairs(p);
+    build_wall_pairs(p, walls);
+
+    pair_contacts.resize(pairs_.size());
+    wall_contacts.resize(wall_pairs_.size());
+    restore_springs(pair_contacts, saved_pairs, pair_key);
+    restore_springs(wall_contacts, saved_walls, wall_key);
+
+    position_at_build_ = p.position;
+    wall_point_at_build_.resize(walls.size());
+    for (std::size_t w = 0; w < walls.size(); ++w)
+        wall_point_at_build_[w] = walls[w].point;
+    steps_since_build_ = 0;
+    ++rebuilds_;
+}
+
+void BroadPhase::build_pairs(const Particles& p) {
+    const std::size_t n = p.size();
+    pairs_.offset.assign(n + 1, 0);
+    pairs_.first.clear();
+    pairs_.partner.clear();
+    pairs_.reverse_offset.assign(n + 1, 0);
+    pairs_.reverse_pair.clear();
+    if (n == 0)
+        return;
+
+    Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+    double r_max = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+        lo = {std::min(lo.x, p.position.x[i]), std::min(lo.y, p.position.y[i]),
+              std::min(lo.z, p.position.z[i])};
+        hi = {std::max(hi.x, p.position.x[i]), std::max(hi.y, p.position.y[i]),
+              std::max(hi.z, p.position.z[i])};
+        r_max = std::max(r_max, p.radius[i]);
+    }
+    // Cells at least one cutoff wide, so neighbours lie in the 27 around a
+    // particle; widened if a sparse scene would need far more cells than particles.
+    double cell = 2.0 * r_max + settings_.skin;
+    const Vec3 extent = hi - lo;
+    const auto cells_along = [&](double e) {
+        return static_cast<std::int64_t>(std::floor(e / cell)) + 1;
+    };
+    while (cells_along(extent.x) * cells_along(extent.y) * cells_along(extent.z) >
+           static_cast<std::int64_t>(8 * n + 64))
+        cell *= 1.5;
+    const std::array<std::int64_t, 3> dims{cells_along(extent.x), cells_along(extent.y),
+                                           cells_along(extent.z)};
+    const std::size_t cell_count = static_cast<std::size_t>(dims[0] * dims[1] * dims[2]);
+    const auto coord = [&](double v, double l, std::int64_t d) {
+        return std::clamp<std::int64_t>(static_cast<std::int64_t>((v - l) / cell), 0, d - 1);
+    };
+
+    // Counting sort of the particles by cell; within a cell by index.
+    cell_of_.resize(n);
+    cell_start_.assign(cell_count + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::int64_t cx = coord(p.position.x[i], lo.x, dims[0]);
+        const std::int64_t cy = coord(p.position.y[i], lo.y, dims[1]);
+        const std::int64_t cz = coord(p.position.z[i], lo.z, dims[2]);
+        cell_of_[i] = static_cast<std::uint32_t>((cz * dims[1] + cy) * dims[0] + cx);
+        ++cell_start_[cell_of_[i] + 1];
+    }
+    for (std::size_t c = 0; c < cell_count; ++c)
+        cell_start_[c + 1] += cell_start_[c];
+    cell_particles_.resize(n);
+    {
+        std::vector<std::uint32_t> cursor(cell_start_.begin(), cell_start_.end() - 1);
+        for (std::size_t i = 0; i < n; ++i)
+            cell_particles_[cursor[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
+    }
+
+    const double skin = settings_.skin;
+    build_rows(
+        n, pairs_.offset,
+        [&](std::size_t i, std::vector<std::uint32_t>& out) {
+            const std::size_t row_begin = out.size();
+            const std::int64_t c = cell_of_[i];
+            const std::int64_t cx = c % dims[0], cy = (c / dims[0]) % dims[1],
+                               cz = c / (dims[0] * dims[1]);
+            const double xi = p.position.x[i], yi = p.position.y[i], zi = p.position.z[i];
+            const double ri = p.radius[i];
+            for (std::int64_t z = std::max<std::int64_t>(cz - 1, 0);
+                 z <= std::min(cz + 1, dims[2] - 1); ++z)
+                for (std::int64_t y = std::max<std::int64_t>(cy - 1, 0);
+                     y <= std::min(cy + 1, dims[1] - 1); ++y)
+                    for (std::int64_t x = std::max<std::int64_t>(cx - 1, 0);
+                         x <= std::min(cx + 1, dims[0] - 1); ++x) {
+                        const std::size_t cc = static_cast<std::size_t>((z * dims[1] + y) * dims[0] + x);
+                        for (std::uint32_t k = cell_start_[cc]; k < cell_start_[cc + 1]; ++k) {
+                            const std::uint32_t j = cell_particles_[k];
+                            if (j <= i)
+                                continue;
+                            const double dx = xi - p.position.x[j], dy = yi - p.position.y[j],
+                                         dz = zi - p.position.z[j];
+                            const double cut = ri + p.radius[j] + skin;
+                            if (dx * dx + dy * dy + dz * dz < cut * cut)
+                                out.push_back(j);
+                        }
+                    }
+            // Ascending partners: the order of a particle's contacts, and so the
+            // bits of its summed force, must not depend on where the cells fell.
+            std::sort(out.begin() + static_cast<std::ptrdiff_t>(row_begin), out.end());
+        },
+        pairs_.partner);
+
+    const std::size_t pair_count = pairs_.partner.size();
+    pairs_.first.resize(pair_count);
+    tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+        for (std::uint32_t k = pairs_.offset[i]; k < pairs_.offset[i + 1]; ++k)
+            pairs_.first[k] = static_cast<std::uint32_t>(i);
+    });
+    for (std::size_t k = 0; k < pair_count; ++k)
+        ++pairs_.reverse_offset[pairs_.partner[k] + 1];
+    for (std::size_t i = 0; i < n; ++i)
+        pairs_.reverse_offset[i + 1] += pairs_.reverse_offset[i];
+    pairs_.reverse_pair.resize(pair_count);
+    std::vector<std::uint32_t> cursor(pairs_.reverse_offset.begin(), pairs_.reverse_offset.end() - 1);
+    for (std::size_t k = 0; k < pair_count; ++k)
+        pairs_.reverse_pair[cursor[pairs_.partner[k]]++] = static_cast<std::uint32_t>(k);
+}
+
+void BroadPhase::build_wall_pairs(const Particles& p, const std::vector<WallDef>& walls) {
+    const std::size_t n = p.size();
+    const double skin = settings_.skin;
+    build_rows(
+        n, wall_pairs_.offset,
+        [&](std::size_t i, std::vector<std::uint32_t>& out) {
+            const Vec3 c = p.position.get(i);
+            for (std::size_t w = 0; w < walls.size(); ++w) {
+                WallTouch t;
+                if (wall_touch(walls[w], c, p.radius[i], skin, t) && t.gap < skin)
+                    out.push_back(static_cast<std::uint32_t>(w));
+            }
+        },
+        wall_pairs_.wall);
+    wall_pairs_.particle.resize(wall_pairs_.wall.size());
+    tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+        for (std::uint32_t k = wall_pairs_.offset[i]; k < wall_pairs_.offset[i + 1]; ++k)
+            wall_pairs_.particle[k] = static_cast<std::uint32_t>(i);
+    });
+}
+
+} // namespace crumble

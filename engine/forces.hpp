@@ -1,0 +1,30 @@
+#pragma once
+// The force stages of one step. Each is a parallel loop over independent
+// entries that writes only its own entries, so none needs atomics.
+
+#include "engine/contacts.hpp"
+#include "engine/materials.hpp"
+#include "engine/walls.hpp"
+
+#include <vector>
+
+namespace crumble {
+
+// Hertz–Mindlin on every candidate sphere pair; `dt` advances the springs
+// (0 evaluates forces without advancing them, as for the initial state).
+void compute_pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
+                         ContactColumns& contacts, double dt);
+
+// Hertz–Mindlin on every candidate sphere–wall pair, and the total force each
+// wall receives (summed in a fixed order).
+void compute_wall_forces(const Particles& p, const MaterialTable& materials,
+                         const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
+                         ContactColumns& contacts, double dt, std::vector<Vec3>& wall_force);
+
+// Per particle: gravity plus its contacts' forces and moments, then local
+// damping for materials that use it.
+void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
+                         const ContactColumns& pair_contacts, const WallPairList& wall_pairs,
+                         const ContactColumns& wall_contacts, Vec3 gravity);
+
+} // namespace crumble

@@ -1,0 +1,13 @@
+#pragma once
+// Velocity Verlet for translation and rotation of spheres: a half kick and a
+// drift before the forces, a half kick after. Forces that depend on velocity
+// (damping, the tangential spring increment) see the half-step velocity.
+
+#include "engine/particles.hpp"
+
+namespace crumble {
+
+void kick_and_drift(Particles& p, double dt);
+void kick(Particles& p, double dt);
+
+} // namespace crumble

@@ -1,0 +1,73 @@
+#pragma once
+// Structure-of-arrays particle storage. Hot columns (what the step kernels
+// read and write) come first; cold ones (identity, material) after. Optional
+// columns are empty vectors unless the scene needs them: `has_spin()` and
+// `has_stress()` say which exist.
+
+#include "kernels/vec3.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace crumble {
+
+struct Vec3Column {
+    std::vector<double> x, y, z;
+
+    void resize(std::size_t n, double value = 0.0) {
+        x.assign(n, value), y.assign(n, value), z.assign(n, value);
+    }
+    void clear() { x.clear(), y.clear(), z.clear(); }
+    bool empty() const { return x.empty(); }
+    Vec3 get(std::size_t i) const { return {x[i], y[i], z[i]}; }
+    void set(std::size_t i, Vec3 v) { x[i] = v.x, y[i] = v.y, z[i] = v.z; }
+    void add(std::size_t i, Vec3 v) { x[i] += v.x, y[i] += v.y, z[i] += v.z; }
+    void push_back(Vec3 v) { x.push_back(v.x), y.push_back(v.y), z.push_back(v.z); }
+};
+
+// Symmetric 3x3 tensors as six columns.
+struct SymTensorColumn {
+    std::vector<double> xx, yy, zz, xy, xz, yz;
+
+    void resize(std::size_t n) {
+        for (auto* c : {&xx, &yy, &zz, &xy, &xz, &yz})
+            c->assign(n, 0.0);
+    }
+    bool empty() const { return xx.empty(); }
+};
+
+enum ParticleFlag : std::uint8_t {
+    // Moves with its prescribed velocity, feels no force (inverse mass 0).
+    flag_fixed = 1,
+};
+
+struct Particles {
+    // Hot: read and written every step.
+    Vec3Column position; // double: see docs/architecture.md (precision)
+    Vec3Column velocity;
+    Vec3Column force;
+    Vec3Column spin;   // only when some contact has friction, or spin is output
+    Vec3Column torque; // with spin
+    std::vector<double> radius;
+    std::vector<double> inv_mass;    // 0 for fixed particles
+    std::vector<double> inv_inertia; // with spin; 0 for fixed particles
+
+    // Warm: read by contacts and diagnostics.
+    std::vector<double> mass;
+    std::vector<std::uint32_t> material;
+
+    // Cold: identity.
+    std::vector<std::uint64_t> id; // stable across storage order changes
+    std::vector<std::uint8_t> flags;
+
+    // Optional outputs of the stress stage.
+    SymTensorColumn stress;               // average stress, compression positive
+    std::vector<double> octahedral_shear; // q
+
+    std::size_t size() const { return radius.size(); }
+    bool has_spin() const { return !spin.empty(); }
+    bool has_stress() const { return !stress.empty(); }
+};
+
+} // namespace crumble

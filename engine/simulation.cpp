@@ -1,0 +1,291 @@
+#include "engine/simulation.hpp"
+
+#include "engine/errors.hpp"
+#include "engine/forces.hpp"
+#include "engine/integrator.hpp"
+#include "engine/stress.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/flow_graph.h>
+#include <tbb/parallel_reduce.h>
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+namespace crumble {
+
+namespace {
+
+bool finite(Vec3 v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+
+std::string fmt(double v) {
+    std::ostringstream s;
+    s.precision(4);
+    s << v;
+    return s.str();
+}
+
+} // namespace
+
+using tbb::flow::continue_msg;
+using Node = tbb::flow::continue_node<continue_msg>;
+
+// The step graph. Nodes are created once; a step is one message through it.
+struct Simulation::Graph {
+    tbb::flow::graph graph;
+    std::vector<std::unique_ptr<Node>> nodes;
+    Node* entry = nullptr;
+
+    template <class Body> Node* add(Body body) {
+        nodes.push_back(std::make_unique<Node>(graph, [body](const continue_msg&) { body(); }));
+        return nodes.back().get();
+    }
+};
+
+Simulation::Simulation(WorldDef def)
+    : materials_(def.materials, def.pairs), walls_(std::move(def.walls)), gravity_(def.gravity),
+      broad_phase_(BroadPhaseSettings{}), needs_stress_(def.needs_stress) {
+    const std::size_t n = def.particles.size();
+    Particles& p = particles_;
+
+    bool initial_spin = false;
+    for (const ParticleDef& d : def.particles) {
+        if (d.material >= materials_.size())
+            throw InputError(d.origin + ": material index out of range");
+        if (!(d.radius > 0.0) || !std::isfinite(d.radius))
+            throw InputError(d.origin + ": radius must be a positive number, got " + fmt(d.radius));
+        if (!finite(d.position) || !finite(d.velocity) || !finite(d.spin))
+            throw InputError(d.origin + ": position, velocity and spin must be finite numbers");
+        if (d.density < 0.0 || !std::isfinite(d.density))
+            throw InputError(d.origin + ": density must be positive, got " + fmt(d.density));
+        initial_spin |= d.spin.x != 0.0 || d.spin.y != 0.0 || d.spin.z != 0.0;
+    }
+    for (const WallDef& w : walls_) {
+        if (w.material >= materials_.size())
+            throw InputError("wall '" + w.name + "': material index out of range");
+        if (std::abs(norm(w.normal) - 1.0) > 1e-12)
+            throw InputError("wall '" + w.name + "': normal/axis must be a unit vector");
+    }
+
+    // Spin exists only where something can turn it or someone reads it.
+    const bool spin = materials_.any_friction() || def.needs_spin || initial_spin;
+
+    p.position.resize(n), p.velocity.resize(n), p.force.resize(n);
+    p.radius.resize(n), p.inv_mass.resize(n), p.mass.resize(n);
+    p.material.resize(n), p.id.resize(n);
+    if (spin) {
+        p.spin.resize(n), p.torque.resize(n), p.inv_inertia.resize(n);
+    }
+    bool any_fixed = false;
+    for (const ParticleDef& d : def.particles)
+        any_fixed |= d.fixed;
+    if (any_fixed)
+        p.flags.assign(n, 0);
+    if (needs_stress_) {
+        p.stress.resize(n);
+        p.octahedral_shear.assign(n, 0.0);
+    }
+
+    rayleigh_min_ = INFINITY;
+    std::size_t smallest = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const ParticleDef& d = def.particles[i];
+        const MaterialDef& m = materials_.material(d.material);
+        const double density = d.density > 0.0 ? d.density : m.density;
+        const double mass = density * 4.0 / 3.0 * std::numbers::pi * std::pow(d.radius, 3);
+        p.position.set(i, d.position);
+        p.velocity.set(i, d.velocity);
+        p.radius[i] = d.radius;
+        p.mass[i] = mass;
+        p.inv_mass[i] = d.fixed ? 0.0 : 1.0 / mass;
+        p.material[i] = d.material;
+        p.id[i] = i;
+        if (spin) {
+            p.spin.set(i, d.spin);
+            p.inv_inertia[i] = d.fixed ? 0.0 : 1.0 / (0.4 * mass * d.radius * d.radius);
+        }
+        if (d.fixed)
+            p.flags[i] = flag_fixed;
+        const double tr = rayleigh_time(d.radius, density, m.shear_modulus, m.poisson);
+        if (tr < rayleigh_min_) {
+            rayleigh_min_ = tr;
+            smallest = i;
+        }
+    }
+
+    if (def.dt) {
+        if (!(*def.dt > 0.0))
+            throw InputError("run.dt must be positive, got " + fmt(*def.dt));
+        if (n > 0 && *def.dt > rayleigh_min_)
+            throw InputError("run.dt = " + fmt(*def.dt) + " s is unstable: it exceeds the Rayleigh time " +
+                             fmt(rayleigh_min_) + " s of the smallest particle (" +
+                             def.particles[smallest].origin + ", radius " +
+                             fmt(def.particles[smallest].radius) +
+                             " m); use dt = \"auto\" or a step below the Rayleigh time");
+        dt_ = *def.dt;
+    } else {
+        if (!(def.dt_fraction > 0.0 && def.dt_fraction <= 1.0))
+            throw InputError("run.dt_fraction must be in (0, 1], got " + fmt(def.dt_fraction));
+        if (n == 0)
+            throw InputError("run.dt = \"auto\" needs at least one particle to take the Rayleigh time of");
+        dt_ = def.dt_fraction * rayleigh_min_;
+    }
+
+    double r_min = INFINITY;
+    for (double r : p.radius)
+        r_min = std::min(r_min, r);
+    const double skin = def.skin > 0.0 ? def.skin : (n > 0 ? 0.2 * r_min : 0.0);
+    broad_phase_ = BroadPhase(BroadPhaseSettings{skin, def.rebuild_every});
+    broad_phase_.rebuild(p, walls_, pair_contacts_, wall_contacts_);
+
+    // Refuse grossly overlapping starts: they would explode on the first step.
+    const auto& pairs = broad_phase_.pairs();
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+        const std::size_t i = pairs.first[k], j = pairs.partner[k];
+        const double gap = norm(p.position.get(i) - p.position.get(j)) - p.radius[i] - p.radius[j];
+        const double smaller = std::min(p.radius[i], p.radius[j]);
+        if (-gap > def.max_initial_overlap * smaller)
+            throw InputError(def.particles[i].origin + " and " + def.particles[j].origin +
+                             " overlap by " + fmt(-gap) + " m, " + fmt(-gap / smaller * 100.0) +
+                             " % of the smaller radius (run.max_initial_overlap = " +
+                             fmt(def.max_initial_overlap * 100.0) + " %)");
+    }
+    const auto& wp = broad_phase_.wall_pairs();
+    for (std::size_t k = 0; k < wp.size(); ++k) {
+        const std::size_t i = wp.particle[k];
+        WallTouch t;
+        if (wall_touch(walls_[wp.wall[k]], p.position.get(i), p.radius[i], 0.0, t) &&
+            -t.gap > def.max_initial_overlap * p.radius[i])
+            throw InputError(def.particles[i].origin + " overlaps wall '" + walls_[wp.wall[k]].name +
+                             "' by " + fmt(-t.gap) + " m, " + fmt(-t.gap / p.radius[i] * 100.0) +
+                             " % of its radius (run.max_initial_overlap = " +
+                             fmt(def.max_initial_overlap * 100.0) + " %)");
+    }
+
+    wall_force_.assign(walls_.size(), Vec3{});
+    evaluate_forces(0.0);
+
+    // The step graph, with only the nodes this scene needs.
+    graph_ = std::make_unique<Graph>();
+    Graph& g = *graph_;
+    Node* drift = g.add([this] {
+        kick_and_drift(particles_, dt_);
+        for (WallDef& w : walls_)
+            w.point += dt_ * w.velocity;
+    });
+    Node* broad = g.add([this] {
+        broad_phase_.count_step();
+        if (broad_phase_.needs_rebuild(particles_, walls_))
+            broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_);
+    });
+    Node* pair_forces = g.add([this] {
+        compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, dt_);
+    });
+    Node* sum = g.add([this] {
+        sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
+                            broad_phase_.wall_pairs(), wall_contacts_, gravity_);
+    });
+    Node* final_kick = g.add([this] { kick(particles_, dt_); });
+    tbb::flow::make_edge(*drift, *broad);
+    tbb::flow::make_edge(*broad, *pair_forces);
+    tbb::flow::make_edge(*pair_forces, *sum);
+    tbb::flow::make_edge(*sum, *final_kick);
+    Node* wall_forces = nullptr;
+    if (!walls_.empty()) {
+        wall_forces = g.add([this] {
+            compute_wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(),
+                                wall_contacts_, dt_, wall_force_);
+        });
+        tbb::flow::make_edge(*broad, *wall_forces);
+        tbb::flow::make_edge(*wall_forces, *sum);
+    }
+    if (needs_stress_) {
+        Node* stress = g.add([this] {
+            accumulate_stress(particles_, broad_phase_.pairs(), pair_contacts_,
+                              broad_phase_.wall_pairs(), wall_contacts_);
+        });
+        tbb::flow::make_edge(*pair_forces, *stress);
+        if (wall_forces)
+            tbb::flow::make_edge(*wall_forces, *stress);
+    }
+    g.entry = drift;
+}
+
+Simulation::~Simulation() = default;
+
+void Simulation::evaluate_forces(double spring_dt) {
+    compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, spring_dt);
+    compute_wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(), wall_contacts_,
+                        spring_dt, wall_force_);
+    sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
+                        broad_phase_.wall_pairs(), wall_contacts_, gravity_);
+    if (needs_stress_)
+        accumulate_stress(particles_, broad_phase_.pairs(), pair_contacts_, broad_phase_.wall_pairs(),
+                          wall_contacts_);
+}
+
+void Simulation::step() {
+    graph_->entry->try_put(continue_msg{});
+    graph_->graph.wait_for_all();
+    time_ += dt_;
+    ++steps_;
+}
+
+std::size_t Simulation::touching_contacts() const {
+    std::size_t count = 0;
+    for (double d : pair_contacts_.overlap)
+        count += d > 0.0;
+    for (double d : wall_contacts_.overlap)
+        count += d > 0.0;
+    return count;
+}
+
+double Simulation::max_overlap_ratio() const {
+    const Particles& p = particles_;
+    const auto& pairs = broad_phase_.pairs();
+    double worst = 0.0;
+    for (std::size_t k = 0; k < pairs.size(); ++k)
+        worst = std::max(worst, pair_contacts_.overlap[k] /
+                                    std::min(p.radius[pairs.first[k]], p.radius[pairs.partner[k]]));
+    const auto& wp = broad_phase_.wall_pairs();
+    for (std::size_t k = 0; k < wp.size(); ++k)
+        worst = std::max(worst, wall_contacts_.overlap[k] / p.radius[wp.particle[k]]);
+    return worst;
+}
+
+Energies Simulation::energies() const {
+    const Particles& p = particles_;
+    Energies e;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p.inv_mass[i] == 0.0)
+            continue; // fixed particles are boundaries, not part of the system
+        const Vec3 v = p.velocity.get(i);
+        e.translational += 0.5 * p.mass[i] * dot(v, v);
+        if (p.has_spin()) {
+            const Vec3 w = p.spin.get(i);
+            e.rotational += 0.5 / p.inv_inertia[i] * dot(w, w);
+        }
+        e.gravitational -= p.mass[i] * dot(gravity_, p.position.get(i));
+    }
+    const auto& pairs = broad_phase_.pairs();
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+        if (pair_contacts_.overlap[k] <= 0.0)
+            continue;
+        const std::size_t i = pairs.first[k], j = pairs.partner[k];
+        const double r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+        e.elastic += hertz_energy(materials_.pair(p.material[i], p.material[j]).e_star, r_eff,
+                                  pair_contacts_.overlap[k]);
+    }
+    const auto& wp = broad_phase_.wall_pairs();
+    for (std::size_t k = 0; k < wp.size(); ++k) {
+        if (wall_contacts_.overlap[k] <= 0.0)
+            continue;
+        const std::size_t i = wp.particle[k];
+        e.elastic += hertz_energy(materials_.pair(p.material[i], walls_[wp.wall[k]].material).e_star,
+                                  p.radius[i], wall_contacts_.overlap[k]);
+    }
+    return e;
+}
+
+} // namespace crumble

@@ -1,0 +1,107 @@
+#pragma once
+// A simulation: the scene's data, and one step as a oneTBB flow graph built
+// once from what the scene needs.
+//
+//   kick+drift -> broad phase -> pair forces ----> force sum -> kick
+//                             \-> wall forces --/\-> stress (when read)
+//
+// Each node is a parallel loop; the graph orders them and runs the wall
+// forces beside the pair forces and the stress beside the force sum and kick.
+
+#include "engine/broad_phase.hpp"
+#include "engine/materials.hpp"
+#include "engine/particles.hpp"
+#include "engine/walls.hpp"
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace crumble {
+
+struct ParticleDef {
+    std::uint32_t material = 0;
+    double radius = 0.0;
+    Vec3 position, velocity, spin;
+    double density = 0.0; // kg/m^3; 0 takes the material's
+    bool fixed = false;   // moves with its velocity, feels no force
+    std::string origin;   // where it came from, for error messages ("particle 3", "bed.lmp:120")
+};
+
+// Everything a simulation is made from (the scene, less what only the
+// command-line run loop reads: duration, outputs).
+struct WorldDef {
+    std::vector<MaterialDef> materials;
+    std::vector<PairDef> pairs;
+    std::vector<ParticleDef> particles;
+    std::vector<WallDef> walls;
+    Vec3 gravity;
+    std::optional<double> dt; // fixed step; empty = dt_fraction of the smallest Rayleigh time
+    double dt_fraction = 0.2;
+    double skin = 0.0;        // 0 = 0.1 of the smallest particle diameter
+    int rebuild_every = 0;
+    bool needs_stress = false;
+    bool needs_spin = false;  // spin is output even without friction
+    // Largest initial overlap accepted, as a fraction of the smaller radius.
+    double max_initial_overlap = 0.01;
+};
+
+struct Energies {
+    double translational = 0.0;
+    double rotational = 0.0;
+    double elastic = 0.0;       // stored in the Hertz contacts
+    double gravitational = 0.0; // -sum m g.x
+    double total() const { return translational + rotational + elastic + gravitational; }
+};
+
+class Simulation {
+public:
+    // Validates the definition; throws InputError naming what is wrong.
+    explicit Simulation(WorldDef def);
+    ~Simulation();
+    Simulation(const Simulation&) = delete;
+    Simulation& operator=(const Simulation&) = delete;
+
+    void step();
+
+    const Particles& particles() const { return particles_; }
+    const std::vector<WallDef>& walls() const { return walls_; }
+    const std::vector<Vec3>& wall_forces() const { return wall_force_; }
+    const MaterialTable& materials() const { return materials_; }
+    const BroadPhase& broad_phase() const { return broad_phase_; }
+    const ContactColumns& pair_contacts() const { return pair_contacts_; }
+    const ContactColumns& wall_contacts() const { return wall_contacts_; }
+
+    double time() const { return time_; }
+    double dt() const { return dt_; }
+    double smallest_rayleigh_time() const { return rayleigh_min_; }
+    std::uint64_t steps() const { return steps_; }
+
+    std::size_t touching_contacts() const;
+    double max_overlap_ratio() const; // largest overlap / smaller radius
+    Energies energies() const;
+
+private:
+    struct Graph;
+
+    void evaluate_forces(double spring_dt);
+
+    MaterialTable materials_;
+    Particles particles_;
+    std::vector<WallDef> walls_;
+    std::vector<Vec3> wall_force_;
+    Vec3 gravity_;
+    BroadPhase broad_phase_;
+    ContactColumns pair_contacts_;
+    ContactColumns wall_contacts_;
+    double dt_ = 0.0;
+    double rayleigh_min_ = 0.0;
+    double time_ = 0.0;
+    std::uint64_t steps_ = 0;
+    bool needs_stress_ = false;
+    std::unique_ptr<Graph> graph_;
+};
+
+} // namespace crumble

@@ -1,0 +1,62 @@
+#pragma once
+// Rigid walls: infinite planes and finite cylinders (particles inside). Each
+// moves with a prescribed velocity and reports the total force it receives.
+
+#include "kernels/vec3.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace crumble {
+
+enum class WallKind { plane, cylinder };
+
+struct WallDef {
+    std::string name;
+    WallKind kind = WallKind::plane;
+    std::uint32_t material = 0;
+    Vec3 point;             // plane: a point on it; cylinder: centre of its base
+    Vec3 normal{0, 0, 1};   // plane: unit normal towards the particles; cylinder: unit axis
+    double radius = 0.0;    // cylinder
+    double height = 0.0;    // cylinder: extent along the axis from `point`
+    Vec3 velocity;          // prescribed translation, m/s
+};
+
+// How a sphere lies against a wall.
+struct WallTouch {
+    double gap = 0.0; // distance from the sphere's surface to the wall (negative = overlap)
+    Vec3 normal;      // unit, from the wall towards the sphere centre
+};
+
+inline Vec3 any_perpendicular(Vec3 axis) {
+    const Vec3 helper = std::abs(axis.x) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+    const Vec3 p = cross(axis, helper);
+    return (1.0 / norm(p)) * p;
+}
+
+// Signed gap between a sphere and a wall. False when the centre lies beyond a
+// cylinder's ends by more than `end_margin` (the broad phase passes its skin,
+// so that a sphere about to slide past an end is already listed).
+inline bool wall_touch(const WallDef& w, Vec3 centre, double radius, double end_margin,
+                       WallTouch& out) {
+    if (w.kind == WallKind::plane) {
+        out.normal = w.normal;
+        out.gap = dot(centre - w.point, w.normal) - radius;
+        return true;
+    }
+    const Vec3 rel = centre - w.point;
+    const double along = dot(rel, w.normal);
+    if (along < -end_margin || along > w.height + end_margin)
+        return false;
+    const Vec3 radial = rel - along * w.normal;
+    const double r = norm(radial);
+    // On the axis every direction is as far from the mantle; any will do.
+    const Vec3 outward = r > 0.0 ? (1.0 / r) * radial : any_perpendicular(w.normal);
+    out.normal = -outward;
+    out.gap = w.radius - r - radius;
+    return true;
+}
+
+} // namespace crumble

@@ -1,0 +1,9 @@
+add_library(crumble_io
+  particle_files.cpp
+  scene.cpp
+  toml_reader.cpp
+  run_outputs.cpp
+)
+add_library(crumble::io ALIAS crumble_io)
+target_link_libraries(crumble_io PUBLIC crumble::engine tomlplusplus::tomlplusplus
+                      nlohmann_json::nlohmann_json)

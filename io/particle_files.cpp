@@ -1,0 +1,203 @@
+#include "io/particle_files.hpp"
+
+#include "engine/errors.hpp"
+
+#include <charconv>
+#include <fstream>
+#include <cctype>
+#include <cmath>
+#include <map>
+#include <set>
+#include <sstream>
+
+namespace crumble {
+
+namespace {
+
+std::ifstream open(const std::filesystem::path& path) {
+    std::ifstream in(path);
+    if (!in)
+        throw InputError(path.string() + ": cannot open particle file");
+    return in;
+}
+
+std::vector<std::string> split(const std::string& line, char sep) {
+    std::vector<std::string> out;
+    if (sep == ' ') {
+        std::istringstream s(line);
+        for (std::string w; s >> w;)
+            out.push_back(w);
+    } else {
+        std::stringstream s(line);
+        for (std::string w; std::getline(s, w, sep);) {
+            const auto b = w.find_first_not_of(" \t\r");
+            const auto e = w.find_last_not_of(" \t\r");
+            out.push_back(b == std::string::npos ? "" : w.substr(b, e - b + 1));
+        }
+    }
+    return out;
+}
+
+double to_number(const std::string& text, const std::string& where, const std::string& what) {
+    double v = 0.0;
+    const char* end = text.data() + text.size();
+    auto [ptr, ec] = std::from_chars(text.data(), end, v);
+    if (ec != std::errc() || ptr != end)
+        throw InputError(where + ": " + what + " is not a number: '" + text + "'");
+    if (!std::isfinite(v))
+        throw InputError(where + ": " + what + " must be finite, got '" + text + "'");
+    return v;
+}
+
+std::string strip_comment(std::string line) {
+    const auto hash = line.find('#');
+    if (hash != std::string::npos)
+        line.erase(hash);
+    const auto b = line.find_first_not_of(" \t\r");
+    if (b == std::string::npos)
+        return "";
+    return line.substr(b, line.find_last_not_of(" \t\r") - b + 1);
+}
+
+} // namespace
+
+ParticleFile read_csv_particles(const std::filesystem::path& path) {
+    std::ifstream in = open(path);
+    const std::string name = path.string();
+    std::string line;
+    std::size_t line_no = 0;
+    std::vector<std::string> header;
+    while (header.empty() && std::getline(in, line)) {
+        ++line_no;
+        if (!strip_comment(line).empty())
+            header = split(strip_comment(line), ',');
+    }
+    std::map<std::string, std::size_t> column;
+    for (std::size_t k = 0; k < header.size(); ++k)
+        column[header[k]] = k;
+    for (const char* need : {"x", "y", "z"})
+        if (!column.count(need))
+            throw InputError(name + ":" + std::to_string(line_no) + ": header has no '" + need +
+                             "' column (it needs x,y,z,radius)");
+    const bool diameter = !column.count("radius");
+    if (diameter && !column.count("diameter"))
+        throw InputError(name + ":" + std::to_string(line_no) +
+                         ": header has no 'radius' (or 'diameter') column");
+    static const std::set<std::string> known{"id", "x", "y", "z", "radius", "diameter", "vx",
+                                             "vy", "vz", "wx", "wy", "wz", "density"};
+    for (const std::string& h : header)
+        if (!known.count(h))
+            throw InputError(name + ":" + std::to_string(line_no) + ": unknown column '" + h +
+                             "' (known: id,x,y,z,radius,diameter,vx,vy,vz,wx,wy,wz,density)");
+
+    ParticleFile out;
+    while (std::getline(in, line)) {
+        ++line_no;
+        const std::string body = strip_comment(line);
+        if (body.empty())
+            continue;
+        const std::string where = name + ":" + std::to_string(line_no);
+        const auto cells = split(body, ',');
+        if (cells.size() != header.size())
+            throw InputError(where + ": expected " + std::to_string(header.size()) + " values, got " +
+                             std::to_string(cells.size()));
+        const auto get = [&](const char* col, double fallback) {
+            auto it = column.find(col);
+            return it == column.end() ? fallback : to_number(cells[it->second], where, col);
+        };
+        ParticleDef p;
+        p.position = {get("x", 0), get("y", 0), get("z", 0)};
+        p.radius = diameter ? 0.5 * get("diameter", 0) : get("radius", 0);
+        p.velocity = {get("vx", 0), get("vy", 0), get("vz", 0)};
+        p.spin = {get("wx", 0), get("wy", 0), get("wz", 0)};
+        p.density = get("density", 0);
+        p.origin = where;
+        out.particles.push_back(p);
+    }
+    return out;
+}
+
+ParticleFile read_lammps_particles(const std::filesystem::path& path) {
+    std::ifstream in = open(path);
+    const std::string name = path.string();
+    std::string line;
+    std::size_t line_no = 0;
+    std::getline(in, line); // the first line of a data file is a title
+    ++line_no;
+
+    ParticleFile out;
+    Box box;
+    int box_lines = 0;
+    long long expected_atoms = -1;
+    std::string section;
+    std::map<long long, std::size_t> index_of_id;
+    while (std::getline(in, line)) {
+        ++line_no;
+        const std::string body = strip_comment(line);
+        if (body.empty())
+            continue;
+        const std::string where = name + ":" + std::to_string(line_no);
+        const auto words = split(body, ' ');
+        if (std::isalpha(static_cast<unsigned char>(body[0]))) {
+            section = words[0];
+            if (section == "Atoms" && words.size() > 1 && words[1] != "sphere")
+                throw InputError(where + ": Atoms section of style '" + words[1] +
+                                 "'; only atom style sphere is read");
+            continue;
+        }
+        if (section.empty()) {
+            // Header: "N atoms", "lo hi xlo xhi", ...
+            if (words.size() == 2 && words[1] == "atoms")
+                expected_atoms = static_cast<long long>(to_number(words[0], where, "atom count"));
+            else if (words.size() == 4 && words[2].size() == 3 && words[3].size() == 3 &&
+                     words[2][1] == 'l' && words[3][1] == 'h') {
+                const double lo = to_number(words[0], where, words[2]);
+                const double hi = to_number(words[1], where, words[3]);
+                const char axis = words[2][0];
+                double* target_lo = axis == 'x' ? &box.lo.x : axis == 'y' ? &box.lo.y : &box.lo.z;
+                double* target_hi = axis == 'x' ? &box.hi.x : axis == 'y' ? &box.hi.y : &box.hi.z;
+                *target_lo = lo, *target_hi = hi;
+                ++box_lines;
+            }
+            continue;
+        }
+        if (section == "Atoms") {
+            if (words.size() != 7 && words.size() != 10)
+                throw InputError(where + ": an atom style sphere row has 7 values (id type "
+                                 "diameter density x y z) or 10 (with image flags), got " +
+                                 std::to_string(words.size()));
+            const long long id = static_cast<long long>(to_number(words[0], where, "id"));
+            ParticleDef p;
+            p.radius = 0.5 * to_number(words[2], where, "diameter");
+            p.density = to_number(words[3], where, "density");
+            p.position = {to_number(words[4], where, "x"), to_number(words[5], where, "y"),
+                          to_number(words[6], where, "z")};
+            p.origin = where + " (atom " + words[0] + ")";
+            if (!index_of_id.emplace(id, out.particles.size()).second)
+                throw InputError(where + ": atom id " + words[0] + " appears twice");
+            out.particles.push_back(p);
+        } else if (section == "Velocities") {
+            if (words.size() != 7 && words.size() != 4)
+                throw InputError(where + ": a Velocities row has 7 values (id vx vy vz wx wy wz), got " +
+                                 std::to_string(words.size()));
+            const long long id = static_cast<long long>(to_number(words[0], where, "id"));
+            auto it = index_of_id.find(id);
+            if (it == index_of_id.end())
+                throw InputError(where + ": velocity for atom " + words[0] + ", which is not in Atoms");
+            ParticleDef& p = out.particles[it->second];
+            p.velocity = {to_number(words[1], where, "vx"), to_number(words[2], where, "vy"),
+                          to_number(words[3], where, "vz")};
+            if (words.size() == 7)
+                p.spin = {to_number(words[4], where, "wx"), to_number(words[5], where, "wy"),
+                          to_number(words[6], where, "wz")};
+        }
+    }
+    if (expected_atoms >= 0 && static_cast<long long>(out.particles.size()) != expected_atoms)
+        throw InputError(name + ": header promises " + std::to_string(expected_atoms) +
+                         " atoms, the Atoms section has " + std::to_string(out.particles.size()));
+    if (box_lines == 3)
+        out.box = box;
+    return out;
+}
+
+} // namespace crumble

@@ -1,0 +1,425 @@
+#include "io/scene.hpp"
+
+#include "engine/errors.hpp"
+#include "engine/packing.hpp"
+#include "io/particle_files.hpp"
+#include "io/toml_reader.hpp"
+
+#include <fstream>
+#include <map>
+#include <sstream>
+
+namespace crumble {
+
+namespace {
+
+using MaterialIndex = std::map<std::string, std::uint32_t>;
+
+double positive(TomlTable& t, const std::string& key, std::optional<double> v) {
+    if (v && !(*v > 0.0))
+        t.fail(key, "must be positive, got " + std::to_string(*v));
+    return v.value_or(0.0);
+}
+
+std::uint32_t material_of(TomlTable& t, const MaterialIndex& materials) {
+    const std::string name = t.required_string("material");
+    auto it = materials.find(name);
+    if (it == materials.end()) {
+        std::string known;
+        for (auto& [k, v] : materials)
+            known += (known.empty() ? "" : ", ") + k;
+        t.fail("material", "material '" + name + "' is not defined (defined: " +
+                               (known.empty() ? "none" : known) + ")");
+    }
+    return it->second;
+}
+
+MaterialDef read_material(TomlTable& t, const std::string& name) {
+    MaterialDef m;
+    m.name = name;
+    m.poisson = t.number("poisson").value_or(-2.0);
+    if (!t.has("poisson"))
+        t.fail("poisson", "is required");
+    if (!(m.poisson > -1.0 && m.poisson < 0.5))
+        t.fail("poisson", "must lie in (-1, 0.5), got " + std::to_string(m.poisson));
+    const auto g = t.number("shear_modulus");
+    const auto e = t.number("youngs_modulus");
+    if (g && e)
+        t.fail("youngs_modulus", "give shear_modulus or youngs_modulus, not both");
+    if (!g && !e)
+        t.fail("shear_modulus", "is required (or youngs_modulus)");
+    m.shear_modulus = g ? positive(t, "shear_modulus", g)
+                        : positive(t, "youngs_modulus", e) / (2.0 * (1.0 + m.poisson));
+    m.density = positive(t, "density", t.number("density"));
+    if (!t.has("density"))
+        t.fail("density", "is required");
+    m.friction = t.number("friction", 0.0);
+    if (m.friction < 0.0)
+        t.fail("friction", "must not be negative");
+    const std::string damping = t.string("damping").value_or("none");
+    if (damping == "viscous")
+        m.damping = Damping::viscous;
+    else if (damping == "local")
+        m.damping = Damping::local;
+    else if (damping == "none")
+        m.damping = Damping::none;
+    else
+        t.fail("damping", "must be \"viscous\", \"local\" or \"none\", got \"" + damping + "\"");
+    m.restitution = t.number("restitution", 0.5);
+    if (!(m.restitution > 0.0 && m.restitution <= 1.0))
+        t.fail("restitution", "must lie in (0, 1]");
+    m.local_damping = t.number("local_damping", 0.7);
+    if (!(m.local_damping >= 0.0 && m.local_damping < 1.0))
+        t.fail("local_damping", "must lie in [0, 1)");
+    t.finish();
+    return m;
+}
+
+Vec3 unit(TomlTable& t, const std::string& key, Vec3 v) {
+    const double n = norm(v);
+    if (!(n > 0.0))
+        t.fail(key, "must be a non-zero vector");
+    return (1.0 / n) * v;
+}
+
+WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t index) {
+    WallDef w;
+    w.name = t.string("name").value_or("wall" + std::to_string(index));
+    w.material = material_of(t, materials);
+    const std::string kind = t.required_string("kind");
+    w.velocity = t.vec3("velocity").value_or(Vec3{});
+    if (kind == "plane") {
+        w.kind = WallKind::plane;
+        w.point = t.vec3("point").value_or(Vec3{});
+        if (!t.has("normal"))
+            t.fail("normal", "is required for a plane");
+        w.normal = unit(t, "normal", *t.vec3("normal"));
+    } else if (kind == "cylinder") {
+        w.kind = WallKind::cylinder;
+        w.point = t.vec3("point").value_or(Vec3{});
+        w.normal = unit(t, "axis", t.vec3("axis").value_or(Vec3{0, 0, 1}));
+        w.radius = positive(t, "radius", t.number("radius"));
+        w.height = positive(t, "height", t.number("height"));
+        if (w.radius == 0.0 || w.height == 0.0)
+            t.fail(w.radius == 0.0 ? "radius" : "height", "is required for a cylinder");
+    } else {
+        t.fail("kind", "must be \"plane\" or \"cylinder\", got \"" + kind + "\"");
+    }
+    t.finish();
+    return w;
+}
+
+ParticleDef read_particle(TomlTable& t, const MaterialIndex& materials) {
+    ParticleDef p;
+    p.material = material_of(t, materials);
+    if (!t.has("radius"))
+        t.fail("radius", "is required");
+    p.radius = *t.number("radius");
+    if (!(p.radius > 0.0))
+        t.fail("radius", "must be positive, got " + std::to_string(p.radius));
+    if (!t.has("position"))
+        t.fail("position", "is required");
+    p.position = *t.vec3("position");
+    p.velocity = t.vec3("velocity").value_or(Vec3{});
+    p.spin = t.vec3("spin").value_or(Vec3{});
+    p.density = positive(t, "density", t.number("density"));
+    p.fixed = t.boolean("fixed").value_or(false);
+    p.origin = t.where(""); // later messages (overlaps) point at its table
+    t.finish();
+    return p;
+}
+
+std::int64_t positive_count(TomlTable& t, const std::string& key) {
+    const auto v = t.integer(key);
+    if (!v)
+        t.fail(key, "is required");
+    if (*v <= 0)
+        t.fail(key, "must be a positive integer");
+    return *v;
+}
+
+} // namespace
+
+Scene parse_scene(const std::string& text, const std::string& source, const std::filesystem::path& dir,
+                  const std::vector<std::string>& overrides) {
+    toml::table root;
+    try {
+        root = toml::parse(text, source);
+    } catch (const toml::parse_error& e) {
+        std::ostringstream s;
+        s << source << ":" << e.source().begin.line << ": malformed TOML: " << e.description();
+        throw InputError(s.str());
+    }
+    for (const std::string& o : overrides)
+        apply_override(root, o);
+
+    Scene scene;
+    scene.source = source;
+    {
+        std::ostringstream s;
+        s << root;
+        scene.text = s.str();
+    }
+    TomlTable top(root, "", source);
+    WorldDef& world = scene.world;
+
+    // [run]
+    if (auto run = top.table("run")) {
+        if (const toml::node* dt = run->node("dt")) {
+            if (auto s = dt->value_exact<std::string>()) {
+                if (*s != "auto")
+                    run->fail("dt", "must be a number of seconds or \"auto\", got \"" + *s + "\"");
+            } else {
+                const auto v = run->number("dt");
+                if (!(*v > 0.0))
+                    run->fail("dt", "must be positive");
+                world.dt = v;
+            }
+        }
+        world.dt_fraction = run->number("dt_fraction", 0.2);
+        if (!(world.dt_fraction > 0.0 && world.dt_fraction <= 1.0))
+            run->fail("dt_fraction", "must lie in (0, 1]");
+        scene.duration = run->number("duration");
+        if (scene.duration && !(*scene.duration > 0.0))
+            run->fail("duration", "must be positive");
+        if (auto steps = run->integer("steps")) {
+            if (*steps <= 0)
+                run->fail("steps", "must be a positive integer");
+            if (scene.duration)
+                run->fail("steps", "give duration or steps, not both");
+            scene.steps = static_cast<std::uint64_t>(*steps);
+        }
+        const auto seed = run->integer("seed").value_or(1);
+        if (seed < 0)
+            run->fail("seed", "must not be negative");
+        scene.seed = static_cast<std::uint64_t>(seed);
+        world.gravity = run->vec3("gravity").value_or(Vec3{});
+        world.max_initial_overlap = run->number("max_initial_overlap", 0.01);
+        if (!(world.max_initial_overlap >= 0.0))
+            run->fail("max_initial_overlap", "must not be negative");
+        run->finish();
+    }
+    if (!scene.duration && !scene.steps)
+        throw InputError(source + ": run.duration (or run.steps) is required");
+
+    // [neighbor]
+    if (auto nb = top.table("neighbor")) {
+        world.skin = positive(*nb, "skin", nb->number("skin"));
+        const auto every = nb->integer("rebuild_every").value_or(0);
+        if (every < 0)
+            nb->fail("rebuild_every", "must not be negative");
+        world.rebuild_every = static_cast<int>(every);
+        nb->finish();
+    }
+
+    // [material.NAME]
+    MaterialIndex materials;
+    if (auto mats = top.table("material")) {
+        for (auto&& [k, v] : root["material"].ref<toml::table>()) {
+            const std::string name(k.str());
+            auto m = mats->table(name);
+            materials[name] = static_cast<std::uint32_t>(world.materials.size());
+            world.materials.push_back(read_material(*m, name));
+            scene.material_names.push_back(name);
+        }
+        mats->finish();
+    }
+
+    // [[pair]]
+    for (TomlTable& t : top.array_of_tables("pair")) {
+        const auto names = t.strings("materials");
+        if (!names || names->size() != 2)
+            t.fail("materials", "expected two material names");
+        PairDef pd;
+        for (int k = 0; k < 2; ++k) {
+            auto it = materials.find((*names)[k]);
+            if (it == materials.end())
+                t.fail("materials", "material '" + (*names)[k] + "' is not defined");
+            (k == 0 ? pd.a : pd.b) = it->second;
+        }
+        pd.friction = t.number("friction");
+        if (pd.friction && *pd.friction < 0.0)
+            t.fail("friction", "must not be negative");
+        pd.restitution = t.number("restitution");
+        if (pd.restitution && !(*pd.restitution > 0.0 && *pd.restitution <= 1.0))
+            t.fail("restitution", "must lie in (0, 1]");
+        t.finish();
+        world.pairs.push_back(pd);
+    }
+
+    // Particles, in this order: [[particle]], [[particles_file]], [[lattice]], [[random_packing]].
+    for (TomlTable& t : top.array_of_tables("particle"))
+        world.particles.push_back(read_particle(t, materials));
+
+    for (TomlTable& t : top.array_of_tables("particles_file")) {
+        const std::string path = t.required_string("path");
+        const std::string format = t.required_string("format");
+        const std::uint32_t material = material_of(t, materials);
+        const bool box_walls = t.boolean("box_walls").value_or(false);
+        t.finish();
+        const std::filesystem::path full = dir / path;
+        ParticleFile file;
+        if (format == "csv")
+            file = read_csv_particles(full);
+        else if (format == "lammps")
+            file = read_lammps_particles(full);
+        else
+            t.fail("format", "must be \"lammps\" or \"csv\", got \"" + format + "\"");
+        for (ParticleDef& p : file.particles) {
+            p.material = material;
+            world.particles.push_back(p);
+        }
+        if (box_walls) {
+            if (!file.box)
+                t.fail("box_walls", "the file gives no box (xlo xhi, ylo yhi, zlo zhi lines)");
+            const Box b = *file.box;
+            const char* names[6] = {"x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi"};
+            const Vec3 normals[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+            for (int k = 0; k < 6; ++k) {
+                WallDef w;
+                w.name = names[k];
+                w.material = material;
+                w.point = k % 2 == 0 ? b.lo : b.hi;
+                w.normal = normals[k];
+                world.walls.push_back(w);
+            }
+        }
+    }
+
+    std::uint64_t generator = 0;
+    for (TomlTable& t : top.array_of_tables("lattice")) {
+        LatticeDef d;
+        d.name = t.path();
+        d.material = material_of(t, materials);
+        d.radius = positive(t, "radius", t.number("radius"));
+        if (d.radius == 0.0)
+            t.fail("radius", "is required");
+        d.origin = t.vec3("origin").value_or(Vec3{});
+        if (const toml::node* s = t.node("spacing")) {
+            if (s->is_array())
+                d.spacing = *t.vec3("spacing");
+            else {
+                const double a = positive(t, "spacing", t.number("spacing"));
+                d.spacing = {a, a, a};
+            }
+            if (!(d.spacing.x > 0 && d.spacing.y > 0 && d.spacing.z > 0))
+                t.fail("spacing", "must be positive");
+        } else {
+            d.spacing = {2 * d.radius, 2 * d.radius, 2 * d.radius};
+        }
+        const auto count = t.integers("count", 3);
+        if (!count)
+            t.fail("count", "is required ([nx, ny, nz])");
+        for (int k = 0; k < 3; ++k) {
+            if ((*count)[k] <= 0)
+                t.fail("count", "must hold positive integers");
+            d.count[k] = (*count)[k];
+        }
+        d.velocity = t.vec3("velocity").value_or(Vec3{});
+        d.random_speed = t.number("random_speed", 0.0);
+        if (d.random_speed < 0.0)
+            t.fail("random_speed", "must not be negative");
+        t.finish();
+        for (ParticleDef& p : lattice(d, scene.seed, generator++))
+            world.particles.push_back(p);
+    }
+
+    for (TomlTable& t : top.array_of_tables("random_packing")) {
+        RandomPackingDef d;
+        d.name = t.path();
+        d.material = material_of(t, materials);
+        d.count = positive_count(t, "count");
+        if (t.has("radius")) {
+            if (t.has("radius_min") || t.has("radius_max"))
+                t.fail("radius", "give radius or radius_min and radius_max, not both");
+            d.radius_min = d.radius_max = positive(t, "radius", t.number("radius"));
+        } else {
+            if (!t.has("radius_min") || !t.has("radius_max"))
+                t.fail("radius", "is required (or radius_min and radius_max)");
+            d.radius_min = positive(t, "radius_min", t.number("radius_min"));
+            d.radius_max = positive(t, "radius_max", t.number("radius_max"));
+            if (d.radius_max < d.radius_min)
+                t.fail("radius_max", "must not be below radius_min");
+        }
+        const std::string region = t.required_string("region");
+        if (region == "box") {
+            d.region = RegionKind::box;
+            const auto lo = t.vec3("box_min"), hi = t.vec3("box_max");
+            if (!lo || !hi)
+                t.fail(lo ? "box_max" : "box_min", "is required for region = \"box\"");
+            d.box_min = *lo, d.box_max = *hi;
+        } else if (region == "cylinder") {
+            d.region = RegionKind::cylinder;
+            d.base = t.vec3("cylinder_base").value_or(Vec3{});
+            d.cylinder_radius = positive(t, "cylinder_radius", t.number("cylinder_radius"));
+            d.cylinder_height = positive(t, "cylinder_height", t.number("cylinder_height"));
+            if (d.cylinder_radius == 0.0 || d.cylinder_height == 0.0)
+                t.fail(d.cylinder_radius == 0.0 ? "cylinder_radius" : "cylinder_height",
+                       "is required for region = \"cylinder\"");
+        } else {
+            t.fail("region", "must be \"box\" or \"cylinder\", got \"" + region + "\"");
+        }
+        d.gap = t.number("gap", 0.0);
+        if (d.gap < 0.0)
+            t.fail("gap", "must not be negative");
+        d.velocity = t.vec3("velocity").value_or(Vec3{});
+        d.random_speed = t.number("random_speed", 0.0);
+        if (d.random_speed < 0.0)
+            t.fail("random_speed", "must not be negative");
+        if (auto a = t.integer("max_attempts")) {
+            if (*a <= 0)
+                t.fail("max_attempts", "must be a positive integer");
+            d.max_attempts = *a;
+        }
+        t.finish();
+        auto placed = random_packing(d, world.particles, scene.seed, generator++);
+        world.particles.insert(world.particles.end(), placed.begin(), placed.end());
+    }
+
+    // [[wall]]
+    std::size_t wall_index = world.walls.size();
+    for (TomlTable& t : top.array_of_tables("wall"))
+        world.walls.push_back(read_wall(t, materials, wall_index++));
+    for (std::size_t a = 0; a < world.walls.size(); ++a)
+        for (std::size_t b = a + 1; b < world.walls.size(); ++b)
+            if (world.walls[a].name == world.walls[b].name)
+                throw InputError(source + ": two walls are named '" + world.walls[a].name + "'");
+
+    // [output]
+    if (auto out = top.table("output")) {
+        scene.output.every = out->number("every", 0.0);
+        if (scene.output.every < 0.0)
+            out->fail("every", "must not be negative");
+        scene.output.series_every = out->number("series_every", 0.0);
+        if (scene.output.series_every < 0.0)
+            out->fail("series_every", "must not be negative");
+        scene.output.fields = out->strings("fields").value_or(std::vector<std::string>{});
+        for (const std::string& f : scene.output.fields) {
+            if (f == "velocity")
+                continue;
+            if (f == "spin")
+                world.needs_spin = true;
+            else if (f == "stress" || f == "q")
+                world.needs_stress = true;
+            else
+                out->fail("fields", "unknown field \"" + f + "\" (known: velocity, spin, stress, q)");
+        }
+        out->finish();
+    }
+
+    if (world.particles.empty())
+        throw InputError(source + ": the scene has no particles");
+    top.finish();
+    return scene;
+}
+
+Scene load_scene(const std::filesystem::path& path, const std::vector<std::string>& overrides) {
+    std::ifstream in(path);
+    if (!in)
+        throw InputError(path.string() + ": cannot open scene file");
+    std::ostringstream text;
+    text << in.rdbuf();
+    return parse_scene(text.str(), path.string(), path.parent_path(), overrides);
+}
+
+} // namespace crumble

@@ -1,0 +1,38 @@
+#pragma once
+// Scene files: TOML in, a WorldDef plus the run loop's settings out. Every
+// key is documented in docs/scenes.md; an unknown key or a bad value is an
+// InputError naming the file, line, key and reason.
+
+#include "engine/simulation.hpp"
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace crumble {
+
+struct OutputSettings {
+    double every = 0.0;        // s between frames; 0 = no frames
+    double series_every = 0.0; // s between series rows
+    std::vector<std::string> fields; // extra per-particle frame columns
+};
+
+struct Scene {
+    std::string source;           // file name for messages
+    std::string text;             // the scene as run: the file with every --set applied
+    WorldDef world;
+    std::vector<std::string> material_names;
+    std::optional<double> duration; // one of duration and steps is set
+    std::optional<std::uint64_t> steps;
+    std::uint64_t seed = 1;
+    OutputSettings output;
+};
+
+Scene load_scene(const std::filesystem::path& path, const std::vector<std::string>& overrides = {});
+// `dir` resolves relative particle-file paths.
+Scene parse_scene(const std::string& text, const std::string& source, const std::filesystem::path& dir,
+                  const std::vector<std::string>& overrides = {});
+
+} // namespace crumble

@@ -1,0 +1,64 @@
+#pragma once
+// Reading a TOML table key by key. Every read marks its key as known; a table
+// is finished by `finish()`, which refuses any key that nothing read. Every
+// error names the file, the line, the dotted key and the reason.
+
+#include "kernels/vec3.hpp"
+
+#include <toml++/toml.h>
+
+#include <cstdint>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace crumble {
+
+class TomlTable {
+public:
+    TomlTable(const toml::table& table, std::string path, std::string source);
+
+    bool has(const std::string& key) const { return table_.contains(key); }
+
+    std::optional<double> number(const std::string& key);
+    double number(const std::string& key, double fallback) { return number(key).value_or(fallback); }
+    double required_number(const std::string& key);
+    std::optional<std::int64_t> integer(const std::string& key);
+    std::optional<std::string> string(const std::string& key);
+    std::string required_string(const std::string& key);
+    std::optional<bool> boolean(const std::string& key);
+    std::optional<Vec3> vec3(const std::string& key);
+    std::optional<std::vector<std::string>> strings(const std::string& key);
+    std::optional<std::vector<std::int64_t>> integers(const std::string& key, std::size_t count);
+    // The raw node, for values of several possible types (dt = 1e-7 | "auto").
+    const toml::node* node(const std::string& key);
+
+    // A sub-table; `key` is marked as read.
+    std::optional<TomlTable> table(const std::string& key);
+    // The tables of an array of tables ([[particle]]), named "particle[0]"...
+    std::vector<TomlTable> array_of_tables(const std::string& key);
+
+    // Throws on the first key no read asked for.
+    void finish() const;
+
+    [[noreturn]] void fail(const std::string& key, const std::string& reason) const;
+    std::string where(const std::string& key) const; // "scene.toml:12: run.dt"
+    const std::string& path() const { return path_; }
+    const std::string& source() const { return source_; }
+
+private:
+    const toml::node& at(const std::string& key);
+
+    const toml::table& table_;
+    std::string path_;
+    std::string source_;
+    std::set<std::string> read_;
+};
+
+// Applies a --set KEY=VALUE override in place. KEY is a dotted path; an
+// integer segment indexes an array of tables (wall.1.velocity). VALUE is read
+// as a TOML value, or as a bare string when it is not one (damping=local).
+void apply_override(toml::table& root, const std::string& assignment);
+
+} // namespace crumble

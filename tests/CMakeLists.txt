@@ -1,0 +1,19 @@
+find_package(Catch2 REQUIRED)
+include(Catch)
+
+add_executable(crumble_tests
+  main.cpp
+  contact_law_test.cpp
+  impact_test.cpp
+  energy_test.cpp
+  stress_test.cpp
+  broad_phase_test.cpp
+  scene_test.cpp
+)
+target_link_libraries(crumble_tests PRIVATE crumble::io Catch2::Catch2)
+target_compile_definitions(crumble_tests PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+catch_discover_tests(crumble_tests)
+
+# The command-line contract: exit codes, messages, nothing overwritten.
+add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:crumble>
+         ${CMAKE_SOURCE_DIR})

@@ -1,0 +1,130 @@
+// Single impacts against Hertz theory: sphere on a wall, sphere on sphere,
+// restitution of the viscous law, and an oblique impact in gross sliding.
+
+#include "helpers.hpp"
+
+#include <catch2/catch.hpp>
+
+using namespace crumble;
+using namespace crumble::test;
+
+namespace {
+
+struct Measured {
+    double max_overlap = 0.0, max_force = 0.0, duration = 0.0;
+    Vec3 velocity_after, spin_after;
+};
+
+// Runs until the contact (the only one in the scene) has opened again.
+// Start and end are interpolated between steps where the overlap crosses 0.
+template <class Overlap, class Force>
+Measured run_impact(Simulation& sim, std::size_t tracked, Overlap overlap, Force force) {
+    Measured m;
+    double prev_gap_time = 0.0, prev_overlap = overlap(sim);
+    double t_start = -1.0;
+    for (int s = 0; s < 200000; ++s) {
+        sim.step();
+        const double d = overlap(sim);
+        if (d > 0.0 && t_start < 0.0) {
+            // prev_overlap is the (negative) gap at the step before.
+            t_start = prev_gap_time + sim.dt() * (-prev_overlap) / (d - prev_overlap);
+        }
+        if (t_start >= 0.0) {
+            m.max_overlap = std::max(m.max_overlap, d);
+            m.max_force = std::max(m.max_force, force(sim));
+            if (d <= 0.0) {
+                const double t_end = prev_gap_time + sim.dt() * prev_overlap / (prev_overlap - d);
+                m.duration = t_end - t_start;
+                m.velocity_after = sim.particles().velocity.get(tracked);
+                if (sim.particles().has_spin())
+                    m.spin_after = sim.particles().spin.get(tracked);
+                return m;
+            }
+        }
+        prev_overlap = d;
+        prev_gap_time = sim.time();
+    }
+    FAIL("the contact never closed and opened");
+    return m;
+}
+
+// Signed overlap of particle 0 with the floor at z = 0 (negative: the gap).
+double floor_overlap(const Simulation& sim) {
+    return sim.particles().radius[0] - sim.particles().position.z[0];
+}
+
+std::string wall_impact_scene(const std::string& damping, double restitution, double friction,
+                              double vn, double vt) {
+    return "[run]\nduration = 1.0\n" + material("sand", damping, restitution, friction) +
+           "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.0020005]\n"
+           "velocity = [" + num(vt) + ", 0.0, " + num(-vn) + "]\n"
+           "[[wall]]\nname = \"floor\"\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 0.0, 1.0]\n";
+}
+
+} // namespace
+
+TEST_CASE("Elastic sphere-wall impact matches Hertz theory", "[impact]") {
+    for (double v : {0.05, 0.2, 1.0}) {
+        auto sim = simulation_from(wall_impact_scene("none", 1.0, 0.0, v, 0.0));
+        const Measured m = run_impact(*sim, 0, floor_overlap,
+                                      [](const Simulation& s) { return -s.wall_forces()[0].z; });
+        const HertzImpact h = hertz_impact(sand_e_star(), 0.002, sphere_mass(0.002), v);
+        INFO("v = " << v << " m/s, dt = " << sim->dt());
+        CHECK(m.max_overlap == Approx(h.max_overlap).epsilon(0.005));
+        CHECK(m.max_force == Approx(h.max_force).epsilon(0.005));
+        CHECK(m.duration == Approx(h.duration).epsilon(0.005));
+        CHECK(m.velocity_after.z == Approx(v).epsilon(1e-4)); // elastic: full rebound
+    }
+}
+
+TEST_CASE("Elastic impact of two spheres of different radii matches Hertz theory", "[impact]") {
+    const double r1 = 0.002, r2 = 0.0008, v = 0.3;
+    const std::string scene =
+        "[run]\nduration = 1.0\n" + material("sand") +
+        "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.0]\n"
+        "velocity = [0.0, 0.0, 0.1]\n"
+        "[[particle]]\nmaterial = \"sand\"\nradius = 0.0008\nposition = [0.0, 0.0, 0.0028005]\n"
+        "velocity = [0.0, 0.0, -0.2]\n";
+    auto sim = simulation_from(scene);
+    const auto overlap = [&](const Simulation& s) {
+        const Particles& p = s.particles();
+        return r1 + r2 - norm(p.position.get(1) - p.position.get(0));
+    };
+    const auto force = [](const Simulation& s) { return std::abs(s.particles().force.z[1]); };
+    const Measured m = run_impact(*sim, 1, overlap, force);
+    const double m1 = sphere_mass(r1), m2 = sphere_mass(r2);
+    const HertzImpact h = hertz_impact(sand_e_star(), r1 * r2 / (r1 + r2), m1 * m2 / (m1 + m2), v);
+    CHECK(m.max_overlap == Approx(h.max_overlap).epsilon(0.005));
+    CHECK(m.max_force == Approx(h.max_force).epsilon(0.005));
+    CHECK(m.duration == Approx(h.duration).epsilon(0.005));
+    // Momentum is exchanged, not made: the total stays m1 0.1 - m2 0.2.
+    const Particles& p = sim->particles();
+    CHECK(m1 * p.velocity.z[0] + m2 * p.velocity.z[1] ==
+          Approx(m1 * 0.1 - m2 * 0.2).epsilon(1e-12));
+}
+
+TEST_CASE("Viscous damping rebounds with the requested restitution", "[impact]") {
+    for (double e : {0.1, 0.5, 0.9}) {
+        for (double v : {0.05, 0.5}) {
+            auto sim = simulation_from(wall_impact_scene("viscous", e, 0.0, v, 0.0));
+            const Measured m = run_impact(*sim, 0, floor_overlap,
+                                          [](const Simulation& s) { return -s.wall_forces()[0].z; });
+            INFO("e = " << e << ", v = " << v);
+            CHECK(m.velocity_after.z / v == Approx(e).epsilon(0.01));
+        }
+    }
+}
+
+TEST_CASE("Oblique impact in gross sliding: tangential impulse and spin", "[impact]") {
+    const double mu = 0.3, e = 0.5, vn = 0.2, vt = 1.0, r = 0.002;
+    auto sim = simulation_from(wall_impact_scene("viscous", e, mu, vn, vt));
+    const Measured m = run_impact(*sim, 0, floor_overlap,
+                                  [](const Simulation& s) { return -s.wall_forces()[0].z; });
+    // The normal rebound actually reached, so the tangential law is checked on its own.
+    const double e_measured = m.velocity_after.z / vn;
+    CHECK(e_measured == Approx(e).epsilon(0.01));
+    CHECK(vt - m.velocity_after.x == Approx(mu * (1.0 + e_measured) * vn).epsilon(0.01));
+    // Friction along -x at the contact point below the centre turns the sphere about +y.
+    CHECK(m.spin_after.y == Approx(5.0 * mu * (1.0 + e_measured) * vn / (2.0 * r)).epsilon(0.01));
+    CHECK(m.spin_after.x == Approx(0.0).margin(1e-9));
+}

@@ -1,0 +1,171 @@
+// Scenes: keys, overrides, generators, particle files, and every bad input
+// refused with a message that names what is wrong.
+
+#include "engine/errors.hpp"
+#include "helpers.hpp"
+#include "io/particle_files.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+using namespace crumble;
+using namespace crumble::test;
+using Catch::Matchers::Contains;
+
+namespace {
+
+const std::string one_grain = "[run]\nduration = 1e-3\n" + material("sand") +
+                              "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\n"
+                              "position = [0.0, 0.0, 0.0]\n";
+
+void refuses(const std::string& toml, const std::vector<std::string>& fragments,
+             const std::vector<std::string>& overrides = {}) {
+    try {
+        const Scene s = parse_scene(toml, "bad.toml", ".", overrides);
+        Simulation sim(s.world);
+        FAIL("accepted a bad scene");
+    } catch (const InputError& e) {
+        for (const auto& f : fragments)
+            CHECK_THAT(e.what(), Contains(f));
+    }
+}
+
+std::filesystem::path temp_file(const std::string& name, const std::string& text) {
+    const auto path = std::filesystem::temp_directory_path() / ("crumble_test_" + name);
+    std::ofstream(path) << text;
+    return path;
+}
+
+} // namespace
+
+TEST_CASE("A minimal scene loads with its defaults", "[scene]") {
+    const Scene s = parse_scene(one_grain, "ok.toml", ".");
+    REQUIRE(s.world.particles.size() == 1);
+    CHECK(s.world.materials[0].friction == 0.0);
+    CHECK(s.world.gravity.z == 0.0);
+    CHECK_FALSE(s.world.dt);
+    CHECK(s.world.dt_fraction == 0.2);
+    CHECK(s.duration == 1e-3);
+}
+
+TEST_CASE("Overrides (--set) replace any key by its dotted path", "[scene]") {
+    const Scene s = parse_scene(one_grain, "ok.toml", ".",
+                                {"run.dt=1e-8", "material.sand.damping=local",
+                                 "particle.0.radius=0.001", "run.gravity=[0,0,-9.81]"});
+    CHECK(*s.world.dt == 1e-8);
+    CHECK(s.world.materials[0].damping == Damping::local);
+    CHECK(s.world.particles[0].radius == 0.001);
+    CHECK(s.world.gravity.z == -9.81);
+    CHECK_THAT(s.text, Contains("damping = 'local'"));
+    refuses(one_grain, {"--set run.dtt", "unknown key"}, {"run.dtt=1"});
+    refuses(one_grain, {"index 3", "particle"}, {"particle.3.radius=1"});
+    refuses(one_grain, {"expected KEY=VALUE"}, {"run.dt"});
+}
+
+TEST_CASE("Bad input is refused with the key, the line and the reason", "[scene][errors]") {
+    SECTION("malformed TOML") { refuses("[run\nduration = 1", {"bad.toml:1", "malformed TOML"}); }
+    SECTION("unknown key") {
+        refuses(one_grain + "[output]\neveyr = 1.0\n", {"bad.toml:15", "output.eveyr", "unknown key"});
+    }
+    SECTION("unknown table") { refuses(one_grain + "[outptu]\n", {"outptu", "unknown key"}); }
+    SECTION("wrong type") {
+        refuses("[run]\nduration = \"long\"\n", {"bad.toml:2", "run.duration", "expected a number"});
+    }
+    SECTION("negative radius") {
+        std::string s = one_grain;
+        s.replace(s.find("0.002"), 5, "-0.002");
+        refuses(s, {"bad.toml:12", "particle[0].radius", "must be positive"});
+    }
+    SECTION("zero radius") {
+        std::string s = one_grain;
+        s.replace(s.find("0.002"), 5, "0.0");
+        refuses(s, {"particle[0].radius", "must be positive"});
+    }
+    SECTION("NaN") {
+        std::string s = one_grain;
+        s.replace(s.find("[0.0, 0.0, 0.0]"), 15, "[0.0, nan, 0.0]");
+        refuses(s, {"bad.toml:13", "particle[0].position", "finite"});
+    }
+    SECTION("undefined material") {
+        std::string s = one_grain;
+        s.replace(s.find("material = \"sand\""), 17, "material = \"clay\"");
+        refuses(s, {"bad.toml:11", "material 'clay' is not defined", "defined: sand"});
+    }
+    SECTION("overlapping particles") {
+        refuses(one_grain + "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.0039]\n",
+                {"particle[0] and", "particle[1]", "overlap by 0.0001 m", "5 % of the smaller radius"});
+    }
+    SECTION("unstable fixed time step") {
+        refuses(one_grain, {"run.dt = 1e-05 s is unstable", "Rayleigh time 2.107e-06 s"},
+                {"run.dt=1e-5"});
+    }
+    SECTION("bad enumeration") {
+        refuses(one_grain, {"material.sand.damping", "\"viscous\", \"local\" or \"none\""},
+                {"material.sand.damping=sticky"});
+    }
+    SECTION("no run length") { refuses(material("sand"), {"run.duration (or run.steps) is required"}); }
+}
+
+TEST_CASE("Lattice and random packings generate what they promise", "[scene][packing]") {
+    const Scene s = parse_scene(
+        "[run]\nduration = 1.0\n" + material("sand") +
+            "[[lattice]]\nmaterial = \"sand\"\nradius = 0.002\norigin = [0.002, 0.002, 0.002]\n"
+            "spacing = 0.004\ncount = [3, 4, 5]\nrandom_speed = 0.01\n"
+            "[[random_packing]]\nmaterial = \"sand\"\ncount = 200\nradius_min = 0.001\nradius_max = 0.002\n"
+            "region = \"cylinder\"\ncylinder_base = [0.1, 0.1, 0.0]\ncylinder_radius = 0.02\n"
+            "cylinder_height = 0.05\ngap = 1e-5\n",
+        "gen.toml", ".");
+    const auto& ps = s.world.particles;
+    REQUIRE(ps.size() == 60 + 200);
+    CHECK(ps[59].position.x == Approx(0.010));
+    CHECK(ps[59].position.z == Approx(0.018));
+    CHECK(norm(ps[7].velocity) == Approx(0.01));
+    for (std::size_t i = 60; i < ps.size(); ++i) {
+        const Vec3 rel = ps[i].position - Vec3{0.1, 0.1, 0.0};
+        CHECK(std::hypot(rel.x, rel.y) + ps[i].radius <= 0.02);
+        CHECK(rel.z - ps[i].radius >= 0.0);
+        CHECK(rel.z + ps[i].radius <= 0.05);
+        for (std::size_t j = 60; j < i; ++j)
+            CHECK(norm(ps[i].position - ps[j].position) >= ps[i].radius + ps[j].radius + 1e-5 - 1e-12);
+    }
+    refuses("[run]\nduration = 1.0\n" + material("sand") +
+                "[[random_packing]]\nmaterial = \"sand\"\ncount = 1000\nradius = 0.002\nregion = \"box\"\n"
+                "box_min = [0,0,0]\nbox_max = [0.02,0.02,0.02]\nmax_attempts = 1000\n",
+            {"random_packing[0]: placed", "of 1000 spheres"});
+}
+
+TEST_CASE("Particles come from CSV and LAMMPS data files", "[scene][files]") {
+    const auto csv = temp_file("bed.csv", "x,y,z,radius,vx,vy,vz\n0,0,0.002,0.002,0,0,-1\n0.01,0,0.002,0.001,0,0,0\n");
+    const auto lmp = temp_file("bed.lmp",
+                               "# test bed\n\n2 atoms\n1 atom types\n\n0 0.02 xlo xhi\n0 0.02 ylo yhi\n"
+                               "0 0.03 zlo zhi\n\nAtoms # sphere\n\n7 1 0.004 2650.0 0.005 0.005 0.005\n"
+                               "3 1 0.002 2000.0 0.012 0.005 0.005\n\nVelocities\n\n3 0.1 0.2 0.3 0 0 0\n"
+                               "7 0 0 0 0 0 0\n");
+    const ParticleFile c = read_csv_particles(csv);
+    REQUIRE(c.particles.size() == 2);
+    CHECK(c.particles[0].velocity.z == -1.0);
+    CHECK(c.particles[1].radius == 0.001);
+    const ParticleFile l = read_lammps_particles(lmp);
+    REQUIRE(l.particles.size() == 2);
+    CHECK(l.particles[1].radius == 0.001);
+    CHECK(l.particles[1].density == 2000.0);
+    CHECK(l.particles[1].velocity.y == 0.2);
+    REQUIRE(l.box);
+    CHECK(l.box->hi.z == 0.03);
+
+    const Scene s = parse_scene("[run]\nduration = 1.0\n" + material("sand") +
+                                    "[[particles_file]]\npath = \"" + lmp.filename().string() +
+                                    "\"\nformat = \"lammps\"\nmaterial = \"sand\"\nbox_walls = true\n",
+                                "files.toml", lmp.parent_path());
+    CHECK(s.world.particles.size() == 2);
+    REQUIRE(s.world.walls.size() == 6);
+    CHECK(s.world.walls[5].name == "z_hi");
+    CHECK(s.world.walls[5].point.z == 0.03);
+
+    const auto bad_csv = temp_file("bad.csv", "x,y,z,radius\n0,0,0,0.002\n0,0,zero,0.002\n");
+    CHECK_THROWS_WITH(read_csv_particles(bad_csv), Contains("bad.csv:3") && Contains("z is not a number"));
+    const auto short_lmp = temp_file("short.lmp", "t\n3 atoms\nAtoms\n\n1 1 0.004 2650 0 0 0\n");
+    CHECK_THROWS_WITH(read_lammps_particles(short_lmp), Contains("promises 3 atoms"));
+}
