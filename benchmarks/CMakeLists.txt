@@ -1,1 +1,6 @@
-
+find_package(Catch2 REQUIRED)
+# Kernel microbenchmarks (Catch2 BENCHMARK); not part of ctest: speed is
+# measured here and by scene runs, never asserted by a unit test.
+add_executable(crumble_kernel_bench kernel_bench.cpp)
+target_link_libraries(crumble_kernel_bench PRIVATE crumble::io Catch2::Catch2)
+target_compile_definitions(crumble_kernel_bench PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -1,0 +1,47 @@
+// Microbenchmarks of the step stages on the dense-15 lattice (SPEC §5):
+// 3,375 spheres, about 3 touching contacts each. Run with
+//   ./build/benchmarks/crumble_kernel_bench
+// and divide by the contact or particle count printed for ns per item.
+
+#define CATCH_CONFIG_MAIN
+#define CATCH_CONFIG_ENABLE_BENCHMARKING
+#include <catch2/catch.hpp>
+
+#include "engine/forces.hpp"
+#include "engine/integrator.hpp"
+#include "engine/simulation.hpp"
+#include "engine/stress.hpp"
+#include "io/scene.hpp"
+
+#include <iostream>
+
+using namespace crumble;
+
+TEST_CASE("dense-15 stages") {
+    Scene scene = load_scene(CRUMBLE_SOURCE_DIR "/scenes/bench/dense-15.toml", {"output.fields=[\"q\"]"});
+    Simulation sim(scene.world);
+    for (int s = 0; s < 100; ++s)
+        sim.step();
+    Particles p = sim.particles();
+    ContactColumns pairs = sim.pair_contacts();
+    ContactColumns walls = sim.wall_contacts();
+    const BroadPhase& bp = sim.broad_phase();
+    std::vector<Vec3> wall_force;
+    std::cout << p.size() << " particles, " << bp.pairs().size() << " candidate pairs, "
+              << sim.touching_contacts() << " touching contacts\n";
+
+    BENCHMARK("one step (flow graph)") { sim.step(); };
+    BENCHMARK("pair forces") {
+        compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7);
+    };
+    BENCHMARK("wall forces") {
+        compute_wall_forces(p, sim.materials(), sim.walls(), bp.wall_pairs(), walls, 2e-7, wall_force);
+    };
+    BENCHMARK("force sum") {
+        sum_particle_forces(p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls, {0, 0, -9.81});
+    };
+    BENCHMARK("stress") { accumulate_stress(p, bp.pairs(), pairs, bp.wall_pairs(), walls); };
+    BENCHMARK("kick and drift") { kick_and_drift(p, 0.0); };
+    BroadPhase rebuild_copy = bp;
+    BENCHMARK("neighbour rebuild") { rebuild_copy.rebuild(p, sim.walls(), pairs, walls); };
+}
