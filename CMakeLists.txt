@@ -30,8 +30,10 @@ if(CRUMBLE_NATIVE)
   target_compile_options(crumble_options INTERFACE -march=native)
 endif()
 if(CRUMBLE_SANITIZE)
+  # vptr is off: oneTBB's flow graph downcasts task objects that its own
+  # (uninstrumented) library allocated, which the vptr check reports falsely.
   target_compile_options(crumble_options INTERFACE -fsanitize=address,undefined
-                         -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+                         -fno-sanitize=vptr -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(crumble_options INTERFACE -fsanitize=address,undefined)
 endif()
 

@@ -14,13 +14,6 @@ namespace crumble {
 
 namespace {
 
-std::ifstream open(const std::filesystem::path& path) {
-    std::ifstream in(path);
-    if (!in)
-        throw InputError(path.string() + ": cannot open particle file");
-    return in;
-}
-
 std::vector<std::string> split(const std::string& line, char sep) {
     std::vector<std::string> out;
     if (sep == ' ') {
@@ -59,45 +52,69 @@ std::string strip_comment(std::string line) {
     return line.substr(b, line.find_last_not_of(" \t\r") - b + 1);
 }
 
+// The non-blank lines of a file, comments stripped, numbered for messages.
+class DataLines {
+public:
+    explicit DataLines(const std::filesystem::path& path) : in_(path), name_(path.string()) {
+        if (!in_)
+            throw InputError(name_ + ": cannot open particle file");
+    }
+    // The next raw line, whatever it holds (a LAMMPS title).
+    void skip_line() {
+        std::getline(in_, raw_);
+        ++number_;
+    }
+    bool next() {
+        while (std::getline(in_, raw_)) {
+            ++number_;
+            body_ = strip_comment(raw_);
+            const auto hash = raw_.find('#');
+            comment_ = hash == std::string::npos ? "" : strip_comment(raw_.substr(hash + 1));
+            if (!body_.empty())
+                return true;
+        }
+        return false;
+    }
+    const std::string& body() const { return body_; }
+    const std::string& comment() const { return comment_; } // after '#', trimmed
+    std::string where() const { return name_ + ":" + std::to_string(number_); }
+    const std::string& name() const { return name_; }
+
+private:
+    std::ifstream in_;
+    std::string name_, raw_, body_, comment_;
+    std::size_t number_ = 0;
+};
+
 } // namespace
 
 ParticleFile read_csv_particles(const std::filesystem::path& path) {
-    std::ifstream in = open(path);
-    const std::string name = path.string();
-    std::string line;
-    std::size_t line_no = 0;
-    std::vector<std::string> header;
-    while (header.empty() && std::getline(in, line)) {
-        ++line_no;
-        if (!strip_comment(line).empty())
-            header = split(strip_comment(line), ',');
-    }
+    DataLines lines(path);
+    if (!lines.next())
+        throw InputError(lines.name() + ": empty particle file (it needs a header x,y,z,radius)");
+    const std::vector<std::string> header = split(lines.body(), ',');
+    const std::string header_where = lines.where();
     std::map<std::string, std::size_t> column;
     for (std::size_t k = 0; k < header.size(); ++k)
         column[header[k]] = k;
     for (const char* need : {"x", "y", "z"})
         if (!column.count(need))
-            throw InputError(name + ":" + std::to_string(line_no) + ": header has no '" + need +
+            throw InputError(header_where + ": header has no '" + need +
                              "' column (it needs x,y,z,radius)");
     const bool diameter = !column.count("radius");
     if (diameter && !column.count("diameter"))
-        throw InputError(name + ":" + std::to_string(line_no) +
-                         ": header has no 'radius' (or 'diameter') column");
+        throw InputError(header_where + ": header has no 'radius' (or 'diameter') column");
     static const std::set<std::string> known{"id", "x", "y", "z", "radius", "diameter", "vx",
                                              "vy", "vz", "wx", "wy", "wz", "density"};
     for (const std::string& h : header)
         if (!known.count(h))
-            throw InputError(name + ":" + std::to_string(line_no) + ": unknown column '" + h +
+            throw InputError(header_where + ": unknown column '" + h +
                              "' (known: id,x,y,z,radius,diameter,vx,vy,vz,wx,wy,wz,density)");
 
     ParticleFile out;
-    while (std::getline(in, line)) {
-        ++line_no;
-        const std::string body = strip_comment(line);
-        if (body.empty())
-            continue;
-        const std::string where = name + ":" + std::to_string(line_no);
-        const auto cells = split(body, ',');
+    while (lines.next()) {
+        const std::string where = lines.where();
+        const auto cells = split(lines.body(), ',');
         if (cells.size() != header.size())
             throw InputError(where + ": expected " + std::to_string(header.size()) + " values, got " +
                              std::to_string(cells.size()));
@@ -118,12 +135,8 @@ ParticleFile read_csv_particles(const std::filesystem::path& path) {
 }
 
 ParticleFile read_lammps_particles(const std::filesystem::path& path) {
-    std::ifstream in = open(path);
-    const std::string name = path.string();
-    std::string line;
-    std::size_t line_no = 0;
-    std::getline(in, line); // the first line of a data file is a title
-    ++line_no;
+    DataLines lines(path);
+    lines.skip_line(); // the first line of a data file is a title
 
     ParticleFile out;
     Box box;
@@ -131,17 +144,16 @@ ParticleFile read_lammps_particles(const std::filesystem::path& path) {
     long long expected_atoms = -1;
     std::string section;
     std::map<long long, std::size_t> index_of_id;
-    while (std::getline(in, line)) {
-        ++line_no;
-        const std::string body = strip_comment(line);
-        if (body.empty())
-            continue;
-        const std::string where = name + ":" + std::to_string(line_no);
+    while (lines.next()) {
+        const std::string& body = lines.body();
+        const std::string where = lines.where();
         const auto words = split(body, ' ');
         if (std::isalpha(static_cast<unsigned char>(body[0]))) {
             section = words[0];
-            if (section == "Atoms" && words.size() > 1 && words[1] != "sphere")
-                throw InputError(where + ": Atoms section of style '" + words[1] +
+            // "Atoms # sphere": the style hint, when there is one, must be sphere.
+            const std::string style = lines.comment().substr(0, lines.comment().find(' '));
+            if (section == "Atoms" && !style.empty() && style != "sphere")
+                throw InputError(where + ": Atoms section of style '" + style +
                                  "'; only atom style sphere is read");
             continue;
         }
@@ -193,7 +205,7 @@ ParticleFile read_lammps_particles(const std::filesystem::path& path) {
         }
     }
     if (expected_atoms >= 0 && static_cast<long long>(out.particles.size()) != expected_atoms)
-        throw InputError(name + ": header promises " + std::to_string(expected_atoms) +
+        throw InputError(lines.name() + ": header promises " + std::to_string(expected_atoms) +
                          " atoms, the Atoms section has " + std::to_string(out.particles.size()));
     if (box_lines == 3)
         out.box = box;

@@ -35,6 +35,28 @@ check "a negative radius exits 2" '[ $? -eq 2 ]'
 check "the message names line and key" 'grep -q "bad.toml:9: particle\[0\].radius: must be positive" "$work/err"'
 check "nothing is written for a refused scene" '[ ! -e "$work/bad" ]'
 
+# Each bad input of the core-engine issue: exit 2, one line naming key and reason.
+bad_input() { # message-fragment, then crumble arguments
+  local want=$1; shift
+  "$crumble" run "$@" -o "$work/bad" 2> "$work/err"
+  local rc=$?
+  check "bad input ($*) exits 2" "[ $rc -eq 2 ]"
+  check "bad input ($*) says '$want'" 'grep -qF -- "$want" "$work/err"'
+  check "bad input ($*) is one line" '[ $(wc -l < "$work/err") -eq 1 ]'
+  check "bad input ($*) writes nothing" '[ ! -e "$work/bad" ]'
+}
+impact="$src/scenes/impact-wall.toml"
+bad_input "run.dtt: unknown key" "$impact" --set run.dtt=1
+bad_input "particle[0].radius: must be positive" "$impact" --set particle.0.radius=-1
+bad_input "particle[0].radius: must be positive" "$impact" --set particle.0.radius=0
+bad_input "particle[0].position: must hold finite numbers" "$impact" --set "particle.0.position=[0,nan,0]"
+bad_input "material 'clay' is not defined" "$impact" --set particle.0.material=clay
+bad_input "expected a number, got a string" "$impact" --set 'run.duration="long"'
+bad_input "overlaps wall 'floor'" "$impact" --set "particle.0.position=[0,0,0.0019]"
+bad_input "is unstable: it exceeds the Rayleigh time" "$impact" --set run.dt=1e-5
+printf '[run\nduration = 1\n' > "$work/malformed.toml"
+bad_input "malformed.toml:1: malformed TOML" "$work/malformed.toml"
+
 "$crumble" run "$work/missing.toml" 2> "$work/err"
 check "a missing scene exits non-zero" '[ $? -ne 0 ]'
 

@@ -168,4 +168,7 @@ TEST_CASE("Particles come from CSV and LAMMPS data files", "[scene][files]") {
     CHECK_THROWS_WITH(read_csv_particles(bad_csv), Contains("bad.csv:3") && Contains("z is not a number"));
     const auto short_lmp = temp_file("short.lmp", "t\n3 atoms\nAtoms\n\n1 1 0.004 2650 0 0 0\n");
     CHECK_THROWS_WITH(read_lammps_particles(short_lmp), Contains("promises 3 atoms"));
+    const auto atomic = temp_file("atomic.lmp", "t\n1 atoms\nAtoms # atomic\n\n1 1 0 0 0\n");
+    CHECK_THROWS_WITH(read_lammps_particles(atomic),
+                      Contains("atomic.lmp:3") && Contains("only atom style sphere"));
 }
