@@ -37,6 +37,9 @@ struct SymTensorColumn {
     bool empty() const { return xx.empty(); }
 };
 
+// Parent of an original grain (one that no breakage made).
+inline constexpr std::uint64_t no_parent = ~std::uint64_t{0};
+
 enum ParticleFlag : std::uint8_t {
     // Moves with its prescribed velocity, feels no force (inverse mass 0).
     flag_fixed = 1,
@@ -61,6 +64,11 @@ struct Particles {
     std::vector<std::uint64_t> id; // stable across storage order changes
     std::vector<std::uint8_t> flags;
 
+    // Breakable scenes only: lineage and strength.
+    std::vector<std::uint64_t> parent;     // id of the particle it split from, or no_parent
+    std::vector<std::uint32_t> generation; // 0 for original grains
+    std::vector<double> strength;          // octahedral shear stress at which it breaks, Pa
+
     // Optional outputs of the stress stage.
     SymTensorColumn stress;               // average stress, compression positive
     std::vector<double> octahedral_shear; // q
@@ -68,6 +76,7 @@ struct Particles {
     std::size_t size() const { return radius.size(); }
     bool has_spin() const { return !spin.empty(); }
     bool has_stress() const { return !stress.empty(); }
+    bool has_lineage() const { return !parent.empty(); }
 };
 
 } // namespace crumble

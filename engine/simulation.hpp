@@ -8,6 +8,7 @@
 // Each node is a parallel loop; the graph orders them and runs the wall
 // forces beside the pair forces and the stress beside the force sum and kick.
 
+#include "engine/breakage_event.hpp"
 #include "engine/broad_phase.hpp"
 #include "engine/materials.hpp"
 #include "engine/particles.hpp"
@@ -17,6 +18,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace crumble {
@@ -83,6 +85,9 @@ public:
     double max_overlap_ratio() const; // largest overlap / smaller radius
     Energies energies() const;
 
+    // Breakages since the last call, in the order they happened.
+    std::vector<BreakageEvent> take_breakage_events() { return std::exchange(breakage_events_, {}); }
+
 private:
     struct Graph;
 
@@ -101,6 +106,7 @@ private:
     double time_ = 0.0;
     std::uint64_t steps_ = 0;
     bool needs_stress_ = false;
+    std::vector<BreakageEvent> breakage_events_;
     std::unique_ptr<Graph> graph_;
 };
 
