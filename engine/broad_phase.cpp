@@ -35,36 +35,42 @@ struct IdPairKey {
     auto operator<=>(const IdPairKey&) const = default;
 };
 
-struct SavedSpring {
+struct SavedHistory {
     IdPairKey key;
     Vec3 shear;
-    bool operator<(const SavedSpring& o) const { return key < o.key; }
+    double birth_overlap;
+    bool operator<(const SavedHistory& o) const { return key < o.key; }
 };
 
-// Springs of the pairs that carry one, keyed independently of storage order.
+// The history of the pairs that carry one (a spring, a birth overlap), keyed
+// independently of storage order.
 template <class KeyOf>
-std::vector<SavedSpring> save_springs(const ContactColumns& c, KeyOf key_of) {
-    std::vector<SavedSpring> saved;
+std::vector<SavedHistory> save_history(const ContactColumns& c, KeyOf key_of) {
+    std::vector<SavedHistory> saved;
     for (std::size_t k = 0; k < c.size(); ++k) {
         const Vec3 s = c.shear.get(k);
-        if (s.x != 0.0 || s.y != 0.0 || s.z != 0.0)
-            saved.push_back({key_of(k), s});
+        const double born = c.tracks_birth_overlap ? c.birth_overlap[k] : 0.0;
+        if (s.x != 0.0 || s.y != 0.0 || s.z != 0.0 || born != 0.0)
+            saved.push_back({key_of(k), s, born});
     }
     std::sort(saved.begin(), saved.end());
     return saved;
 }
 
 template <class KeyOf>
-void restore_springs(ContactColumns& c, const std::vector<SavedSpring>& saved, KeyOf key_of) {
+void restore_history(ContactColumns& c, const std::vector<SavedHistory>& saved, KeyOf key_of) {
     if (saved.empty())
         return;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, c.size(), 4096),
                       [&](const tbb::blocked_range<std::size_t>& r) {
                           for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                              const SavedSpring probe{key_of(k), {}};
+                              const SavedHistory probe{key_of(k), {}, 0.0};
                               auto it = std::lower_bound(saved.begin(), saved.end(), probe);
-                              if (it != saved.end() && it->key == probe.key)
+                              if (it != saved.end() && it->key == probe.key) {
                                   c.shear.set(k, it->shear);
+                                  if (c.tracks_birth_overlap)
+                                      c.birth_overlap[k] = it->birth_overlap;
+                              }
                           }
                       });
 }
@@ -128,16 +134,16 @@ void BroadPhase::rebuild(const Particles& p, const std::vector<WallDef>& walls,
     };
     // The keys read whichever lists are current: the old ones to save, the
     // new ones to restore.
-    const auto saved_pairs = save_springs(pair_contacts, pair_key);
-    const auto saved_walls = save_springs(wall_contacts, wall_key);
+    const auto saved_pairs = save_history(pair_contacts, pair_key);
+    const auto saved_walls = save_history(wall_contacts, wall_key);
 
     build_pairs(p);
     build_wall_pairs(p, walls);
 
     pair_contacts.resize(pairs_.size());
     wall_contacts.resize(wall_pairs_.size());
-    restore_springs(pair_contacts, saved_pairs, pair_key);
-    restore_springs(wall_contacts, saved_walls, wall_key);
+    restore_history(pair_contacts, saved_pairs, pair_key);
+    restore_history(wall_contacts, saved_walls, wall_key);
 
     position_at_build_ = p.position;
     wall_point_at_build_.resize(walls.size());

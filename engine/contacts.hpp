@@ -15,12 +15,23 @@ struct ContactColumns {
     Vec3Column force;  // on the pair's first particle (or the walled particle)
     Vec3Column normal; // unit, from the partner (or wall) to the first particle
     std::vector<double> overlap; // 0 while the pair does not touch
+    // Breakable scenes with relaxed sibling contacts: the overlap a pair of
+    // fragments was born with, which exerts no force (engine/breakage.hpp).
+    // Like the spring, it is history and survives rebuilds.
+    std::vector<double> birth_overlap;
+    bool tracks_birth_overlap = false;
 
     void resize(std::size_t n) {
         shear.resize(n), force.resize(n), normal.resize(n);
         overlap.assign(n, 0.0);
+        if (tracks_birth_overlap)
+            birth_overlap.assign(n, 0.0);
     }
     std::size_t size() const { return overlap.size(); }
+    // The part of the overlap that stores energy and pushes.
+    double elastic_overlap(std::size_t k) const {
+        return tracks_birth_overlap ? overlap[k] - birth_overlap[k] : overlap[k];
+    }
 };
 
 // Candidate sphere pairs in compressed rows over the first particle i, with

@@ -49,20 +49,35 @@ void compute_pair_forces(const Particles& p, const MaterialTable& materials, con
             const double dist2 = dot(d, d);
             if (dist2 >= reach * reach || dist2 == 0.0) {
                 clear_contact(c, k);
+                if (c.tracks_birth_overlap)
+                    c.birth_overlap[k] = 0.0;
                 continue;
             }
             const double dist = std::sqrt(dist2);
             const Vec3 n = (1.0 / dist) * d;
             const double overlap = reach - dist;
+            // Fragments born overlapping push only against approach beyond the
+            // closest they have been since birth; the rest of the overlap is inert.
+            double elastic_overlap = overlap;
+            if (c.tracks_birth_overlap && c.birth_overlap[k] > 0.0) {
+                c.birth_overlap[k] = std::min(c.birth_overlap[k], overlap);
+                elastic_overlap = overlap - c.birth_overlap[k];
+            }
             const PointVelocity vi = point_velocity(p, i, -(ri - 0.5 * overlap) * n, 0.5 * dt);
             const PointVelocity vj = point_velocity(p, j, (rj - 0.5 * overlap) * n, 0.5 * dt);
-            const ContactState s{n,          overlap, ri * rj / reach, 1.0 / (p.inv_mass[i] + p.inv_mass[j]),
-                                 vi.mid - vj.mid, vi.end - vj.end};
-            Vec3 shear = c.shear.get(k);
-            const ContactForce f =
-                hertz_mindlin(materials.pair(p.material[i], p.material[j]), s, shear, dt);
-            c.shear.set(k, shear);
-            c.force.set(k, f.force);
+            Vec3 force{};
+            if (elastic_overlap > 0.0) {
+                const ContactState s{n,
+                                     elastic_overlap,
+                                     ri * rj / reach,
+                                     1.0 / (p.inv_mass[i] + p.inv_mass[j]),
+                                     vi.mid - vj.mid,
+                                     vi.end - vj.end};
+                Vec3 shear = c.shear.get(k);
+                force = hertz_mindlin(materials.pair(p.material[i], p.material[j]), s, shear, dt).force;
+                c.shear.set(k, shear);
+            }
+            c.force.set(k, force);
             c.normal.set(k, n);
             c.overlap[k] = overlap;
         }

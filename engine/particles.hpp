@@ -24,6 +24,10 @@ struct Vec3Column {
     void set(std::size_t i, Vec3 v) { x[i] = v.x, y[i] = v.y, z[i] = v.z; }
     void add(std::size_t i, Vec3 v) { x[i] += v.x, y[i] += v.y, z[i] += v.z; }
     void push_back(Vec3 v) { x.push_back(v.x), y.push_back(v.y), z.push_back(v.z); }
+    void push_copy(std::size_t i) {
+        if (!empty())
+            push_back(get(i));
+    }
 };
 
 // Symmetric 3x3 tensors as six columns.
@@ -35,6 +39,11 @@ struct SymTensorColumn {
             c->assign(n, 0.0);
     }
     bool empty() const { return xx.empty(); }
+    void push_copy(std::size_t i) {
+        for (auto* c : {&xx, &yy, &zz, &xy, &xz, &yz})
+            if (!c->empty())
+                c->push_back((*c)[i]);
+    }
 };
 
 // Parent of an original grain (one that no breakage made).
@@ -74,6 +83,21 @@ struct Particles {
     std::vector<double> octahedral_shear; // q
 
     std::size_t size() const { return radius.size(); }
+
+    // Appends a copy of particle i to every column the scene has: the one
+    // place that must know them all when storage grows (breakage).
+    void push_copy(std::size_t i) {
+        for (Vec3Column* c : {&position, &velocity, &force, &spin, &torque})
+            c->push_copy(i);
+        const auto copy = [i](auto& column) {
+            if (!column.empty())
+                column.push_back(column[i]);
+        };
+        copy(radius), copy(inv_mass), copy(inv_inertia), copy(mass), copy(material);
+        copy(id), copy(flags), copy(parent), copy(generation), copy(strength);
+        copy(octahedral_shear);
+        stress.push_copy(i);
+    }
     bool has_spin() const { return !spin.empty(); }
     bool has_stress() const { return !stress.empty(); }
     bool has_lineage() const { return !parent.empty(); }

@@ -17,6 +17,7 @@ enum class RandomStream : std::uint64_t {
     packing_position = 2,
     packing_radius = 3,
     packing_velocity = 4,
+    strength = 5, // keyed by particle id: a grain's strength never depends on who broke first
 };
 
 // SplitMix64 finaliser: a bijective mix with full avalanche.

@@ -10,8 +10,10 @@
 #include <tbb/parallel_reduce.h>
 
 #include <cmath>
+#include <algorithm>
 #include <numbers>
 #include <sstream>
+#include <unordered_map>
 
 namespace crumble {
 
@@ -45,7 +47,9 @@ struct Simulation::Graph {
 
 Simulation::Simulation(WorldDef def)
     : materials_(def.materials, def.pairs), walls_(std::move(def.walls)), gravity_(def.gravity),
-      broad_phase_(BroadPhaseSettings{}), needs_stress_(def.needs_stress) {
+      broad_phase_(BroadPhaseSettings{}), dt_auto_(!def.dt), dt_fraction_(def.dt_fraction),
+      needs_stress_(def.needs_stress || def.breakage.has_value()), breakage_(def.breakage),
+      seed_(def.seed), next_id_(def.particles.size()) {
     const std::size_t n = def.particles.size();
     Particles& p = particles_;
 
@@ -86,6 +90,12 @@ Simulation::Simulation(WorldDef def)
         p.stress.resize(n);
         p.octahedral_shear.assign(n, 0.0);
     }
+    if (breakable()) {
+        p.parent.assign(n, no_parent);
+        p.generation.assign(n, 0);
+        p.strength.resize(n);
+        pair_contacts_.tracks_birth_overlap = breakage_->sibling_contact == SiblingContact::relaxed;
+    }
 
     rayleigh_min_ = INFINITY;
     std::size_t smallest = 0;
@@ -107,6 +117,12 @@ Simulation::Simulation(WorldDef def)
         }
         if (d.fixed)
             p.flags[i] = flag_fixed;
+        if (breakable()) {
+            if (d.strength && !(*d.strength > 0.0))
+                throw InputError(d.origin + ": strength must be positive, got " + fmt(*d.strength));
+            p.strength[i] = d.strength ? *d.strength
+                                       : weibull_strength(*breakage_, seed_, i, 2.0 * d.radius);
+        }
         const double tr = rayleigh_time(d.radius, density, m.shear_modulus, m.poisson);
         if (tr < rayleigh_min_) {
             rayleigh_min_ = tr;
@@ -186,7 +202,11 @@ Simulation::Simulation(WorldDef def)
         sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                             broad_phase_.wall_pairs(), wall_contacts_, gravity_);
     });
-    Node* final_kick = g.add([this] { kick(particles_, dt_); });
+    Node* final_kick = g.add([this] {
+        kick(particles_, dt_);
+        time_ += dt_;
+        ++steps_;
+    });
     tbb::flow::make_edge(*drift, *broad);
     tbb::flow::make_edge(*broad, *pair_forces);
     tbb::flow::make_edge(*pair_forces, *sum);
@@ -208,6 +228,16 @@ Simulation::Simulation(WorldDef def)
         tbb::flow::make_edge(*pair_forces, *stress);
         if (wall_forces)
             tbb::flow::make_edge(*wall_forces, *stress);
+        if (breakable()) {
+            // Splitting changes the storage every other node reads, so it
+            // waits for all of them: for the stress it checks and the kick.
+            Node* breakage = g.add([this] {
+                if (automatic_breakage_ && steps_ % breakage_->check_every == 0)
+                    check_breakage();
+            });
+            tbb::flow::make_edge(*stress, *breakage);
+            tbb::flow::make_edge(*final_kick, *breakage);
+        }
     }
     g.entry = drift;
 }
@@ -228,8 +258,160 @@ void Simulation::evaluate_forces(double spring_dt) {
 void Simulation::step() {
     graph_->entry->try_put(continue_msg{});
     graph_->graph.wait_for_all();
-    time_ += dt_;
-    ++steps_;
+}
+
+std::size_t Simulation::check_breakage() {
+    Particles& p = particles_;
+    const BreakageSettings& b = *breakage_;
+    // Candidates in id order, so that new ids (and the strengths keyed by
+    // them) do not depend on storage order.
+    std::vector<std::pair<std::uint64_t, std::size_t>> breaking;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p.octahedral_shear[i] < p.strength[i] || p.inv_mass[i] == 0.0)
+            continue;
+        if (b.min_diameter > 0.0 && 2.0 * p.radius[i] < b.min_diameter)
+            continue;
+        breaking.push_back({p.id[i], i});
+    }
+    if (breaking.empty())
+        return 0;
+    std::sort(breaking.begin(), breaking.end());
+    // All directions first: each split reads the stress of the state checked.
+    std::vector<Vec3> minor(breaking.size());
+    for (std::size_t k = 0; k < breaking.size(); ++k)
+        minor[k] = principal_stresses(p, breaking[k].second).direction[2];
+    const std::size_t events_before = breakage_events_.size();
+    for (std::size_t k = 0; k < breaking.size(); ++k)
+        split(breaking[k].second, minor[k], p.octahedral_shear[breaking[k].second]);
+
+    broad_phase_.rebuild(p, walls_, pair_contacts_, wall_contacts_);
+    if (pair_contacts_.tracks_birth_overlap) {
+        // The halves of each split start with their birth overlap inert.
+        const auto& pairs = broad_phase_.pairs();
+        std::unordered_map<std::uint64_t, std::size_t> where;
+        for (std::size_t e = events_before; e < breakage_events_.size(); ++e)
+            for (std::uint64_t child : breakage_events_[e].children)
+                where[child] = 0;
+        for (std::size_t i = 0; i < p.size(); ++i)
+            if (auto it = where.find(p.id[i]); it != where.end())
+                it->second = i;
+        for (std::size_t e = events_before; e < breakage_events_.size(); ++e) {
+            std::size_t a = where[breakage_events_[e].children[0]];
+            std::size_t c = where[breakage_events_[e].children[1]];
+            if (a > c)
+                std::swap(a, c);
+            for (std::uint32_t k = pairs.offset[a]; k < pairs.offset[a + 1]; ++k)
+                if (pairs.partner[k] == c)
+                    pair_contacts_.birth_overlap[k] =
+                        p.radius[a] + p.radius[c] - norm(p.position.get(a) - p.position.get(c));
+        }
+    }
+
+    rayleigh_min_ = current_smallest_rayleigh_time();
+    if (dt_auto_) {
+        dt_ = dt_fraction_ * rayleigh_min_;
+    } else if (dt_ > rayleigh_min_) {
+        throw std::runtime_error("run.dt = " + fmt(dt_) + " s is now unstable: fragments have brought the "
+                                 "smallest Rayleigh time down to " + fmt(rayleigh_min_) +
+                                 " s; use dt = \"auto\" or a comminution limit (breakage.min_diameter)");
+    }
+    evaluate_forces(0.0);
+    return breaking.size();
+}
+
+void Simulation::split(std::size_t i, Vec3 minor_direction, double q) {
+    Particles& p = particles_;
+    const BreakageSettings& b = *breakage_;
+    const Split s = split_along(p.radius[i], minor_direction);
+    const std::size_t j = p.size();
+    p.push_copy(i);
+
+    BreakageEvent e;
+    e.time = time_;
+    e.parent = p.id[i];
+    e.q = q;
+    e.strength = p.strength[i];
+    e.position = p.position.get(i);
+    e.generation = p.generation[i] + 1;
+    e.children[0] = next_id_++;
+    e.children[1] = next_id_++;
+    if (p.generation[i] == 0)
+        ++originals_broken_;
+
+    // Halves of the parent's mass (density scaling: heavier by 2^(2/3), which
+    // keeps r sqrt(rho), and so the Rayleigh time, of the parent).
+    const double mass = 0.5 * p.mass[i] * (b.density_scaling ? std::cbrt(4.0) : 1.0);
+    const Vec3 centre = p.position.get(i), v = p.velocity.get(i);
+    const Vec3 w = p.has_spin() ? p.spin.get(i) : Vec3{};
+    const std::size_t halves[2] = {i, j};
+    for (int h = 0; h < 2; ++h) {
+        const std::size_t k = halves[h];
+        const Vec3 offset = h == 0 ? s.offset : -s.offset;
+        p.position.set(k, centre + offset);
+        p.velocity.set(k, v + cross(w, offset)); // the parent's rigid velocity field
+        p.force.set(k, {});
+        p.radius[k] = s.radius;
+        p.mass[k] = mass;
+        p.inv_mass[k] = 1.0 / mass;
+        if (p.has_spin()) {
+            p.inv_inertia[k] = 1.0 / (0.4 * mass * s.radius * s.radius);
+            p.torque.set(k, {});
+        }
+        p.id[k] = e.children[h];
+        p.parent[k] = e.parent;
+        p.generation[k] = e.generation;
+        p.strength[k] = weibull_strength(b, seed_, p.id[k], 2.0 * s.radius);
+    }
+    breakage_events_.push_back(e);
+    ++breakages_;
+}
+
+std::size_t Simulation::break_and_relax(std::uint64_t relax_steps) {
+    const bool automatic = automatic_breakage_;
+    automatic_breakage_ = false;
+    std::size_t total = 0;
+    while (const std::size_t n = check_breakage()) {
+        total += n;
+        for (std::uint64_t s = 0; s < relax_steps; ++s)
+            step();
+    }
+    automatic_breakage_ = automatic;
+    return total;
+}
+
+double Simulation::current_smallest_rayleigh_time() const {
+    const Particles& p = particles_;
+    double t = INFINITY;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const MaterialDef& m = materials_.material(p.material[i]);
+        const double r = p.radius[i];
+        const double density = p.mass[i] / (4.0 / 3.0 * std::numbers::pi * r * r * r);
+        t = std::min(t, rayleigh_time(r, density, m.shear_modulus, m.poisson));
+    }
+    return t;
+}
+
+double Simulation::broken_mass_fraction() const {
+    const Particles& p = particles_;
+    if (!p.has_lineage())
+        return 0.0;
+    double broken = 0.0, total = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        total += p.mass[i];
+        if (p.generation[i] > 0)
+            broken += p.mass[i];
+    }
+    return total > 0.0 ? broken / total : 0.0;
+}
+
+std::vector<std::size_t> Simulation::particles_by_generation() const {
+    std::vector<std::size_t> count;
+    for (std::uint32_t g : particles_.generation) {
+        if (g >= count.size())
+            count.resize(g + 1, 0);
+        ++count[g];
+    }
+    return count;
 }
 
 std::size_t Simulation::touching_contacts() const {
@@ -246,7 +428,7 @@ double Simulation::max_overlap_ratio() const {
     const auto& pairs = broad_phase_.pairs();
     double worst = 0.0;
     for (std::size_t k = 0; k < pairs.size(); ++k)
-        worst = std::max(worst, pair_contacts_.overlap[k] /
+        worst = std::max(worst, pair_contacts_.elastic_overlap(k) /
                                     std::min(p.radius[pairs.first[k]], p.radius[pairs.partner[k]]));
     const auto& wp = broad_phase_.wall_pairs();
     for (std::size_t k = 0; k < wp.size(); ++k)
@@ -270,12 +452,12 @@ Energies Simulation::energies() const {
     }
     const auto& pairs = broad_phase_.pairs();
     for (std::size_t k = 0; k < pairs.size(); ++k) {
-        if (pair_contacts_.overlap[k] <= 0.0)
+        const double overlap = pair_contacts_.elastic_overlap(k);
+        if (overlap <= 0.0)
             continue;
         const std::size_t i = pairs.first[k], j = pairs.partner[k];
         const double r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-        e.elastic += hertz_energy(materials_.pair(p.material[i], p.material[j]).e_star, r_eff,
-                                  pair_contacts_.overlap[k]);
+        e.elastic += hertz_energy(materials_.pair(p.material[i], p.material[j]).e_star, r_eff, overlap);
     }
     const auto& wp = broad_phase_.wall_pairs();
     for (std::size_t k = 0; k < wp.size(); ++k) {

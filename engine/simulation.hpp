@@ -2,12 +2,14 @@
 // A simulation: the scene's data, and one step as a oneTBB flow graph built
 // once from what the scene needs.
 //
-//   kick+drift -> broad phase -> pair forces ----> force sum -> kick
-//                             \-> wall forces --/\-> stress (when read)
+//   kick+drift -> broad phase -> pair forces ----> force sum -> kick --> breakage
+//                             \-> wall forces --/\-> stress ---------/  (breakable)
 //
 // Each node is a parallel loop; the graph orders them and runs the wall
 // forces beside the pair forces and the stress beside the force sum and kick.
+// Stress exists when read; breakage only in breakable scenes.
 
+#include "engine/breakage.hpp"
 #include "engine/breakage_event.hpp"
 #include "engine/broad_phase.hpp"
 #include "engine/materials.hpp"
@@ -29,6 +31,7 @@ struct ParticleDef {
     Vec3 position, velocity, spin;
     double density = 0.0; // kg/m^3; 0 takes the material's
     bool fixed = false;   // moves with its velocity, feels no force
+    std::optional<double> strength; // Pa; breakable scenes draw one when absent
     std::string origin;   // where it came from, for error messages ("particle 3", "bed.lmp:120")
 };
 
@@ -48,6 +51,8 @@ struct WorldDef {
     bool needs_spin = false;  // spin is output even without friction
     // Largest initial overlap accepted, as a fraction of the smaller radius.
     double max_initial_overlap = 0.01;
+    std::optional<BreakageSettings> breakage; // present = breakable scene
+    std::uint64_t seed = 1;                   // of the strength stream
 };
 
 struct Energies {
@@ -88,10 +93,28 @@ public:
     // Breakages since the last call, in the order they happened.
     std::vector<BreakageEvent> take_breakage_events() { return std::exchange(breakage_events_, {}); }
 
+    // Breakage, in breakable scenes. A plain run checks every
+    // `check_every` steps inside the step graph; a protocol calls
+    // break_and_relax() instead after each of its increments.
+    bool breakable() const { return breakage_.has_value(); }
+    const BreakageSettings& breakage_settings() const { return *breakage_; }
+    // One round: every particle with q >= strength splits. Returns how many did.
+    std::size_t check_breakage();
+    // Check, relax `relax_steps` steps with breakage off, repeat until a check
+    // finds none (paper §2.3). Returns the breakages of all rounds.
+    std::size_t break_and_relax(std::uint64_t relax_steps);
+    void set_automatic_breakage(bool on) { automatic_breakage_ = on; }
+    std::uint64_t breakages() const { return breakages_; }
+    std::uint64_t originals_broken() const { return originals_broken_; }
+    double broken_mass_fraction() const; // mass in fragments over total mass
+    std::vector<std::size_t> particles_by_generation() const;
+
 private:
     struct Graph;
 
     void evaluate_forces(double spring_dt);
+    void split(std::size_t i, Vec3 minor_direction, double q);
+    double current_smallest_rayleigh_time() const;
 
     MaterialTable materials_;
     Particles particles_;
@@ -102,11 +125,19 @@ private:
     ContactColumns pair_contacts_;
     ContactColumns wall_contacts_;
     double dt_ = 0.0;
+    bool dt_auto_ = true;
+    double dt_fraction_ = 0.2;
     double rayleigh_min_ = 0.0;
     double time_ = 0.0;
     std::uint64_t steps_ = 0;
     bool needs_stress_ = false;
     std::vector<BreakageEvent> breakage_events_;
+    std::optional<BreakageSettings> breakage_;
+    std::uint64_t seed_ = 1;
+    std::uint64_t next_id_ = 0;
+    bool automatic_breakage_ = true;
+    std::uint64_t breakages_ = 0;
+    std::uint64_t originals_broken_ = 0;
     std::unique_ptr<Graph> graph_;
 };
 

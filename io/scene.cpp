@@ -124,6 +124,9 @@ ParticleDef read_particle(TomlTable& t, const MaterialIndex& materials) {
     p.spin = t.vec3("spin").value_or(Vec3{});
     p.density = positive(t, "density", t.number("density"));
     p.fixed = t.boolean("fixed").value_or(false);
+    p.strength = t.number("strength");
+    if (p.strength && !(*p.strength > 0.0))
+        t.fail("strength", "must be positive");
     p.origin = t.where(""); // later messages (overlaps) point at its table
     t.finish();
     return p;
@@ -193,6 +196,7 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
         if (seed < 0)
             run->fail("seed", "must not be negative");
         scene.seed = static_cast<std::uint64_t>(seed);
+        world.seed = scene.seed;
         world.gravity = run->vec3("gravity").value_or(Vec3{});
         world.max_initial_overlap = run->number("max_initial_overlap", 0.01);
         if (!(world.max_initial_overlap >= 0.0))
@@ -210,6 +214,43 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
             nb->fail("rebuild_every", "must not be negative");
         world.rebuild_every = static_cast<int>(every);
         nb->finish();
+    }
+
+    // [breakage]
+    if (auto br = top.table("breakage")) {
+        BreakageSettings b;
+        const bool enabled = br->boolean("enabled").value_or(true);
+        b.q0 = br->number("q0", b.q0);
+        if (!(b.q0 > 0.0))
+            br->fail("q0", "must be positive");
+        b.weibull_m = br->number("weibull_m", b.weibull_m);
+        if (!(b.weibull_m > 0.0))
+            br->fail("weibull_m", "must be positive");
+        b.d_ref = br->number("d_ref", b.d_ref);
+        if (!(b.d_ref > 0.0))
+            br->fail("d_ref", "must be positive");
+        b.min_diameter = br->number("min_diameter", 0.0);
+        if (b.min_diameter < 0.0)
+            br->fail("min_diameter", "must not be negative");
+        const auto check = br->integer("check_every").value_or(1);
+        if (check <= 0)
+            br->fail("check_every", "must be a positive integer");
+        b.check_every = static_cast<std::uint64_t>(check);
+        const auto relax = br->integer("relax_steps").value_or(0);
+        if (relax < 0)
+            br->fail("relax_steps", "must not be negative");
+        b.relax_steps = static_cast<std::uint64_t>(relax);
+        const std::string sibling = br->string("sibling_contact").value_or("relaxed");
+        if (sibling == "relaxed")
+            b.sibling_contact = SiblingContact::relaxed;
+        else if (sibling == "full")
+            b.sibling_contact = SiblingContact::full;
+        else
+            br->fail("sibling_contact", "must be \"relaxed\" or \"full\", got \"" + sibling + "\"");
+        b.density_scaling = br->boolean("density_scaling").value_or(false);
+        br->finish();
+        if (enabled)
+            world.breakage = b;
     }
 
     // [material.NAME]
@@ -248,8 +289,11 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
     }
 
     // Particles, in this order: [[particle]], [[particles_file]], [[lattice]], [[random_packing]].
-    for (TomlTable& t : top.array_of_tables("particle"))
+    for (TomlTable& t : top.array_of_tables("particle")) {
         world.particles.push_back(read_particle(t, materials));
+        if (world.particles.back().strength && !world.breakage)
+            t.fail("strength", "is for breakable scenes: the scene has no enabled [breakage]");
+    }
 
     for (TomlTable& t : top.array_of_tables("particles_file")) {
         const std::string path = t.required_string("path");

@@ -1,0 +1,24 @@
+#include "engine/breakage.hpp"
+
+#include "engine/random.hpp"
+
+#include <cmath>
+
+namespace crumble {
+
+double characteristic_strength(const BreakageSettings& s, double diameter) {
+    return s.q0 * std::pow(diameter / s.d_ref, -3.0 / s.weibull_m);
+}
+
+double weibull_strength(const BreakageSettings& s, std::uint64_t seed, std::uint64_t id,
+                        double diameter) {
+    const double u = random_uniform(seed, RandomStream::strength, id, 0);
+    return characteristic_strength(s, diameter) * std::pow(-std::log(u), 1.0 / s.weibull_m);
+}
+
+Split split_along(double radius, Vec3 minor_direction) {
+    const double child = radius / std::cbrt(2.0);
+    return {child, (radius - child) * minor_direction};
+}
+
+} // namespace crumble

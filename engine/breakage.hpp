@@ -1,0 +1,51 @@
+#pragma once
+// Particle breakage (SPEC §2, paper §2.3): a particle whose octahedral shear
+// stress q reaches its strength is replaced by two equal spheres inside it,
+// aligned with its minor principal stress. Strengths are Weibull with the
+// size effect q0(d) = q0_ref (d / d_ref)^(-3/m), drawn from a counter-based
+// stream keyed by (seed, particle id).
+
+#include "engine/breakage_event.hpp"
+#include "engine/particles.hpp"
+
+#include <cstdint>
+#include <vector>
+
+namespace crumble {
+
+enum class SiblingContact {
+    // The two halves of a split start from the overlap they are born with and
+    // resist only further approach; none of that overlap's energy is released.
+    relaxed,
+    // The halves feel their whole birth overlap (about 1.18 r): the literal
+    // reading, with the "pressure spike" of the paper. See docs/breakage.md.
+    full,
+};
+
+struct BreakageSettings {
+    double q0 = 20e6;       // Pa, 37 % strength at d_ref
+    double weibull_m = 3.3; // modulus m
+    double d_ref = 0.004;   // m
+    double min_diameter = 0.0; // fragments smaller than this do not break (0 = no limit)
+    std::uint64_t check_every = 1; // steps between checks in a plain run
+    std::uint64_t relax_steps = 0; // steps without breakage after a round (the protocol's N)
+    SiblingContact sibling_contact = SiblingContact::relaxed;
+    bool density_scaling = false; // fragments keep the critical step of their original grain
+};
+
+// q0 of the size effect: the 37 % strength of grains of diameter d.
+double characteristic_strength(const BreakageSettings& s, double diameter);
+
+// The strength of particle `id` of diameter d: q0(d) (-ln U)^(1/m), U uniform in (0, 1)
+// from the stream (seed, strength, id).
+double weibull_strength(const BreakageSettings& s, std::uint64_t seed, std::uint64_t id,
+                        double diameter);
+
+// Where the two fragments of a split go.
+struct Split {
+    double radius;      // r / 2^(1/3): the two conserve the parent's volume
+    Vec3 offset;        // from the parent's centre to the first fragment; the second at -offset
+};
+Split split_along(double radius, Vec3 minor_direction);
+
+} // namespace crumble

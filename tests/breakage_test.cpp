@@ -1,0 +1,308 @@
+// Breakage: the platen test of paper Eq. 2, Weibull statistics and the size
+// effect, conservation and lineage at splits, thread independence.
+
+#include "engine/breakage.hpp"
+#include "engine/stress.hpp"
+#include "helpers.hpp"
+
+#include <catch2/catch.hpp>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <map>
+
+using namespace crumble;
+using namespace crumble::test;
+
+namespace {
+
+const double q0 = 5e6, m = 3.3, d_ref = 0.004;
+
+std::string breakage_table(const std::string& extra = "") {
+    return "[breakage]\nq0 = " + num(q0) + "\nweibull_m = " + num(m) + "\nd_ref = " + num(d_ref) + "\n" +
+           extra;
+}
+
+// Grains of 4 mm in a layer between a fixed floor and a platen that closes at
+// 0.01 m/s; the grains do not touch each other.
+std::string platen_scene(const std::string& grains, const std::string& breakage_extra = "") {
+    return "[run]\nduration = 1.0\nseed = 11\n" + material("sand", "viscous", 0.5, 0.5) +
+           breakage_table(breakage_extra) + grains +
+           "[[wall]]\nname = \"floor\"\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 0.0, 1.0]\n"
+           "[[wall]]\nname = \"platen\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.0, 0.004]\n"
+           "normal = [0.0, 0.0, -1.0]\nvelocity = [0.0, 0.0, -0.01]\n";
+}
+
+double kolmogorov_p(double d, std::size_t n) {
+    // Asymptotic Kolmogorov distribution with Stephens' small-sample correction.
+    const double rn = std::sqrt(static_cast<double>(n));
+    const double lambda = (rn + 0.12 + 0.11 / rn) * d;
+    double p = 0.0;
+    for (int k = 1; k <= 100; ++k)
+        p += 2.0 * ((k % 2) ? 1.0 : -1.0) * std::exp(-2.0 * k * k * lambda * lambda);
+    return std::clamp(p, 0.0, 1.0);
+}
+
+// KS statistic of a sample against P_failure = 1 - exp(-(q/q0)^m).
+double ks_weibull(std::vector<double> sample, double scale) {
+    std::sort(sample.begin(), sample.end());
+    const double n = static_cast<double>(sample.size());
+    double d = 0.0;
+    for (std::size_t k = 0; k < sample.size(); ++k) {
+        const double f = 1.0 - std::exp(-std::pow(sample[k] / scale, m));
+        d = std::max({d, f - k / n, (k + 1) / n - f});
+    }
+    return d;
+}
+
+} // namespace
+
+TEST_CASE("A grain between platens breaks at F = s d^2 / 0.900, across the platens' axis",
+          "[breakage]") {
+    for (double s : {3e6, 12e6}) {
+        auto sim = simulation_from(platen_scene(
+            "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.002]\n"
+            "strength = " + num(s) + "\n"));
+        const Particles& p = sim->particles();
+        const double mass = p.mass[0];
+        double force_before = 0.0;
+        while (sim->breakages() == 0 && sim->steps() < 100000) {
+            force_before = sim->wall_forces()[1].z; // the platen is pushed up
+            sim->step();
+        }
+        REQUIRE(sim->breakages() == 1);
+        const double d = 0.004;
+        INFO("strength " << s << ": platen force " << force_before << " N at the last check before breaking");
+        CHECK(force_before == Approx(s * d * d / 0.900).epsilon(0.01));
+
+        REQUIRE(p.size() == 2);
+        const auto events = sim->take_breakage_events();
+        REQUIRE(events.size() == 1);
+        CHECK(events[0].parent == 0);
+        CHECK(events[0].generation == 1);
+        CHECK(events[0].q >= s);
+        CHECK(events[0].q == Approx(s).epsilon(1e-3));
+        const Vec3 axis = p.position.get(1) - p.position.get(0);
+        CHECK(std::abs(axis.z) < 1e-9 * norm(axis)); // the minor principal stress lies in the platens' plane
+        for (int k = 0; k < 2; ++k) {
+            CHECK(p.radius[k] == Approx(0.002 / std::cbrt(2.0)).epsilon(1e-14));
+            CHECK(norm(p.position.get(k) - events[0].position) + p.radius[k] <= 0.002 * (1 + 1e-12));
+            CHECK(p.parent[k] == 0);
+            CHECK(p.generation[k] == 1);
+        }
+        CHECK(p.mass[0] + p.mass[1] == Approx(mass).epsilon(1e-15));
+        CHECK(std::pow(p.radius[0], 3) + std::pow(p.radius[1], 3) == Approx(std::pow(0.002, 3)).epsilon(1e-14));
+        CHECK(p.id[0] == 1);
+        CHECK(p.id[1] == 2);
+    }
+}
+
+TEST_CASE("Strengths follow the Weibull law and its size effect", "[breakage][weibull]") {
+    BreakageSettings b;
+    b.q0 = q0, b.weibull_m = m, b.d_ref = d_ref;
+    std::vector<double> big, small;
+    for (std::uint64_t id = 0; id < 20000; ++id) {
+        big.push_back(weibull_strength(b, 5, id, d_ref));
+        small.push_back(weibull_strength(b, 5, id + 20000, d_ref / 2));
+    }
+    const double d = ks_weibull(big, q0);
+    INFO("KS D = " << d << ", p = " << kolmogorov_p(d, big.size()));
+    CHECK(kolmogorov_p(d, big.size()) > 0.01);
+
+    // The 37 % strength: the value exceeded by exp(-1) of the grains.
+    const auto characteristic = [](std::vector<double> v) {
+        std::sort(v.begin(), v.end());
+        return v[static_cast<std::size_t>((1.0 - std::exp(-1.0)) * static_cast<double>(v.size()))];
+    };
+    // Sampling error of that quantile for n = 20,000 and m = 3.3: about 0.4 %.
+    CHECK(characteristic(small) / characteristic(big) == Approx(std::pow(2.0, 3.0 / m)).epsilon(0.02));
+    CHECK(characteristic_strength(b, d_ref / 2) == Approx(q0 * std::pow(2.0, 3.0 / m)));
+}
+
+TEST_CASE("Grains crushed between platens fail with Weibull-distributed stresses", "[breakage][weibull]") {
+    // 100 grains of d_ref, loaded alike: each fails when q reaches its own strength.
+    auto sim = simulation_from(platen_scene(
+        "[[lattice]]\nmaterial = \"sand\"\nradius = 0.002\norigin = [0.0, 0.0, 0.002]\n"
+        "spacing = [0.006, 0.006, 0.006]\ncount = [10, 10, 1]\n"));
+    std::vector<double> failure;
+    while (failure.size() < 100 && sim->steps() < 200000) {
+        sim->step();
+        for (const BreakageEvent& e : sim->take_breakage_events())
+            if (e.generation == 1)
+                failure.push_back(e.q);
+    }
+    REQUIRE(failure.size() == 100);
+    const double d = ks_weibull(failure, q0);
+    INFO("KS D = " << d << ", p = " << kolmogorov_p(d, failure.size()));
+    CHECK(kolmogorov_p(d, failure.size()) > 0.01);
+    CHECK(sim->originals_broken() == 100);
+}
+
+namespace {
+
+// A dense block of weak grains compressed by a platen: many breakages,
+// fragments of several generations, and contacts between them.
+std::string crushing_block(const std::string& extra = "") {
+    return "[run]\nduration = 1.0\nseed = 4\n" + material("sand", "viscous", 0.3, 0.5) +
+           "[breakage]\nq0 = 2e6\nweibull_m = 3.3\nd_ref = 0.004\n" + extra +
+           "[[lattice]]\nmaterial = \"sand\"\nradius = 0.002\norigin = [0.002, 0.002, 0.002]\n"
+           "spacing = 0.004\ncount = [4, 4, 4]\n"
+           "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 0.0, 1.0]\n"
+           "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [1.0, 0.0, 0.0]\n"
+           "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.016, 0.0, 0.0]\nnormal = [-1.0, 0.0, 0.0]\n"
+           "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 1.0, 0.0]\n"
+           "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.016, 0.0]\nnormal = [0.0, -1.0, 0.0]\n"
+           "[[wall]]\nname = \"platen\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.0, 0.016]\n"
+           "normal = [0.0, 0.0, -1.0]\nvelocity = [0.0, 0.0, -0.05]\n";
+}
+
+} // namespace
+
+TEST_CASE("Splits conserve mass, volume and momentum; every fragment traces to a grain",
+          "[breakage]") {
+    auto sim = simulation_from(crushing_block());
+    const Particles& p = sim->particles();
+    const std::size_t originals = p.size();
+    const auto totals = [&] {
+        double mass = 0, volume = 0;
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            mass += p.mass[i];
+            volume += std::pow(p.radius[i], 3);
+        }
+        return std::pair{mass, volume};
+    };
+    const auto [mass0, volume0] = totals();
+    std::map<std::uint64_t, BreakageEvent> made_by; // child id -> its event
+    sim->set_automatic_breakage(false);
+    while (sim->breakages() < 40 && sim->steps() < 40000) {
+        sim->step();
+        // Momentum just before and just after a round of splits.
+        Vec3 before{};
+        double scale = 0.0; // sum of |m v|: what rounding is relative to
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            before += p.mass[i] * p.velocity.get(i);
+            scale += p.mass[i] * norm(p.velocity.get(i));
+        }
+        if (sim->check_breakage() > 0) {
+            Vec3 after{};
+            for (std::size_t i = 0; i < p.size(); ++i)
+                after += p.mass[i] * p.velocity.get(i);
+            CHECK(norm(after - before) <= 1e-14 * scale);
+        }
+        for (const BreakageEvent& e : sim->take_breakage_events())
+            for (std::uint64_t c : e.children)
+                made_by[c] = e;
+    }
+    REQUIRE(sim->breakages() >= 40);
+    const auto [mass1, volume1] = totals();
+    CHECK(mass1 == Approx(mass0).epsilon(1e-13));
+    CHECK(volume1 == Approx(volume0).epsilon(1e-13));
+    CHECK(p.size() == originals + sim->breakages());
+    CHECK(sim->broken_mass_fraction() == Approx(static_cast<double>(sim->originals_broken()) / originals));
+
+    // Lineage: every fragment walks back through the events to one original
+    // grain, one generation a step.
+    std::size_t deepest = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        std::uint64_t id = p.id[i];
+        std::uint32_t generation = p.generation[i];
+        while (id >= originals) {
+            REQUIRE(made_by.count(id) == 1);
+            const BreakageEvent& e = made_by.at(id);
+            CHECK(e.generation == generation);
+            id = e.parent;
+            --generation;
+        }
+        CHECK(generation == 0);
+        CHECK(id < originals);
+        deepest = std::max<std::size_t>(deepest, p.generation[i]);
+    }
+    CHECK(deepest >= 2); // fragments broke again
+}
+
+TEST_CASE("Breakage events are the same at one and two threads", "[breakage][determinism]") {
+    std::vector<BreakageEvent> events[2];
+    for (int t = 1; t <= 2; ++t) {
+        tbb::global_control threads(tbb::global_control::max_allowed_parallelism, t);
+        auto sim = simulation_from(crushing_block());
+        for (int s = 0; s < 6000; ++s)
+            sim->step();
+        events[t - 1] = sim->take_breakage_events();
+    }
+    REQUIRE(events[0].size() > 10);
+    REQUIRE(events[0].size() == events[1].size());
+    for (std::size_t k = 0; k < events[0].size(); ++k) {
+        CHECK(events[0][k].parent == events[1][k].parent);
+        CHECK(events[0][k].children[0] == events[1][k].children[0]);
+        CHECK(events[0][k].time == events[1][k].time);
+        CHECK(events[0][k].q == events[1][k].q);
+    }
+}
+
+TEST_CASE("Check and relax repeats until a check finds no breakage", "[breakage]") {
+    auto sim = simulation_from(crushing_block());
+    sim->set_automatic_breakage(false);
+    for (int s = 0; s < 3000; ++s)
+        sim->step();
+    const std::uint64_t steps = sim->steps();
+    const std::size_t broken = sim->break_and_relax(200);
+    CHECK(broken > 0);
+    CHECK(sim->steps() >= steps + 200);
+    CHECK((sim->steps() - steps) % 200 == 0); // whole relaxations only
+    CHECK(sim->check_breakage() == 0);        // the loop ended on a clean check
+}
+
+TEST_CASE("The time step follows the smallest fragment, unless density is scaled", "[breakage]") {
+    for (bool scaled : {false, true}) {
+        auto sim = simulation_from(crushing_block(scaled ? "density_scaling = true\n" : ""));
+        const double dt0 = sim->dt();
+        while (sim->breakages() < 5)
+            sim->step();
+        std::uint32_t generation = 0;
+        for (std::uint32_t g : sim->particles().generation)
+            generation = std::max(generation, g);
+        INFO("density scaling " << scaled << ", deepest generation " << generation);
+        if (scaled)
+            CHECK(sim->dt() == Approx(dt0).epsilon(1e-12));
+        else
+            CHECK(sim->dt() == Approx(dt0 / std::pow(2.0, generation / 3.0)).epsilon(1e-12));
+    }
+}
+
+TEST_CASE("Relaxed sibling contacts release none of the birth overlap's energy", "[breakage]") {
+    for (const char* mode : {"relaxed", "full"}) {
+        auto sim = simulation_from(platen_scene(
+            "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.002]\n"
+            "strength = 3e6\n", std::string("sibling_contact = \"") + mode + "\"\n"));
+        double energy_before = 0.0;
+        while (sim->breakages() == 0) {
+            energy_before = sim->energies().total();
+            sim->step();
+        }
+        const double energy_after = sim->energies().total();
+        INFO(mode << ": energy " << energy_before << " J before the split, " << energy_after << " after");
+        if (std::string(mode) == "relaxed")
+            CHECK(energy_after <= energy_before);
+        else
+            CHECK(energy_after > 100.0 * energy_before); // the birth overlap's spike
+    }
+}
+
+TEST_CASE("Breakage scene keys are checked", "[breakage][scene]") {
+    const std::string grain = "[run]\nduration = 1.0\n" + material("sand") +
+                              "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0, 0, 0]\n";
+    CHECK_THROWS_WITH(parse_scene(grain + "strength = 1e6\n", "s.toml", "."),
+                      Catch::Contains("particle[0].strength") && Catch::Contains("no enabled [breakage]"));
+    CHECK_THROWS_WITH(parse_scene(grain + "[breakage]\nsibling_contact = \"glued\"\n", "s.toml", "."),
+                      Catch::Contains("breakage.sibling_contact"));
+    CHECK_THROWS_WITH(parse_scene(grain + "[breakage]\nweibull_m = -1\n", "s.toml", "."),
+                      Catch::Contains("breakage.weibull_m") && Catch::Contains("positive"));
+    const Scene off = parse_scene(grain + "[breakage]\nenabled = false\n", "s.toml", ".");
+    CHECK_FALSE(off.world.breakage);
+    const Scene on = parse_scene(grain + "[breakage]\nq0 = 1e7\n", "s.toml", ".");
+    REQUIRE(on.world.breakage);
+    CHECK(on.world.breakage->q0 == 1e7);
+    Simulation sim(on.world);
+    CHECK(sim.particles().has_stress());
+    CHECK(sim.particles().strength[0] > 0.0);
+}
