@@ -56,13 +56,19 @@ int run_command(const RunOptions& o) {
     };
 
     const std::size_t particles_initial = sim.particles().size();
+    const auto total_mass = [&sim] {
+        double m = 0.0;
+        for (double x : sim.particles().mass)
+            m += x;
+        return m;
+    };
+    const double mass_initial = total_mass();
     nlohmann::json summary = {{"scene", o.scene.string()},
                               {"threads", threads},
                               {"dt", dt},
                               {"dt_source", scene.world.dt ? "fixed" : "auto"},
                               {"rayleigh_time", sim.smallest_rayleigh_time()},
                               {"particles_initial", particles_initial},
-                              {"breakages", 0},
                               {"build", build_info()}};
     ProgressBar progress(total, particles_initial);
     const auto start = std::chrono::steady_clock::now();
@@ -84,6 +90,15 @@ int run_command(const RunOptions& o) {
     summary["particle_steps_per_second"] =
         wall > 0 ? static_cast<double>(particles_initial) * static_cast<double>(sim.steps()) / wall : 0.0;
     summary["particles_final"] = sim.particles().size();
+    summary["breakages"] = sim.breakages();
+    if (sim.breakable()) {
+        summary["originals_broken"] = sim.originals_broken();
+        summary["broken_mass_fraction"] = sim.broken_mass_fraction();
+        summary["particles_by_generation"] = sim.particles_by_generation();
+        if (sim.breakage_settings().density_scaling)
+            summary["density_scaling"] = {{"on", true},
+                                          {"mass_added_fraction", total_mass() / mass_initial - 1.0}};
+    }
     summary["contacts_final"] = sim.touching_contacts();
     summary["neighbor_rebuilds"] = sim.broad_phase().rebuilds();
     summary["frames"] = frame;

@@ -3,12 +3,17 @@
 #include "engine/errors.hpp"
 
 #include <cstdio>
+#include <numbers>
 
 namespace crumble {
 
 namespace {
 
 const char* const run_files[] = {"summary.json", "series.csv", "frames.csv", "trajectory.crumble"};
+
+bool moving(const WallDef& w) {
+    return w.velocity.x != 0.0 || w.velocity.y != 0.0 || w.velocity.z != 0.0;
+}
 
 } // namespace
 
@@ -58,9 +63,15 @@ std::vector<std::string> series_header(const Simulation& sim) {
                                "particles",     "contacts",      "kinetic_energy",
                                "rotational_energy", "elastic_energy", "max_overlap_ratio",
                                "rebuilds"};
-    for (const WallDef& w : sim.walls())
+    if (sim.breakable())
+        h.insert(h.end(), {"breakages", "originals_broken", "broken_mass_fraction", "surface_area"});
+    for (const WallDef& w : sim.walls()) {
         for (const char* c : {"_fx", "_fy", "_fz"})
             h.push_back("wall_" + w.name + c);
+        if (moving(w))
+            for (const char* c : {"_x", "_y", "_z"})
+                h.push_back("wall_" + w.name + c);
+    }
     return h;
 }
 
@@ -76,8 +87,19 @@ std::vector<double> series_row(const Simulation& sim) {
                           e.elastic,
                           sim.max_overlap_ratio(),
                           static_cast<double>(sim.broad_phase().rebuilds())};
-    for (const Vec3& f : sim.wall_forces())
+    if (sim.breakable()) {
+        double area = 0.0;
+        for (double radius : sim.particles().radius)
+            area += 4.0 * std::numbers::pi * radius * radius;
+        r.insert(r.end(), {static_cast<double>(sim.breakages()),
+                           static_cast<double>(sim.originals_broken()), sim.broken_mass_fraction(), area});
+    }
+    for (std::size_t w = 0; w < sim.walls().size(); ++w) {
+        const Vec3 f = sim.wall_forces()[w];
         r.insert(r.end(), {f.x, f.y, f.z});
+        if (const WallDef& wall = sim.walls()[w]; moving(wall))
+            r.insert(r.end(), {wall.point.x, wall.point.y, wall.point.z});
+    }
     return r;
 }
 
