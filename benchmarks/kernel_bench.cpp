@@ -26,7 +26,7 @@ TEST_CASE("dense-15 stages") {
     ContactColumns pairs = sim.pair_contacts();
     ContactColumns walls = sim.wall_contacts();
     const BroadPhase& bp = sim.broad_phase();
-    std::vector<Vec3> wall_force;
+    std::vector<WallLoad> wall_load;
     std::cout << p.size() << " particles, " << bp.pairs().size() << " candidate pairs, "
               << sim.touching_contacts() << " touching contacts\n";
 
@@ -35,7 +35,7 @@ TEST_CASE("dense-15 stages") {
         compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7);
     };
     BENCHMARK("wall forces") {
-        compute_wall_forces(p, sim.materials(), sim.walls(), bp.wall_pairs(), walls, 2e-7, wall_force);
+        compute_wall_forces(p, sim.materials(), sim.walls(), bp.wall_pairs(), walls, 2e-7, wall_load);
     };
     BENCHMARK("force sum") {
         sum_particle_forces(p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls, {0, 0, -9.81});

@@ -86,7 +86,7 @@ void compute_pair_forces(const Particles& p, const MaterialTable& materials, con
 
 void compute_wall_forces(const Particles& p, const MaterialTable& materials,
                          const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
-                         ContactColumns& c, double dt, std::vector<Vec3>& wall_force) {
+                         ContactColumns& c, double dt, std::vector<WallLoad>& wall_load) {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, wall_pairs.size(), grain),
                       [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t k = r.begin(); k != r.end(); ++k) {
@@ -112,17 +112,27 @@ void compute_wall_forces(const Particles& p, const MaterialTable& materials,
     });
 
     // Fixed-size chunks combined in a fixed order: the same bits at any thread count.
-    using Sums = std::vector<Vec3>;
-    wall_force = tbb::parallel_deterministic_reduce(
+    using Sums = std::vector<WallLoad>;
+    wall_load = tbb::parallel_deterministic_reduce(
         tbb::blocked_range<std::size_t>(0, wall_pairs.size(), grain), Sums(walls.size()),
         [&](const tbb::blocked_range<std::size_t>& r, Sums sums) {
-            for (std::size_t k = r.begin(); k != r.end(); ++k)
-                sums[wall_pairs.wall[k]] -= c.force.get(k);
+            for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                WallLoad& load = sums[wall_pairs.wall[k]];
+                load.force -= c.force.get(k);
+                if (c.overlap[k] > 0.0) {
+                    const std::size_t i = wall_pairs.particle[k];
+                    const double e_star =
+                        materials.pair(p.material[i], walls[wall_pairs.wall[k]].material).e_star;
+                    load.stiffness += 2.0 * e_star * std::sqrt(p.radius[i] * c.overlap[k]);
+                }
+            }
             return sums;
         },
         [](Sums a, const Sums& b) {
-            for (std::size_t w = 0; w < a.size(); ++w)
-                a[w] += b[w];
+            for (std::size_t w = 0; w < a.size(); ++w) {
+                a[w].force += b[w].force;
+                a[w].stiffness += b[w].stiffness;
+            }
             return a;
         });
 }

@@ -15,11 +15,18 @@ namespace crumble {
 void compute_pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
                          ContactColumns& contacts, double dt);
 
-// Hertz–Mindlin on every candidate sphere–wall pair, and the total force each
-// wall receives (summed in a fixed order).
+// What the particles do to each wall: the total force it receives, and the
+// summed normal tangent stiffness of its contacts (what a servo needs).
+struct WallLoad {
+    Vec3 force;
+    double stiffness = 0.0; // N/m
+};
+
+// Hertz–Mindlin on every candidate sphere–wall pair, and each wall's load
+// (summed in a fixed order).
 void compute_wall_forces(const Particles& p, const MaterialTable& materials,
                          const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
-                         ContactColumns& contacts, double dt, std::vector<Vec3>& wall_force);
+                         ContactColumns& contacts, double dt, std::vector<WallLoad>& wall_load);
 
 // Per particle: gravity plus its contacts' forces and moments, then local
 // damping for materials that use it.

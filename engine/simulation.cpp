@@ -66,6 +66,8 @@ Simulation::Simulation(WorldDef def)
         initial_spin |= d.spin.x != 0.0 || d.spin.y != 0.0 || d.spin.z != 0.0;
     }
     for (const WallDef& w : walls_) {
+        if (w.servo && w.kind != WallKind::plane)
+            throw InputError("wall '" + w.name + "': a servo moves plane walls only");
         if (w.material >= materials_.size())
             throw InputError("wall '" + w.name + "': material index out of range");
         if (std::abs(norm(w.normal) - 1.0) > 1e-12)
@@ -179,7 +181,7 @@ Simulation::Simulation(WorldDef def)
                              fmt(def.max_initial_overlap * 100.0) + " %)");
     }
 
-    wall_force_.assign(walls_.size(), Vec3{});
+    wall_load_.assign(walls_.size(), WallLoad{});
     evaluate_forces(0.0);
 
     // The step graph, with only the nodes this scene needs.
@@ -187,8 +189,14 @@ Simulation::Simulation(WorldDef def)
     Graph& g = *graph_;
     Node* drift = g.add([this] {
         kick_and_drift(particles_, dt_);
-        for (WallDef& w : walls_)
+        for (std::size_t k = 0; k < walls_.size(); ++k) {
+            WallDef& w = walls_[k];
+            if (w.servo) {
+                const double load = -dot(wall_load_[k].force, w.normal);
+                w.velocity = servo_speed(*w.servo, load, wall_load_[k].stiffness, dt_) * w.normal;
+            }
             w.point += dt_ * w.velocity;
+        }
     });
     Node* broad = g.add([this] {
         broad_phase_.count_step();
@@ -215,7 +223,7 @@ Simulation::Simulation(WorldDef def)
     if (!walls_.empty()) {
         wall_forces = g.add([this] {
             compute_wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(),
-                                wall_contacts_, dt_, wall_force_);
+                                wall_contacts_, dt_, wall_load_);
         });
         tbb::flow::make_edge(*broad, *wall_forces);
         tbb::flow::make_edge(*wall_forces, *sum);
@@ -244,10 +252,17 @@ Simulation::Simulation(WorldDef def)
 
 Simulation::~Simulation() = default;
 
+std::size_t Simulation::wall_index(const std::string& name) const {
+    for (std::size_t w = 0; w < walls_.size(); ++w)
+        if (walls_[w].name == name)
+            return w;
+    throw InputError("no wall is named '" + name + "'");
+}
+
 void Simulation::evaluate_forces(double spring_dt) {
     compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, spring_dt);
     compute_wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(), wall_contacts_,
-                        spring_dt, wall_force_);
+                        spring_dt, wall_load_);
     sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                         broad_phase_.wall_pairs(), wall_contacts_, gravity_);
     if (needs_stress_)

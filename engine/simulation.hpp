@@ -12,6 +12,7 @@
 #include "engine/breakage.hpp"
 #include "engine/breakage_event.hpp"
 #include "engine/broad_phase.hpp"
+#include "engine/forces.hpp"
 #include "engine/materials.hpp"
 #include "engine/particles.hpp"
 #include "engine/walls.hpp"
@@ -75,7 +76,11 @@ public:
 
     const Particles& particles() const { return particles_; }
     const std::vector<WallDef>& walls() const { return walls_; }
-    const std::vector<Vec3>& wall_forces() const { return wall_force_; }
+    const std::vector<WallLoad>& wall_loads() const { return wall_load_; }
+    Vec3 wall_force(std::size_t w) const { return wall_load_[w].force; }
+    std::size_t wall_index(const std::string& name) const; // throws InputError if none
+    // A servo wall's target load (N, against its normal).
+    void set_servo_target(std::size_t w, double force) { walls_[w].servo->target_force = force; }
     const MaterialTable& materials() const { return materials_; }
     const BroadPhase& broad_phase() const { return broad_phase_; }
     const ContactColumns& pair_contacts() const { return pair_contacts_; }
@@ -119,7 +124,7 @@ private:
     MaterialTable materials_;
     Particles particles_;
     std::vector<WallDef> walls_;
-    std::vector<Vec3> wall_force_;
+    std::vector<WallLoad> wall_load_;
     Vec3 gravity_;
     BroadPhase broad_phase_;
     ContactColumns pair_contacts_;

@@ -4,14 +4,35 @@
 
 #include "kernels/vec3.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace crumble {
 
 enum class WallKind { plane, cylinder };
+
+// A plane wall that moves along its normal to hold a target load: each step
+// its speed is gain x (target - load) / (k dt), k the summed tangent
+// stiffness of its contacts, so that a rigid packing would close the load
+// error by `gain` of itself per step (stable for gain < 1; a packing that
+// gives way is softer still). The speed is bounded so that the wall cannot
+// outrun the neighbour list's skin nor shock the packing.
+struct WallServo {
+    double target_force = 0.0; // N, the load the particles exert against the normal
+    double gain = 0.5;
+    double max_speed = 0.05;   // m/s
+};
+
+inline double servo_speed(const WallServo& s, double load, double stiffness, double dt) {
+    const double error = s.target_force - load;
+    const double v = stiffness > 0.0 ? s.gain * error / (stiffness * dt)
+                                     : (error > 0.0 ? s.max_speed : -s.max_speed);
+    return std::clamp(v, -s.max_speed, s.max_speed);
+}
 
 struct WallDef {
     std::string name;
@@ -21,7 +42,8 @@ struct WallDef {
     Vec3 normal{0, 0, 1};   // plane: unit normal towards the particles; cylinder: unit axis
     double radius = 0.0;    // cylinder
     double height = 0.0;    // cylinder: extent along the axis from `point`
-    Vec3 velocity;          // prescribed translation, m/s
+    Vec3 velocity;          // prescribed translation, m/s (a servo sets it)
+    std::optional<WallServo> servo; // plane walls only
 };
 
 // How a sphere lies against a wall.

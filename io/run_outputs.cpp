@@ -95,7 +95,7 @@ std::vector<double> series_row(const Simulation& sim) {
                            static_cast<double>(sim.originals_broken()), sim.broken_mass_fraction(), area});
     }
     for (std::size_t w = 0; w < sim.walls().size(); ++w) {
-        const Vec3 f = sim.wall_forces()[w];
+        const Vec3 f = sim.wall_force(w);
         r.insert(r.end(), {f.x, f.y, f.z});
         if (const WallDef& wall = sim.walls()[w]; moving(wall))
             r.insert(r.end(), {wall.point.x, wall.point.y, wall.point.z});

@@ -26,6 +26,7 @@ class CsvWriter {
 public:
     CsvWriter(const std::filesystem::path& path, const std::vector<std::string>& header);
     void row(const std::vector<double>& values);
+    void flush() { out_.flush(); } // so a run in progress (or killed) shows its rows
     void commit();
 
 private:

@@ -88,6 +88,27 @@ WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t inde
     w.material = material_of(t, materials);
     const std::string kind = t.required_string("kind");
     w.velocity = t.vec3("velocity").value_or(Vec3{});
+    const auto servo_stress = t.number("servo_stress");
+    const auto servo_force = t.number("servo_force");
+    if (servo_stress && servo_force)
+        t.fail("servo_force", "give servo_stress (with servo_area) or servo_force, not both");
+    if (servo_stress || servo_force) {
+        WallServo s;
+        if (servo_stress) {
+            if (!t.has("servo_area"))
+                t.fail("servo_area", "is required with servo_stress");
+            s.target_force = *servo_stress * positive(t, "servo_area", t.number("servo_area"));
+        } else {
+            s.target_force = *servo_force;
+        }
+        s.gain = t.number("servo_gain", s.gain);
+        if (!(s.gain > 0.0 && s.gain < 1.0))
+            t.fail("servo_gain", "must lie in (0, 1): a larger gain overshoots");
+        s.max_speed = positive(t, "servo_max_speed", t.number("servo_max_speed").value_or(s.max_speed));
+        if (kind != "plane")
+            t.fail("servo_stress", "a servo moves plane walls only");
+        w.servo = s;
+    }
     if (kind == "plane") {
         w.kind = WallKind::plane;
         w.point = t.vec3("point").value_or(Vec3{});
@@ -203,7 +224,7 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
             run->fail("max_initial_overlap", "must not be negative");
         run->finish();
     }
-    if (!scene.duration && !scene.steps)
+    if (!scene.duration && !scene.steps && !root.contains("oedometer"))
         throw InputError(source + ": run.duration (or run.steps) is required");
 
     // [neighbor]
@@ -449,6 +470,50 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
                 out->fail("fields", "unknown field \"" + f + "\" (known: velocity, spin, stress, q)");
         }
         out->finish();
+    }
+
+    // [oedometer]
+    if (auto od = top.table("oedometer")) {
+        OedometerDef d;
+        d.platen = od->required_string("platen");
+        d.base = od->required_string("base");
+        d.area = positive(*od, "area", od->number("area"));
+        if (d.area == 0.0)
+            od->fail("area", "is required");
+        const toml::node* list = od->node("stresses");
+        const toml::array* a = list ? list->as_array() : nullptr;
+        if (!a || a->empty())
+            od->fail("stresses", "expected a non-empty array of stresses in Pa");
+        for (const toml::node& n : *a) {
+            const auto v = n.value<double>();
+            if (!v || !(*v > 0.0))
+                od->fail("stresses", "expected positive numbers");
+            d.stresses.push_back(*v);
+        }
+        d.tolerance = od->number("tolerance", d.tolerance);
+        if (!(d.tolerance > 0.0))
+            od->fail("tolerance", "must be positive");
+        if (auto s = od->integer("settle_steps")) {
+            if (*s <= 0)
+                od->fail("settle_steps", "must be a positive integer");
+            d.settle_steps = static_cast<std::uint64_t>(*s);
+        }
+        if (auto s = od->integer("max_stage_steps")) {
+            if (*s <= 0)
+                od->fail("max_stage_steps", "must be a positive integer");
+            d.max_stage_steps = static_cast<std::uint64_t>(*s);
+        }
+        od->finish();
+        bool platen = false, base = false;
+        for (const WallDef& w : world.walls) {
+            platen |= w.name == d.platen && w.servo.has_value();
+            base |= w.name == d.base;
+        }
+        if (!platen)
+            od->fail("platen", "no wall named '" + d.platen + "' with a servo (servo_stress)");
+        if (!base)
+            od->fail("base", "no wall named '" + d.base + "'");
+        scene.oedometer = d;
     }
 
     if (world.particles.empty())

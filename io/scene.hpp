@@ -3,6 +3,7 @@
 // key is documented in docs/scenes.md; an unknown key or a bad value is an
 // InputError naming the file, line, key and reason.
 
+#include "engine/oedometer.hpp"
 #include "engine/simulation.hpp"
 
 #include <cstdint>
@@ -28,6 +29,7 @@ struct Scene {
     std::optional<std::uint64_t> steps;
     std::uint64_t seed = 1;
     OutputSettings output;
+    std::optional<OedometerDef> oedometer; // the stress-controlled compression protocol
 };
 
 Scene load_scene(const std::filesystem::path& path, const std::vector<std::string>& overrides = {});

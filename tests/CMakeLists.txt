@@ -10,6 +10,7 @@ add_executable(crumble_tests
   broad_phase_test.cpp
   scene_test.cpp
   breakage_test.cpp
+  servo_test.cpp
 )
 target_link_libraries(crumble_tests PRIVATE crumble::io Catch2::Catch2)
 target_compile_definitions(crumble_tests PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -67,7 +67,7 @@ TEST_CASE("A grain between platens breaks at F = s d^2 / 0.900, across the plate
         const double mass = p.mass[0];
         double force_before = 0.0;
         while (sim->breakages() == 0 && sim->steps() < 100000) {
-            force_before = sim->wall_forces()[1].z; // the platen is pushed up
+            force_before = sim->wall_force(1).z; // the platen is pushed up
             sim->step();
         }
         REQUIRE(sim->breakages() == 1);
@@ -95,6 +95,16 @@ TEST_CASE("A grain between platens breaks at F = s d^2 / 0.900, across the plate
         CHECK(p.id[0] == 1);
         CHECK(p.id[1] == 2);
     }
+}
+
+TEST_CASE("Grains below the comminution limit do not break", "[breakage]") {
+    auto sim = simulation_from(platen_scene(
+        "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.002]\n"
+        "strength = 3e6\n", "min_diameter = 0.0041\n"));
+    for (int s = 0; s < 8000; ++s)
+        sim->step();
+    CHECK(sim->particles().octahedral_shear[0] > 3e6); // loaded past its strength
+    CHECK(sim->breakages() == 0);
 }
 
 TEST_CASE("Strengths follow the Weibull law and its size effect", "[breakage][weibull]") {

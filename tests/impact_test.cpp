@@ -67,7 +67,7 @@ TEST_CASE("Elastic sphere-wall impact matches Hertz theory", "[impact]") {
     for (double v : {0.05, 0.2, 1.0}) {
         auto sim = simulation_from(wall_impact_scene("none", 1.0, 0.0, v, 0.0));
         const Measured m = run_impact(*sim, 0, floor_overlap,
-                                      [](const Simulation& s) { return -s.wall_forces()[0].z; });
+                                      [](const Simulation& s) { return -s.wall_force(0).z; });
         const HertzImpact h = hertz_impact(sand_e_star(), 0.002, sphere_mass(0.002), v);
         INFO("v = " << v << " m/s, dt = " << sim->dt());
         CHECK(m.max_overlap == Approx(h.max_overlap).epsilon(0.005));
@@ -108,7 +108,7 @@ TEST_CASE("Viscous damping rebounds with the requested restitution", "[impact]")
         for (double v : {0.05, 0.5}) {
             auto sim = simulation_from(wall_impact_scene("viscous", e, 0.0, v, 0.0));
             const Measured m = run_impact(*sim, 0, floor_overlap,
-                                          [](const Simulation& s) { return -s.wall_forces()[0].z; });
+                                          [](const Simulation& s) { return -s.wall_force(0).z; });
             INFO("e = " << e << ", v = " << v);
             CHECK(m.velocity_after.z / v == Approx(e).epsilon(0.01));
         }
@@ -119,7 +119,7 @@ TEST_CASE("Oblique impact in gross sliding: tangential impulse and spin", "[impa
     const double mu = 0.3, e = 0.5, vn = 0.2, vt = 1.0, r = 0.002;
     auto sim = simulation_from(wall_impact_scene("viscous", e, mu, vn, vt));
     const Measured m = run_impact(*sim, 0, floor_overlap,
-                                  [](const Simulation& s) { return -s.wall_forces()[0].z; });
+                                  [](const Simulation& s) { return -s.wall_force(0).z; });
     // The normal rebound actually reached, so the tangential law is checked on its own.
     const double e_measured = m.velocity_after.z / vn;
     CHECK(e_measured == Approx(e).epsilon(0.01));

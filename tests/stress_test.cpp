@@ -36,7 +36,7 @@ std::string squeezed_sphere(double d, double overlap, bool three_axes) {
 TEST_CASE("A sphere between two platens has q = 0.900 F / d^2", "[stress]") {
     for (double d : {0.004, 0.0005}) {
         auto sim = simulation_from(squeezed_sphere(d, 2e-3 * d, false));
-        const double f = sim->wall_forces()[1].z; // the top platen is pushed up
+        const double f = sim->wall_force(1).z; // the top platen is pushed up
         REQUIRE(f > 0.0);
         const double q = sim->particles().octahedral_shear[0];
         CHECK(q == Approx(std::sqrt(2.0) / 3.0 * 6.0 / std::numbers::pi * f / (d * d)).epsilon(0.01));

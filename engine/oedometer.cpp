@@ -1,0 +1,62 @@
+#include "engine/oedometer.hpp"
+
+#include "engine/errors.hpp"
+
+#include <cmath>
+#include <numbers>
+
+namespace crumble {
+
+void run_oedometer(Simulation& sim, const OedometerDef& def,
+                   const std::function<void(const OedometerStage&)>& on_stage,
+                   const std::function<void()>& on_step) {
+    const std::size_t platen = sim.wall_index(def.platen);
+    const std::size_t base = sim.wall_index(def.base);
+    if (!sim.walls()[platen].servo)
+        throw InputError("oedometer.platen: wall '" + def.platen + "' has no servo (give it servo_stress)");
+    if (sim.breakable())
+        sim.set_automatic_breakage(false);
+
+    const auto load = [&] { return -dot(sim.wall_force(platen), sim.walls()[platen].normal); };
+    // Steps until the load has stayed within tolerance for settle_steps steps.
+    const auto settle = [&](double target) {
+        std::uint64_t within = 0;
+        for (std::uint64_t s = 0; s < def.max_stage_steps; ++s) {
+            sim.step();
+            on_step();
+            within = std::abs(load() - target) <= def.tolerance * target ? within + 1 : 0;
+            if (within >= def.settle_steps)
+                return true;
+        }
+        return false;
+    };
+
+    for (double stress : def.stresses) {
+        const double target = stress * def.area;
+        sim.set_servo_target(platen, target);
+        bool settled = settle(target);
+        if (sim.breakable()) {
+            while (sim.check_breakage() > 0) {
+                for (std::uint64_t s = 0; s < sim.breakage_settings().relax_steps; ++s) {
+                    sim.step();
+                    on_step();
+                }
+                settled = settle(target) && settled;
+            }
+        }
+        double solid = 0.0;
+        for (double r : sim.particles().radius)
+            solid += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+        OedometerStage st;
+        st.target_stress = stress;
+        st.stress = load() / def.area;
+        st.height = dot(sim.walls()[platen].point - sim.walls()[base].point, sim.walls()[base].normal);
+        st.void_ratio = def.area * st.height / solid - 1.0;
+        st.settled = settled;
+        st.steps = sim.steps();
+        st.time = sim.time();
+        on_stage(st);
+    }
+}
+
+} // namespace crumble

@@ -1,0 +1,40 @@
+#pragma once
+// One-dimensional compression under stress control: a servo platen takes the
+// packing through a list of vertical stresses; at each, it settles, then the
+// breakage check/relax loop runs (paper §2.3) until a check finds nothing,
+// and the stage's void ratio is recorded.
+
+#include "engine/simulation.hpp"
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace crumble {
+
+struct OedometerDef {
+    std::string platen;           // a servo wall
+    std::string base;             // the opposite wall: the height is measured from it
+    double area = 0.0;            // m^2, the loaded cross-section
+    std::vector<double> stresses; // Pa, applied in order
+    double tolerance = 0.01;      // relative load error counted as settled
+    std::uint64_t settle_steps = 2000;       // consecutive steps within tolerance
+    std::uint64_t max_stage_steps = 2000000; // per settling, before giving up on it
+};
+
+struct OedometerStage {
+    double target_stress = 0.0, stress = 0.0; // Pa
+    double height = 0.0;                      // m, platen above base
+    double void_ratio = 0.0;
+    bool settled = false; // every settling of the stage met the tolerance
+    std::uint64_t steps = 0;
+    double time = 0.0;
+};
+
+// Runs every stage; `on_stage` is called after each, `on_step` after every step.
+void run_oedometer(Simulation& sim, const OedometerDef& def,
+                   const std::function<void(const OedometerStage&)>& on_stage,
+                   const std::function<void()>& on_step);
+
+} // namespace crumble
