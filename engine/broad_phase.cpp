@@ -119,7 +119,8 @@ bool BroadPhase::needs_rebuild(const Particles& p, const std::vector<WallDef>& w
         return true;
     double wall_move = 0.0;
     for (std::size_t w = 0; w < walls.size(); ++w)
-        wall_move = std::max(wall_move, norm(walls[w].point - wall_point_at_build_[w]));
+        wall_move = std::max(wall_move, norm(walls[w].point - wall_point_at_build_[w]) +
+                                            std::abs(walls[w].radius - wall_radius_at_build_[w]));
     return move + wall_move > settings_.skin;
 }
 
@@ -147,8 +148,11 @@ void BroadPhase::rebuild(const Particles& p, const std::vector<WallDef>& walls,
 
     position_at_build_ = p.position;
     wall_point_at_build_.resize(walls.size());
-    for (std::size_t w = 0; w < walls.size(); ++w)
+    wall_radius_at_build_.resize(walls.size());
+    for (std::size_t w = 0; w < walls.size(); ++w) {
         wall_point_at_build_[w] = walls[w].point;
+        wall_radius_at_build_[w] = walls[w].radius;
+    }
     steps_since_build_ = 0;
     ++rebuilds_;
 }

@@ -44,6 +44,7 @@ private:
     WallPairList wall_pairs_;
     Vec3Column position_at_build_;
     std::vector<Vec3> wall_point_at_build_;
+    std::vector<double> wall_radius_at_build_;
     std::uint64_t rebuilds_ = 0;
     int steps_since_build_ = 0;
 

@@ -119,6 +119,7 @@ void compute_wall_forces(const Particles& p, const MaterialTable& materials,
             for (std::size_t k = r.begin(); k != r.end(); ++k) {
                 WallLoad& load = sums[wall_pairs.wall[k]];
                 load.force -= c.force.get(k);
+                load.normal_load += dot(c.force.get(k), c.normal.get(k));
                 if (c.overlap[k] > 0.0) {
                     const std::size_t i = wall_pairs.particle[k];
                     const double e_star =
@@ -131,6 +132,7 @@ void compute_wall_forces(const Particles& p, const MaterialTable& materials,
         [](Sums a, const Sums& b) {
             for (std::size_t w = 0; w < a.size(); ++w) {
                 a[w].force += b[w].force;
+                a[w].normal_load += b[w].normal_load;
                 a[w].stiffness += b[w].stiffness;
             }
             return a;

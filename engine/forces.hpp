@@ -19,7 +19,8 @@ void compute_pair_forces(const Particles& p, const MaterialTable& materials, con
 // summed normal tangent stiffness of its contacts (what a servo needs).
 struct WallLoad {
     Vec3 force;
-    double stiffness = 0.0; // N/m
+    double normal_load = 0.0; // N, the sum of its contacts' normal forces (pressure x area)
+    double stiffness = 0.0;   // N/m
 };
 
 // Hertz–Mindlin on every candidate sphere–wall pair, and each wall's load

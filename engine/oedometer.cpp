@@ -17,7 +17,7 @@ void run_oedometer(Simulation& sim, const OedometerDef& def,
     if (sim.breakable())
         sim.set_automatic_breakage(false);
 
-    const auto load = [&] { return -dot(sim.wall_force(platen), sim.walls()[platen].normal); };
+    const auto load = [&] { return sim.wall_loads()[platen].normal_load; };
     // Steps until the load has stayed within tolerance for settle_steps steps.
     const auto settle = [&](double target) {
         std::uint64_t within = 0;

@@ -66,8 +66,6 @@ Simulation::Simulation(WorldDef def)
         initial_spin |= d.spin.x != 0.0 || d.spin.y != 0.0 || d.spin.z != 0.0;
     }
     for (const WallDef& w : walls_) {
-        if (w.servo && w.kind != WallKind::plane)
-            throw InputError("wall '" + w.name + "': a servo moves plane walls only");
         if (w.material >= materials_.size())
             throw InputError("wall '" + w.name + "': material index out of range");
         if (std::abs(norm(w.normal) - 1.0) > 1e-12)
@@ -192,10 +190,15 @@ Simulation::Simulation(WorldDef def)
         for (std::size_t k = 0; k < walls_.size(); ++k) {
             WallDef& w = walls_[k];
             if (w.servo) {
-                const double load = -dot(wall_load_[k].force, w.normal);
-                w.velocity = servo_speed(*w.servo, load, wall_load_[k].stiffness, dt_) * w.normal;
+                // Positive speed moves towards the particles.
+                const double v = servo_speed(*w.servo, wall_load_[k].normal_load, wall_load_[k].stiffness, dt_);
+                if (w.kind == WallKind::plane)
+                    w.velocity = v * w.normal;
+                else
+                    w.radial_velocity = -v;
             }
             w.point += dt_ * w.velocity;
+            w.radius += dt_ * w.radial_velocity;
         }
     });
     Node* broad = g.add([this] {

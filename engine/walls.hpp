@@ -15,14 +15,15 @@ namespace crumble {
 
 enum class WallKind { plane, cylinder };
 
-// A plane wall that moves along its normal to hold a target load: each step
+// A wall that moves to hold a target load (a plane along its normal, a
+// cylinder by changing its radius): each step
 // its speed is gain x (target - load) / (k dt), k the summed tangent
 // stiffness of its contacts, so that a rigid packing would close the load
 // error by `gain` of itself per step (stable for gain < 1; a packing that
 // gives way is softer still). The speed is bounded so that the wall cannot
 // outrun the neighbour list's skin nor shock the packing.
 struct WallServo {
-    double target_force = 0.0; // N, the load the particles exert against the normal
+    double target_force = 0.0; // N, the summed normal force of the wall's contacts
     double gain = 0.5;
     double max_speed = 0.05;   // m/s
 };
@@ -42,8 +43,9 @@ struct WallDef {
     Vec3 normal{0, 0, 1};   // plane: unit normal towards the particles; cylinder: unit axis
     double radius = 0.0;    // cylinder
     double height = 0.0;    // cylinder: extent along the axis from `point`
-    Vec3 velocity;          // prescribed translation, m/s (a servo sets it)
-    std::optional<WallServo> servo; // plane walls only
+    Vec3 velocity;          // prescribed translation, m/s (a plane's servo sets it)
+    double radial_velocity = 0.0; // cylinder: dR/dt, m/s (its servo sets it)
+    std::optional<WallServo> servo;
 };
 
 // How a sphere lies against a wall.

@@ -12,7 +12,10 @@ namespace {
 const char* const run_files[] = {"summary.json", "series.csv", "frames.csv", "trajectory.crumble"};
 
 bool moving(const WallDef& w) {
-    return w.velocity.x != 0.0 || w.velocity.y != 0.0 || w.velocity.z != 0.0;
+    return w.velocity.x != 0.0 || w.velocity.y != 0.0 || w.velocity.z != 0.0 || w.servo;
+}
+bool resizing(const WallDef& w) {
+    return w.kind == WallKind::cylinder && (w.radial_velocity != 0.0 || w.servo);
 }
 
 } // namespace
@@ -71,6 +74,8 @@ std::vector<std::string> series_header(const Simulation& sim) {
         if (moving(w))
             for (const char* c : {"_x", "_y", "_z"})
                 h.push_back("wall_" + w.name + c);
+        if (resizing(w))
+            h.push_back("wall_" + w.name + "_radius");
     }
     return h;
 }
@@ -97,8 +102,11 @@ std::vector<double> series_row(const Simulation& sim) {
     for (std::size_t w = 0; w < sim.walls().size(); ++w) {
         const Vec3 f = sim.wall_force(w);
         r.insert(r.end(), {f.x, f.y, f.z});
-        if (const WallDef& wall = sim.walls()[w]; moving(wall))
+        const WallDef& wall = sim.walls()[w];
+        if (moving(wall))
             r.insert(r.end(), {wall.point.x, wall.point.y, wall.point.z});
+        if (resizing(wall))
+            r.push_back(wall.radius);
     }
     return r;
 }

@@ -105,8 +105,6 @@ WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t inde
         if (!(s.gain > 0.0 && s.gain < 1.0))
             t.fail("servo_gain", "must lie in (0, 1): a larger gain overshoots");
         s.max_speed = positive(t, "servo_max_speed", t.number("servo_max_speed").value_or(s.max_speed));
-        if (kind != "plane")
-            t.fail("servo_stress", "a servo moves plane walls only");
         w.servo = s;
     }
     if (kind == "plane") {
@@ -120,6 +118,7 @@ WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t inde
         w.point = t.vec3("point").value_or(Vec3{});
         w.normal = unit(t, "axis", t.vec3("axis").value_or(Vec3{0, 0, 1}));
         w.radius = positive(t, "radius", t.number("radius"));
+        w.radial_velocity = t.number("radial_velocity", 0.0);
         w.height = positive(t, "height", t.number("height"));
         if (w.radius == 0.0 || w.height == 0.0)
             t.fail(w.radius == 0.0 ? "radius" : "height", "is required for a cylinder");

@@ -49,6 +49,37 @@ TEST_CASE("A servo wall reaches and holds its target stress within 1 %", "[servo
     }
 }
 
+TEST_CASE("A servo cylinder holds a lateral pressure within 1 %", "[servo]") {
+    // A ring of 12 grains around a fixed core grain, all in one plane (no
+    // gravity), in a cylinder that closes on them.
+    const double pressure = 5e5, r = 0.002, ring = r / std::sin(std::numbers::pi / 12);
+    std::string scene = "[run]\nduration = 1.0\n" + material("sand", "local", 0.5, 0.5) +
+                        "[[particle]]\nmaterial = \"sand\"\nradius = " + num(ring - r) +
+                        "\nposition = [0, 0, 0.002]\nfixed = true\n";
+    for (int k = 0; k < 12; ++k) {
+        const double a = 2 * std::numbers::pi * k / 12;
+        scene += "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [" + num(ring * std::cos(a)) +
+                 ", " + num(ring * std::sin(a)) + ", 0.002]\n";
+    }
+    const double radius = ring + r + 5e-5, height = 0.004;
+    scene += "[[wall]]\nname = \"cell\"\nkind = \"cylinder\"\nmaterial = \"sand\"\npoint = [0, 0, -0.001]\n"
+             "radius = " + num(radius) + "\nheight = 0.006\nservo_stress = " + num(pressure) +
+             "\nservo_area = " + num(2 * std::numbers::pi * radius * height) + "\nservo_max_speed = 0.05\n";
+    auto sim = simulation_from(scene);
+    const std::size_t cell = sim->wall_index("cell");
+    const double target = sim->walls()[cell].servo->target_force;
+    for (int s = 0; s < 20000; ++s)
+        sim->step();
+    double worst = 0.0;
+    for (int s = 0; s < 3000; ++s) {
+        sim->step();
+        worst = std::max(worst, std::abs(sim->wall_loads()[cell].normal_load - target) / target);
+    }
+    INFO("cylinder radius " << sim->walls()[cell].radius << " m, worst load error " << worst);
+    CHECK(sim->walls()[cell].radius < radius); // it closed on the grains
+    CHECK(worst < 0.01);
+}
+
 TEST_CASE("The oedometer takes a packing through its stresses, denser at each", "[servo][oedometer]") {
     const Scene scene = parse_scene(
         boxed_block(1e5, "[oedometer]\nplaten = \"lid\"\nbase = \"base\"\narea = 0.000256\n"
