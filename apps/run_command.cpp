@@ -104,6 +104,45 @@ double run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::fi
     return work;
 }
 
+// The triaxial protocol: one series row per strain increment; stage reports
+// in summary.json.
+double run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
+                             nlohmann::json& summary, std::uint64_t& steps, std::size_t& particles) {
+    const TriaxialDef& def = *scene.triaxial;
+    CsvWriter series(dir / "series.csv", triaxial_columns());
+    const auto increments =
+        static_cast<std::uint64_t>(std::ceil(def.axial_strain_max / def.strain_increment - 1e-9));
+    ProgressBar progress(increments);
+    std::uint64_t done = 0;
+    double work = 0.0;
+    TriaxialCallbacks cb;
+    cb.on_stage = [&](const std::string& stage, const std::string& report) {
+        summary["stages"][stage] = report;
+        if (isatty(STDERR_FILENO))
+            std::fprintf(stderr, "\r%s: %s\n", stage.c_str(), report.c_str());
+    };
+    cb.on_row = [&](const TriaxialRow& row) {
+        series.row(triaxial_values(row));
+        series.flush();
+        progress.update(++done, work);
+        steps = row.step;
+        particles = row.particles;
+        summary["breakages"] = row.breakages;
+        summary["originals_broken"] = row.originals_broken;
+        summary["broken_mass_fraction"] = row.broken_mass_fraction;
+        summary["void_ratio_final"] = row.void_ratio;
+        summary["axial_strain_final"] = row.axial_strain;
+        summary["simulated_time"] = row.time;
+    };
+    cb.on_step = [&](const Simulation& sim) {
+        work += static_cast<double>(sim.particles().size());
+        progress.update(done, work);
+    };
+    run_triaxial(scene.world, def, cb);
+    series.commit();
+    return work;
+}
+
 } // namespace
 
 int run_command(const RunOptions& o) {
@@ -111,10 +150,29 @@ int run_command(const RunOptions& o) {
     const int threads = o.threads > 0 ? o.threads : tbb::info::default_concurrency();
     tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism,
                                     static_cast<std::size_t>(threads));
+    const std::filesystem::path out_dir =
+        o.output.empty() ? std::filesystem::path("out") / o.scene.stem() : o.output;
+    if (scene.triaxial) {
+        check_triaxial(scene.world, *scene.triaxial);
+        prepare_output_dir(out_dir, o.force);
+        nlohmann::json summary = {{"scene", o.scene.string()}, {"threads", threads}, {"build", build_info()},
+                                  {"protocol", "triaxial"}, {"particles_initial", scene.triaxial->grains}};
+        std::uint64_t steps = 0;
+        std::size_t particles = 0;
+        const auto start = std::chrono::steady_clock::now();
+        const double work = run_triaxial_protocol(scene, out_dir, summary, steps, particles);
+        const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        summary["status"] = "completed";
+        summary["steps"] = steps;
+        summary["wall_seconds"] = wall;
+        summary["particle_steps_per_second"] = wall > 0 ? work / wall : 0.0;
+        summary["particles_final"] = particles;
+        write_json(out_dir / "summary.json", summary);
+        return 0;
+    }
     Simulation sim(scene.world);
 
-    const std::filesystem::path dir =
-        o.output.empty() ? std::filesystem::path("out") / o.scene.stem() : o.output;
+    const std::filesystem::path& dir = out_dir;
     prepare_output_dir(dir, o.force);
 
     const std::size_t particles_initial = sim.particles().size();

@@ -8,6 +8,7 @@ add_library(crumble_engine
   packing.cpp
   simulation.cpp
   stress.cpp
+  triaxial.cpp
 )
 add_library(crumble::engine ALIAS crumble_engine)
 target_link_libraries(crumble_engine PUBLIC crumble::kernels TBB::tbb Eigen3::Eigen)

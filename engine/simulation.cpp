@@ -325,16 +325,34 @@ std::size_t Simulation::check_breakage() {
         }
     }
 
+    refresh();
+    return breaking.size();
+}
+
+void Simulation::refresh() {
     rayleigh_min_ = current_smallest_rayleigh_time();
     if (dt_auto_) {
         dt_ = dt_fraction_ * rayleigh_min_;
     } else if (dt_ > rayleigh_min_) {
-        throw std::runtime_error("run.dt = " + fmt(dt_) + " s is now unstable: fragments have brought the "
-                                 "smallest Rayleigh time down to " + fmt(rayleigh_min_) +
+        throw std::runtime_error("run.dt = " + fmt(dt_) + " s is now unstable: the smallest Rayleigh time "
+                                 "is down to " + fmt(rayleigh_min_) +
                                  " s; use dt = \"auto\" or a comminution limit (breakage.min_diameter)");
     }
     evaluate_forces(0.0);
-    return breaking.size();
+}
+
+void Simulation::scale_radii(double factor) {
+    Particles& p = particles_;
+    const double mass_factor = factor * factor * factor;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        p.radius[i] *= factor;
+        p.mass[i] *= mass_factor;
+        p.inv_mass[i] /= mass_factor;
+        if (p.has_spin())
+            p.inv_inertia[i] /= mass_factor * factor * factor;
+    }
+    broad_phase_.rebuild(p, walls_, pair_contacts_, wall_contacts_);
+    refresh();
 }
 
 void Simulation::split(std::size_t i, Vec3 minor_direction, double q) {

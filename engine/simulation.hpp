@@ -79,8 +79,17 @@ public:
     const std::vector<WallLoad>& wall_loads() const { return wall_load_; }
     Vec3 wall_force(std::size_t w) const { return wall_load_[w].force; }
     std::size_t wall_index(const std::string& name) const; // throws InputError if none
-    // A servo wall's target load (N, against its normal).
+    // A servo wall's target load (N, the summed normal force of its contacts).
     void set_servo_target(std::size_t w, double force) { walls_[w].servo->target_force = force; }
+    // Hands a wall to (or takes it from) its servo; without one it keeps
+    // the velocity it is given.
+    void set_servo(std::size_t w, std::optional<WallServo> servo) { walls_[w].servo = servo; }
+    void set_wall_velocity(std::size_t w, Vec3 v) { walls_[w].velocity = v; }
+    void set_wall_radial_velocity(std::size_t w, double v) { walls_[w].radial_velocity = v; }
+
+    // Multiplies every radius by `factor` (radius expansion), keeping
+    // densities; then rebuilds the lists, the time step and the forces.
+    void scale_radii(double factor);
     const MaterialTable& materials() const { return materials_; }
     const BroadPhase& broad_phase() const { return broad_phase_; }
     const ContactColumns& pair_contacts() const { return pair_contacts_; }
@@ -118,6 +127,8 @@ private:
     struct Graph;
 
     void evaluate_forces(double spring_dt);
+    // After the storage or the sizes changed: lists, time step, forces, stresses.
+    void refresh();
     void split(std::size_t i, Vec3 minor_direction, double q);
     double current_smallest_rayleigh_time() const;
 

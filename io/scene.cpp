@@ -223,7 +223,7 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
             run->fail("max_initial_overlap", "must not be negative");
         run->finish();
     }
-    if (!scene.duration && !scene.steps && !root.contains("oedometer"))
+    if (!scene.duration && !scene.steps && !root.contains("oedometer") && !root.contains("triaxial"))
         throw InputError(source + ": run.duration (or run.steps) is required");
 
     // [neighbor]
@@ -515,7 +515,66 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
         scene.oedometer = d;
     }
 
-    if (world.particles.empty())
+    // [triaxial]
+    if (auto tx = top.table("triaxial")) {
+        TriaxialDef d;
+        const auto count = tx->integer("grains").value_or(d.grains);
+        if (count <= 0)
+            tx->fail("grains", "must be a positive integer");
+        d.grains = count;
+        const auto pos = [&](const char* key, double& v) {
+            v = tx->number(key, v);
+            if (!(v > 0.0))
+                tx->fail(key, "must be positive");
+        };
+        pos("grain_diameter", d.grain_diameter);
+        pos("height", d.height);
+        pos("diameter", d.diameter);
+        pos("void_ratio", d.void_ratio);
+        pos("confining_pressure", d.confining_pressure);
+        pos("strain_increment", d.strain_increment);
+        pos("axial_strain_max", d.axial_strain_max);
+        pos("tolerance", d.tolerance);
+        pos("servo_gain", d.servo_gain);
+        pos("servo_max_speed", d.servo_max_speed);
+        if (d.servo_gain >= 1.0)
+            tx->fail("servo_gain", "must lie in (0, 1): a larger gain overshoots");
+        pos("expansion_start", d.expansion_start);
+        if (d.expansion_start >= 1.0)
+            tx->fail("expansion_start", "must lie in (0, 1): the grains grow from it to their size");
+        const std::string boundary = tx->string("boundary").value_or("rigid");
+        if (boundary == "rigid")
+            d.boundary = TriaxialBoundary::rigid;
+        else if (boundary == "membrane")
+            d.boundary = TriaxialBoundary::membrane;
+        else
+            tx->fail("boundary", "must be \"membrane\" or \"rigid\", got \"" + boundary + "\"");
+        if (tx->has("material"))
+            d.material = material_of(*tx, materials);
+        else if (world.materials.size() == 1)
+            d.material = 0;
+        else
+            tx->fail("material", "is required when the scene defines several materials");
+        const auto steps = [&](const char* key, std::uint64_t& v) {
+            if (auto x = tx->integer(key)) {
+                if (*x <= 0)
+                    tx->fail(key, "must be a positive integer");
+                v = static_cast<std::uint64_t>(*x);
+            }
+        };
+        steps("increment_steps", d.increment_steps);
+        if (d.increment_steps % 2)
+            tx->fail("increment_steps", "must be even (the platen accelerates, then decelerates)");
+        steps("expansion_steps", d.expansion_steps);
+        steps("settle_steps", d.settle_steps);
+        steps("max_settle_steps", d.max_settle_steps);
+        tx->finish();
+        if (world.materials.empty())
+            tx->fail("material", "the scene defines no material for the grains");
+        scene.triaxial = d;
+    }
+
+    if (world.particles.empty() && !scene.triaxial)
         throw InputError(source + ": the scene has no particles");
     top.finish();
     return scene;

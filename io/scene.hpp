@@ -4,6 +4,7 @@
 // InputError naming the file, line, key and reason.
 
 #include "engine/oedometer.hpp"
+#include "engine/triaxial.hpp"
 #include "engine/simulation.hpp"
 
 #include <cstdint>
@@ -30,6 +31,7 @@ struct Scene {
     std::uint64_t seed = 1;
     OutputSettings output;
     std::optional<OedometerDef> oedometer; // the stress-controlled compression protocol
+    std::optional<TriaxialDef> triaxial;   // the triaxial test protocol
 };
 
 Scene load_scene(const std::filesystem::path& path, const std::vector<std::string>& overrides = {});

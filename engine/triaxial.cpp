@@ -1,0 +1,309 @@
+#include "engine/triaxial.hpp"
+
+#include "engine/errors.hpp"
+#include "engine/packing.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+namespace crumble {
+
+namespace {
+
+constexpr double pi = std::numbers::pi;
+
+std::string fmt(double v, int precision = 4) {
+    std::ostringstream s;
+    s.precision(precision);
+    s << v;
+    return s.str();
+}
+
+double solid_volume(const Particles& p) {
+    double v = 0.0;
+    for (double r : p.radius)
+        v += 4.0 / 3.0 * pi * r * r * r;
+    return v;
+}
+
+double surface_area(const Particles& p) {
+    double a = 0.0;
+    for (double r : p.radius)
+        a += 4.0 * pi * r * r;
+    return a;
+}
+
+double kinetic_energy_per_particle(const Simulation& sim) {
+    return sim.energies().translational / static_cast<double>(sim.particles().size());
+}
+
+// The walls of the cell: bottom and top platens, the lateral boundary.
+enum CellWall : std::size_t { bottom = 0, top = 1, side = 2 };
+
+std::vector<WallDef> cell_walls(const TriaxialDef& def, std::uint32_t platen_material) {
+    WallDef b;
+    b.name = "bottom";
+    b.material = platen_material;
+    b.normal = {0, 0, 1};
+    WallDef t = b;
+    t.name = "top";
+    t.point = {0, 0, def.height};
+    t.normal = {0, 0, -1};
+    WallDef s;
+    s.name = "cell";
+    s.kind = WallKind::cylinder;
+    s.material = platen_material;
+    s.point = {0, 0, -0.5 * def.height};
+    s.normal = {0, 0, 1};
+    s.radius = 0.5 * def.diameter;
+    s.height = 2.0 * def.height; // reaches past both platens whatever they do
+    return {b, t, s};
+}
+
+
+double final_grain_radius(const TriaxialDef& def) {
+    const double cell_volume = pi * 0.25 * def.diameter * def.diameter * def.height;
+    return std::cbrt(3.0 * cell_volume /
+                     ((1.0 + def.void_ratio) * 4.0 * pi * static_cast<double>(def.grains)));
+}
+
+} // namespace
+
+void check_triaxial(const WorldDef& world, const TriaxialDef& def) {
+    if (!world.particles.empty() || !world.walls.empty())
+        throw InputError("triaxial: the protocol makes the specimen and its cell; the scene must have "
+                         "no [[particle]], [[particles_file]], generators or [[wall]]");
+    if (def.boundary == TriaxialBoundary::membrane)
+        throw InputError("triaxial.boundary = \"membrane\" is not available yet; use \"rigid\"");
+    const double grain_radius = final_grain_radius(def);
+    if (std::abs(2.0 * grain_radius - def.grain_diameter) > 0.01 * def.grain_diameter)
+        throw InputError("triaxial: " + std::to_string(def.grains) + " grains at void ratio " +
+                         fmt(def.void_ratio) + " in " + fmt(def.height) + " x " + fmt(def.diameter) +
+                         " m have a diameter of " + fmt(2.0 * grain_radius) + " m, not grain_diameter = " +
+                         fmt(def.grain_diameter) + " m; change one of them");
+}
+
+void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialCallbacks& cb) {
+    check_triaxial(world, def);
+    const double radius = 0.5 * def.diameter;
+    const double cell_volume = pi * radius * radius * def.height;
+    const double grain_radius = final_grain_radius(def);
+
+    // A frictionless copy of the grains' material for the platens and cell
+    // (Table 1: wall friction 0), and for the grains while they expand.
+    WorldDef prep = world;
+    prep.breakage.reset();
+    MaterialDef smooth = world.materials.at(def.material);
+    smooth.name += " (frictionless)";
+    smooth.friction = 0.0;
+    prep.materials.push_back(smooth);
+    const auto smooth_index = static_cast<std::uint32_t>(prep.materials.size() - 1);
+    prep.materials[def.material].friction = 0.0;
+    prep.walls = cell_walls(def, smooth_index);
+
+    // 1. Random packing at a fraction of the final size, then radius expansion.
+    RandomPackingDef pack;
+    pack.name = "triaxial specimen";
+    pack.material = def.material;
+    pack.count = def.grains;
+    pack.radius_min = pack.radius_max = def.expansion_start * grain_radius;
+    pack.region = RegionKind::cylinder;
+    pack.cylinder_radius = radius;
+    pack.cylinder_height = def.height;
+    prep.particles = random_packing(pack, {}, world.seed, 0);
+    Simulation expand(prep);
+    const int stages = 50;
+    const double factor = std::pow(1.0 / def.expansion_start, 1.0 / stages);
+    for (int k = 0; k < stages; ++k) {
+        expand.scale_radii(factor);
+        for (std::uint64_t s = 0; s < def.expansion_steps / stages; ++s) {
+            expand.step();
+            cb.on_step(expand);
+        }
+    }
+    // Settle: until the grains have stopped (kinetic energy per grain below
+    // that of a grain moving at 0.1 mm/s).
+    const double still = 0.5 * expand.particles().mass[0] * 1e-8;
+    for (std::uint64_t s = 0; s < def.max_settle_steps && kinetic_energy_per_particle(expand) > still; ++s) {
+        expand.step();
+        cb.on_step(expand);
+    }
+    const double e_reached = cell_volume / solid_volume(expand.particles()) - 1.0;
+    cb.on_stage("sample", "radius expansion of " + std::to_string(def.grains) + " grains to d = " +
+                              fmt(2.0 * expand.particles().radius[0]) + " m: void ratio " +
+                              fmt(e_reached) + " (target " + fmt(def.void_ratio) +
+                              "), largest overlap " + fmt(expand.max_overlap_ratio() * 100.0, 3) +
+                              " % of the radius, " + std::to_string(expand.steps()) + " steps");
+
+    // 2. The test itself, frictional, breakable, from the expanded packing.
+    WorldDef test = world;
+    test.materials.push_back(smooth);
+    test.walls = cell_walls(def, smooth_index);
+    const Particles& ep = expand.particles();
+    for (std::size_t i = 0; i < ep.size(); ++i) {
+        ParticleDef d;
+        d.material = ep.material[i];
+        d.radius = ep.radius[i];
+        d.position = ep.position.get(i);
+        d.origin = "specimen grain " + std::to_string(i);
+        test.particles.push_back(d);
+    }
+    test.max_initial_overlap = std::max(world.max_initial_overlap, 2.0 * expand.max_overlap_ratio());
+    Simulation sim(test);
+    if (sim.breakable())
+        sim.set_automatic_breakage(false);
+
+    const double s3 = def.confining_pressure;
+    const auto height = [&] { return sim.walls()[top].point.z - sim.walls()[bottom].point.z; };
+    const auto cell_radius = [&] { return sim.walls()[side].radius; };
+    const auto load = [&](std::size_t w) { return sim.wall_loads()[w].normal_load; };
+    WallServo servo;
+    servo.gain = def.servo_gain;
+    servo.max_speed = def.servo_max_speed;
+    for (std::size_t w : {bottom, top, side})
+        sim.set_servo(w, servo);
+    // The lateral target follows the cell's current area; the platens' the
+    // current cross-section.
+    const auto update_targets = [&](bool platens) {
+        const double r = cell_radius();
+        sim.set_servo_target(side, s3 * 2.0 * pi * r * height());
+        if (platens) {
+            sim.set_servo_target(bottom, s3 * pi * r * r);
+            sim.set_servo_target(top, s3 * pi * r * r);
+        }
+    };
+    const auto step = [&](bool platens) {
+        update_targets(platens);
+        sim.step();
+        cb.on_step(sim);
+    };
+    const auto within = [&](std::size_t w) {
+        const double target = sim.walls()[w].servo->target_force;
+        return std::abs(load(w) - target) <= def.tolerance * target;
+    };
+    // Steps until every servo has been within tolerance for settle_steps.
+    const auto settle = [&](bool platens) {
+        std::uint64_t good = 0;
+        for (std::uint64_t s = 0; s < def.max_settle_steps; ++s) {
+            step(platens);
+            const bool ok = within(side) && (!platens || (within(bottom) && within(top)));
+            good = ok ? good + 1 : 0;
+            if (good >= def.settle_steps)
+                return true;
+        }
+        return false;
+    };
+    // The check/relax loop of paper §2.3, with the boundary held at s3.
+    const auto break_and_relax = [&](bool platens) {
+        std::size_t broken = 0;
+        if (!sim.breakable())
+            return broken;
+        while (const std::size_t n = sim.check_breakage()) {
+            broken += n;
+            for (std::uint64_t s = 0; s < sim.breakage_settings().relax_steps; ++s)
+                step(platens);
+            settle(platens);
+        }
+        return broken;
+    };
+
+    // 3. Isotropic compression to s3.
+    bool settled = settle(true);
+    const std::size_t iso_breakages = break_and_relax(true);
+    const double solid = solid_volume(sim.particles());
+    const auto volume = [&] { return pi * cell_radius() * cell_radius() * height(); };
+    cb.on_stage("isotropic", std::string(settled ? "reached" : "did not settle at") + " sigma3 = " +
+                                 fmt(s3) + " Pa: platens " + fmt(load(top) / (pi * cell_radius() * cell_radius())) +
+                                 " Pa, cell " + fmt(load(side) / (2 * pi * cell_radius() * height())) +
+                                 " Pa, void ratio " + fmt(volume() / solid - 1.0) + ", " +
+                                 std::to_string(iso_breakages) + " breakages, step " +
+                                 std::to_string(sim.steps()));
+
+    // 4. Shear: bottom platen still, the top one moved one increment at a time.
+    sim.set_servo(bottom, std::nullopt);
+    sim.set_servo(top, std::nullopt);
+    sim.set_wall_velocity(bottom, {});
+    const double h0 = height(), v0 = volume();
+    double mean_diameter = 0.0;
+    for (double r : sim.particles().radius)
+        mean_diameter += 2.0 * r;
+    mean_diameter /= static_cast<double>(sim.particles().size());
+    const double density = world.materials.at(def.material).density;
+
+    std::vector<TriaxialRow> rows;
+    const std::uint64_t increments =
+        static_cast<std::uint64_t>(std::ceil(def.axial_strain_max / def.strain_increment - 1e-9));
+    for (std::uint64_t inc = 1; inc <= increments; ++inc) {
+        // Triangular speed profile: accelerate, decelerate, stop after exactly
+        // one increment of axial strain (for an even number of steps).
+        const std::uint64_t n = def.increment_steps;
+        const double travel = def.strain_increment * h0;
+        const double duration = static_cast<double>(n) * sim.dt();
+        const double peak = 2.0 * travel / duration;
+        for (std::uint64_t s = 0; s < n; ++s) {
+            const double f = 1.0 - std::abs(2.0 * (static_cast<double>(s) + 0.5) / static_cast<double>(n) - 1.0);
+            sim.set_wall_velocity(top, {0, 0, -peak * f});
+            step(false);
+        }
+        sim.set_wall_velocity(top, {});
+        break_and_relax(false);
+
+        TriaxialRow row{};
+        const double h = height(), r = cell_radius(), v = volume();
+        const double area = v / h;
+        row.height = h;
+        row.volume = v;
+        row.axial_strain = (h0 - h) / h0;
+        row.volumetric_strain = (v0 - v) / v0;
+        row.axial_stress = 0.5 * (load(top) + load(bottom)) / area;
+        row.radial_stress = load(side) / (2.0 * pi * r * h);
+        row.deviatoric_stress = row.axial_stress - s3;
+        row.mean_stress = (row.axial_stress + 2.0 * s3) / 3.0;
+        row.void_ratio = v / solid_volume(sim.particles()) - 1.0;
+        row.stress_ratio = row.deviatoric_stress / row.mean_stress;
+        // Dilatancy d(eps_v)/d(eps_s), eps_s = eps_a - eps_v/3, over the last
+        // ten increments (a single increment's change is mostly noise).
+        row.dilatancy = 0.0;
+        if (rows.size() >= 10) {
+            const TriaxialRow& back = rows[rows.size() - 10];
+            const double d_es = (row.axial_strain - row.volumetric_strain / 3.0) -
+                                (back.axial_strain - back.volumetric_strain / 3.0);
+            row.dilatancy = d_es != 0.0 ? (row.volumetric_strain - back.volumetric_strain) / d_es : 0.0;
+        }
+        row.particles = sim.particles().size();
+        row.breakages = sim.breakages();
+        row.originals_broken = sim.originals_broken();
+        row.broken_mass_fraction = sim.broken_mass_fraction();
+        row.surface_area = surface_area(sim.particles());
+        // I = shear rate x d x sqrt(rho / p'), at the mean speed of the move.
+        const double rate = travel / duration / h;
+        row.inertial_number = rate * mean_diameter * std::sqrt(density / row.mean_stress);
+        row.dt = sim.dt();
+        row.time = sim.time();
+        row.step = sim.steps();
+        rows.push_back(row);
+        cb.on_row(row);
+    }
+    cb.on_stage("shear", "reached axial strain " + fmt(rows.back().axial_strain) + ": q = " +
+                             fmt(rows.back().deviatoric_stress) + " Pa, void ratio " +
+                             fmt(rows.back().void_ratio) + ", " + std::to_string(sim.breakages()) +
+                             " breakages (" + std::to_string(sim.originals_broken()) + " originals)");
+}
+
+std::vector<std::string> triaxial_columns() {
+    return {"axial_strain", "volumetric_strain", "deviatoric_stress", "mean_stress", "void_ratio",
+            "stress_ratio", "dilatancy", "particles", "breakages", "originals_broken",
+            "broken_mass_fraction", "surface_area", "inertial_number", "dt", "axial_stress",
+            "radial_stress", "height", "volume", "time", "step"};
+}
+
+std::vector<double> triaxial_values(const TriaxialRow& r) {
+    return {r.axial_strain, r.volumetric_strain, r.deviatoric_stress, r.mean_stress, r.void_ratio,
+            r.stress_ratio, r.dilatancy, static_cast<double>(r.particles),
+            static_cast<double>(r.breakages), static_cast<double>(r.originals_broken),
+            r.broken_mass_fraction, r.surface_area, r.inertial_number, r.dt, r.axial_stress,
+            r.radial_stress, r.height, r.volume, r.time, static_cast<double>(r.step)};
+}
+
+} // namespace crumble

@@ -1,0 +1,68 @@
+#pragma once
+// The triaxial test of SPEC §3: a specimen made by radius expansion in a
+// rigid cylinder, compressed isotropically to the confining pressure by
+// servo platens and a servo boundary, then sheared under strain control: the
+// top platen accelerates, decelerates and stops after each strain
+// increment, and the breakage check/relax loop runs before the next.
+
+#include "engine/simulation.hpp"
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace crumble {
+
+enum class TriaxialBoundary { rigid, membrane };
+
+struct TriaxialDef {
+    std::int64_t grains = 3350;
+    double grain_diameter = 0.004; // m, after expansion
+    double height = 0.1, diameter = 0.05;
+    double void_ratio = 0.75;      // e0: fixed by the three above, checked against them
+    TriaxialBoundary boundary = TriaxialBoundary::rigid;
+    double confining_pressure = 1e6;
+    double strain_increment = 1e-4;
+    double axial_strain_max = 0.2;
+    std::uint32_t material = 0;          // the grains'
+    std::uint64_t increment_steps = 200; // steps of the platen's accelerate-decelerate move
+    double expansion_start = 0.8;        // radius of the random packing over the final radius
+    std::uint64_t expansion_steps = 20000;
+    double tolerance = 0.01;             // relative stress error counted as settled
+    std::uint64_t settle_steps = 2000;
+    std::uint64_t max_settle_steps = 2000000;
+    double servo_gain = 0.5, servo_max_speed = 0.05;
+};
+
+// One row of the series: the state after a strain increment (and its
+// breakage loop), SPEC §3.
+struct TriaxialRow {
+    double axial_strain, volumetric_strain, deviatoric_stress, mean_stress, void_ratio,
+        stress_ratio, dilatancy;
+    std::size_t particles;
+    std::uint64_t breakages, originals_broken;
+    double broken_mass_fraction, surface_area, inertial_number, dt;
+    double axial_stress, radial_stress, height, volume, time;
+    std::uint64_t step;
+};
+
+struct TriaxialCallbacks {
+    std::function<void(const std::string& stage, const std::string& report)> on_stage;
+    std::function<void(const TriaxialRow&)> on_row;
+    std::function<void(const Simulation&)> on_step;
+};
+
+// Throws InputError if the definition cannot be run on `world` (called
+// before any output is written).
+void check_triaxial(const WorldDef& world, const TriaxialDef& def);
+
+// Runs the whole test on `world` (materials, breakage, seed; its particles
+// and walls must be empty: the protocol makes them).
+void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialCallbacks& callbacks);
+
+// The column names of TriaxialRow, in order, as series.csv writes them.
+std::vector<std::string> triaxial_columns();
+std::vector<double> triaxial_values(const TriaxialRow& row);
+
+} // namespace crumble
