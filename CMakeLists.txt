@@ -21,6 +21,7 @@ find_package(xtl REQUIRED)   # xsimd 8 links it
 find_package(xsimd REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(zstd REQUIRED)
+find_package(PNG REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json REQUIRED)
 

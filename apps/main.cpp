@@ -1,6 +1,7 @@
 // crumble: the command-line front end. Each subcommand lives in its own file.
 
 #include "apps/build_info.hpp"
+#include "apps/replay.hpp"
 #include "apps/run_command.hpp"
 #include "engine/errors.hpp"
 
@@ -24,6 +25,62 @@ int main(int argc, char** argv) {
         ->check(CLI::PositiveNumber);
     run_cmd->add_flag("--force", run.force, "replace a previous run in the output directory");
 
+    std::filesystem::path replay_file;
+    CLI::App* replay_cmd = app.add_subcommand("replay", "read a trajectory (trajectory.crumble)");
+    replay_cmd->add_option("file", replay_file, "trajectory file")->required();
+    replay_cmd->require_subcommand(1);
+    CLI::App* info_cmd =
+        replay_cmd->add_subcommand("info", "print what the trajectory holds, as JSON");
+
+    crumble::ExportOptions exp;
+    CLI::App* export_cmd =
+        replay_cmd->add_subcommand("export", "frames or one particle's history to CSV or VTK");
+    export_cmd->add_option("--frame", exp.frame, "frame number, or last")->type_name("N|last");
+    export_cmd->add_option("--frames", exp.frames, "a range of frames, both ends included")
+        ->type_name("FIRST:LAST");
+    export_cmd->add_option("--particle", exp.particle, "one particle's history (csv)")
+        ->type_name("ID");
+    export_cmd->add_option("--format", exp.format, "csv or vtk (default csv)");
+    export_cmd->add_option("-o,--output", exp.output,
+                           "output file (default stdout; a .pvd for a vtk range)");
+
+    crumble::RenderOptions ren;
+    CLI::App* render_cmd = replay_cmd->add_subcommand("render", "draw a frame to PNG");
+    render_cmd->add_option("--frame", ren.frame, "frame number, or last (default last)")
+        ->type_name("N|last");
+    render_cmd->add_option("-o,--output", ren.output, "PNG file")->required();
+    render_cmd->add_option("--width", ren.width, "image width in pixels (default 800)")
+        ->check(CLI::Range(16, 8192));
+    render_cmd->add_option("--height", ren.height, "image height in pixels (default 800)")
+        ->check(CLI::Range(16, 8192));
+    render_cmd->add_option("--azimuth", ren.azimuth,
+                           "camera direction around z, degrees (default 30)");
+    render_cmd
+        ->add_option("--elevation", ren.elevation,
+                     "camera height above the xy plane, degrees (default 20)")
+        ->check(CLI::Range(-90.0, 90.0));
+    render_cmd->add_option("--zoom", ren.zoom, "magnification about the centre (default 1)")
+        ->check(CLI::PositiveNumber);
+    render_cmd->add_flag("--cut", ren.cut,
+                         "cut away the half nearer the camera (an internal view)");
+
+    crumble::LineageOptions lin;
+    CLI::App* lineage_cmd =
+        replay_cmd->add_subcommand("lineage", "fragment tree of a grain, or a summary of all");
+    lineage_cmd->add_option("--grain", lin.grain, "the original grain's id")->type_name("ID");
+    lineage_cmd->add_option("-o,--output", lin.output, "output file (default stdout)");
+
+    crumble::StatsOptions sta;
+    CLI::App* stats_cmd =
+        replay_cmd->add_subcommand("stats", "series recomputed from the frames, as CSV");
+    stats_cmd
+        ->add_option("--histogram", sta.histogram_frame,
+                     "instead: the height histogram of fragments in this frame")
+        ->type_name("N|last");
+    stats_cmd->add_option("--bins", sta.bins, "histogram bins (default 20)")
+        ->check(CLI::Range(1, 100000));
+    stats_cmd->add_option("-o,--output", sta.output, "output file (default stdout)");
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -32,6 +89,16 @@ int main(int argc, char** argv) {
     try {
         if (*run_cmd)
             return crumble::run_command(run);
+        if (*info_cmd)
+            return crumble::replay_info(replay_file);
+        if (*export_cmd)
+            return crumble::replay_export(replay_file, exp);
+        if (*render_cmd)
+            return crumble::replay_render(replay_file, ren);
+        if (*lineage_cmd)
+            return crumble::replay_lineage(replay_file, lin);
+        if (*stats_cmd)
+            return crumble::replay_stats(replay_file, sta);
         std::cout << app.help();
         return 0;
     } catch (const crumble::InputError& e) {

@@ -29,6 +29,7 @@ int run_command(const RunOptions& o) {
     tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism,
                                     static_cast<std::size_t>(threads));
     Simulation sim(scene.world);
+    const TrajectoryHeader header = trajectory_header(scene, sim);
 
     const std::filesystem::path dir =
         o.output.empty() ? std::filesystem::path("out") / o.scene.stem() : o.output;
@@ -44,15 +45,27 @@ int run_command(const RunOptions& o) {
     const std::uint64_t frame_every = scene.output.every > 0 ? steps_per(scene.output.every, dt) : 0;
 
     CsvWriter series(dir / "series.csv", series_header(sim));
-    std::optional<CsvWriter> frames;
+    // Written under its .partial name; a run killed on the way leaves that
+    // file, whose complete frames and events all read back.
+    const std::filesystem::path trajectory_path = dir / "trajectory.crumble";
+    const std::filesystem::path trajectory_partial = dir / "trajectory.crumble.partial";
+    std::optional<TrajectoryWriter> trajectory;
     if (frame_every)
-        frames.emplace(dir / "frames.csv", frame_header(scene));
-    std::uint64_t frame = 0;
+        trajectory.emplace(trajectory_partial, header);
+    std::uint64_t breakages = 0;
+    double trajectory_seconds = 0.0; // capture, compression and write, for docs/performance.md
     const auto record = [&] {
+        const std::vector<BreakageEvent> events = sim.take_breakage_events();
+        breakages += events.size();
+        if (trajectory)
+            trajectory->append_events(events);
         if (sim.steps() % series_every == 0 || sim.steps() == total)
             series.row(series_row(sim));
-        if (frames && (sim.steps() % frame_every == 0 || sim.steps() == total))
-            write_frame(*frames, scene, sim, frame++);
+        if (trajectory && (sim.steps() % frame_every == 0 || sim.steps() == total)) {
+            const auto t0 = std::chrono::steady_clock::now();
+            trajectory->append_frame(capture_frame(sim, header.fields));
+            trajectory_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        }
     };
 
     const std::size_t particles_initial = sim.particles().size();
@@ -62,7 +75,6 @@ int run_command(const RunOptions& o) {
                               {"dt_source", scene.world.dt ? "fixed" : "auto"},
                               {"rayleigh_time", sim.smallest_rayleigh_time()},
                               {"particles_initial", particles_initial},
-                              {"breakages", 0},
                               {"build", build_info()}};
     ProgressBar progress(total, particles_initial);
     const auto start = std::chrono::steady_clock::now();
@@ -75,8 +87,10 @@ int run_command(const RunOptions& o) {
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
     series.commit();
-    if (frames)
-        frames->commit();
+    if (trajectory) {
+        trajectory->finish();
+        std::filesystem::rename(trajectory_partial, trajectory_path);
+    }
     summary["status"] = "completed";
     summary["steps"] = sim.steps();
     summary["simulated_time"] = sim.time();
@@ -86,7 +100,12 @@ int run_command(const RunOptions& o) {
     summary["particles_final"] = sim.particles().size();
     summary["contacts_final"] = sim.touching_contacts();
     summary["neighbor_rebuilds"] = sim.broad_phase().rebuilds();
-    summary["frames"] = frame;
+    summary["breakages"] = breakages;
+    summary["frames"] = trajectory ? trajectory->frames() : 0;
+    if (trajectory) {
+        summary["trajectory_bytes"] = trajectory->bytes();
+        summary["trajectory_seconds"] = trajectory_seconds;
+    }
     write_json(dir / "summary.json", summary);
     return 0;
 }

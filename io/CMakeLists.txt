@@ -3,7 +3,12 @@ add_library(crumble_io
   scene.cpp
   toml_reader.cpp
   run_outputs.cpp
+  render.cpp
+  trajectory_codec.cpp
+  trajectory_reader.cpp
+  trajectory_writer.cpp
+  vtk.cpp
 )
 add_library(crumble::io ALIAS crumble_io)
 target_link_libraries(crumble_io PUBLIC crumble::engine tomlplusplus::tomlplusplus
-                      nlohmann_json::nlohmann_json)
+                      nlohmann_json::nlohmann_json zstd::libzstd_shared PNG::PNG)

@@ -3,12 +3,14 @@
 #include "engine/errors.hpp"
 
 #include <cstdio>
+#include <iostream>
 
 namespace crumble {
 
 namespace {
 
-const char* const run_files[] = {"summary.json", "series.csv", "frames.csv", "trajectory.crumble"};
+const char* const run_files[] = {"summary.json", "series.csv", "trajectory.crumble",
+                                 "trajectory.crumble.partial"};
 
 } // namespace
 
@@ -22,7 +24,7 @@ void prepare_output_dir(const std::filesystem::path& dir, bool force) {
         previous |= fs::exists(dir / f, ec);
     if (previous && !force)
         throw InputError(dir.string() + ": holds a previous run (summary.json, series.csv or "
-                                        "frames.csv); choose another -o or pass --force to replace it");
+                                        "trajectory.crumble); choose another -o or pass --force to replace it");
     fs::create_directories(dir, ec);
     if (ec)
         throw InputError(dir.string() + ": cannot create output directory: " + ec.message());
@@ -81,51 +83,56 @@ std::vector<double> series_row(const Simulation& sim) {
     return r;
 }
 
-std::vector<std::string> frame_header(const Scene& scene) {
-    std::vector<std::string> h{"frame", "time", "id", "x", "y", "z", "radius"};
+TrajectoryHeader trajectory_header(const Scene& scene, const Simulation& sim) {
+    TrajectoryHeader h;
+    h.scene_text = scene.text;
+    h.scene_source = scene.source;
+    h.seed = scene.seed;
+    h.dt = sim.dt();
+    h.position_quantum = scene.output.quantize;
+    h.fields.lineage = sim.particles().has_lineage();
     for (const std::string& f : scene.output.fields) {
-        if (f == "velocity")
-            h.insert(h.end(), {"vx", "vy", "vz"});
-        else if (f == "spin")
-            h.insert(h.end(), {"wx", "wy", "wz"});
-        else if (f == "stress")
-            h.insert(h.end(), {"sxx", "syy", "szz", "sxy", "sxz", "syz"});
-        else if (f == "q")
-            h.push_back("q");
+        h.fields.velocity |= f == "velocity";
+        h.fields.spin |= f == "spin";
+        h.fields.stress |= f == "stress";
+        h.fields.q |= f == "q";
+        h.fields.strength |= f == "strength";
+        h.fields.contacts |= f == "contacts";
     }
+    if (h.fields.strength && !h.fields.lineage)
+        throw InputError(scene.source +
+                         ": output.fields: \"strength\" is recorded only in a breakable scene");
     return h;
 }
 
-void write_frame(CsvWriter& out, const Scene& scene, const Simulation& sim, std::uint64_t frame) {
-    const Particles& p = sim.particles();
-    std::vector<double> row;
-    for (std::size_t i = 0; i < p.size(); ++i) {
-        row = {static_cast<double>(frame), sim.time(), static_cast<double>(p.id[i]),
-               p.position.x[i], p.position.y[i], p.position.z[i], p.radius[i]};
-        for (const std::string& f : scene.output.fields) {
-            if (f == "velocity")
-                row.insert(row.end(), {p.velocity.x[i], p.velocity.y[i], p.velocity.z[i]});
-            else if (f == "spin")
-                row.insert(row.end(), {p.spin.x[i], p.spin.y[i], p.spin.z[i]});
-            else if (f == "stress")
-                row.insert(row.end(), {p.stress.xx[i], p.stress.yy[i], p.stress.zz[i],
-                                       p.stress.xy[i], p.stress.xz[i], p.stress.yz[i]});
-            else if (f == "q")
-                row.push_back(p.octahedral_shear[i]);
-        }
-        out.row(row);
+void write_atomically(const std::filesystem::path& path,
+                      const std::function<void(std::ostream&)>& write) {
+    if (path.empty()) {
+        write(std::cout);
+        std::cout.flush();
+        if (!std::cout)
+            throw std::runtime_error("stdout: write failed");
+        return;
+    }
+    const std::filesystem::path partial = path.string() + ".partial";
+    try {
+        std::ofstream out(partial, std::ios::binary);
+        if (!out)
+            throw InputError(partial.string() + ": cannot write");
+        write(out);
+        out.close();
+        if (!out)
+            throw std::runtime_error(partial.string() + ": write failed");
+        std::filesystem::rename(partial, path);
+    } catch (...) {
+        std::error_code ec;
+        std::filesystem::remove(partial, ec);
+        throw;
     }
 }
 
 void write_json(const std::filesystem::path& path, const nlohmann::json& value) {
-    const std::filesystem::path partial = path.string() + ".partial";
-    {
-        std::ofstream out(partial);
-        out << value.dump(2) << '\n';
-        if (!out)
-            throw std::runtime_error(partial.string() + ": write failed");
-    }
-    std::filesystem::rename(partial, path);
+    write_atomically(path, [&](std::ostream& out) { out << value.dump(2) << '\n'; });
 }
 
 } // namespace crumble

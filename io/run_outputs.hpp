@@ -1,17 +1,20 @@
 #pragma once
 // What `crumble run` writes into its output directory: series.csv (one row
-// per record), frames.csv (the interim trajectory, see
-// docs/trajectory-format.md) and, last, summary.json. A run is complete when
-// summary.json says so; files are written under temporary names and renamed
-// into place, so nothing half-written carries a final name.
+// per record), trajectory.crumble (io/trajectory.hpp) and, last,
+// summary.json. A run is complete when summary.json says so; files are
+// written under temporary names and renamed into place, so nothing
+// half-written carries a final name.
 
 #include "engine/simulation.hpp"
 #include "io/scene.hpp"
+#include "io/trajectory.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -36,11 +39,16 @@ private:
 std::vector<std::string> series_header(const Simulation& sim);
 std::vector<double> series_row(const Simulation& sim);
 
-std::vector<std::string> frame_header(const Scene& scene);
-// Appends one frame: a row per particle, led by the frame number and time.
-void write_frame(CsvWriter& out, const Scene& scene, const Simulation& sim, std::uint64_t frame);
+// The trajectory header of a run of `scene`: its fields, lineage when the
+// scene is breakable. Refuses (InputError) a field the scene cannot give.
+TrajectoryHeader trajectory_header(const Scene& scene, const Simulation& sim);
 
-// Writes `value` to `path` atomically (temporary file, then rename).
+// Writes `path` through `write` atomically: into "<path>.partial", renamed
+// when complete, removed on failure. An empty path writes to stdout.
+void write_atomically(const std::filesystem::path& path,
+                      const std::function<void(std::ostream&)>& write);
+
+// Writes `value` to `path` atomically.
 void write_json(const std::filesystem::path& path, const nlohmann::json& value);
 
 } // namespace crumble

@@ -395,15 +395,19 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
             out->fail("series_every", "must not be negative");
         scene.output.fields = out->strings("fields").value_or(std::vector<std::string>{});
         for (const std::string& f : scene.output.fields) {
-            if (f == "velocity")
+            if (f == "velocity" || f == "strength" || f == "contacts")
                 continue;
             if (f == "spin")
                 world.needs_spin = true;
             else if (f == "stress" || f == "q")
                 world.needs_stress = true;
             else
-                out->fail("fields", "unknown field \"" + f + "\" (known: velocity, spin, stress, q)");
+                out->fail("fields", "unknown field \"" + f +
+                                        "\" (known: velocity, spin, stress, q, strength, contacts)");
         }
+        scene.output.quantize = out->number("quantize", 0.0);
+        if (!(scene.output.quantize >= 0.0))
+            out->fail("quantize", "must not be negative");
         out->finish();
     }
 

@@ -17,6 +17,7 @@ struct OutputSettings {
     double every = 0.0;        // s between frames; 0 = no frames
     double series_every = 0.0; // s between series rows
     std::vector<std::string> fields; // extra per-particle frame columns
+    double quantize = 0.0;           // m, grid of recorded positions; 0 = lossless
 };
 
 struct Scene {

@@ -11,7 +11,7 @@ check() { if ! eval "$2"; then echo "FAILED: $1"; fail=1; fi; }
 
 "$crumble" run "$src/scenes/impact-wall.toml" -o "$work/run" > "$work/out" 2> "$work/err"
 check "a good run exits 0" '[ $? -eq 0 ]'
-for f in summary.json series.csv frames.csv; do
+for f in summary.json series.csv trajectory.crumble; do
   check "run writes $f" '[ -s "$work/run/$f" ]'
 done
 check "summary says completed" 'grep -q "\"status\": \"completed\"" "$work/run/summary.json"'

@@ -1,0 +1,88 @@
+#include "apps/replay.hpp"
+#include "engine/errors.hpp"
+#include "io/number_text.hpp"
+#include "io/run_outputs.hpp"
+
+#include <algorithm>
+#include <numbers>
+
+namespace crumble {
+
+namespace {
+
+// One row per frame: what series.csv would say, recomputed from the frames
+// and the breakage events up to each frame's time.
+std::string series(TrajectoryReader& reader) {
+    const std::vector<BreakageEvent> events = reader.events();
+    std::string s =
+        "frame,time,step,particles,contacts,breakages,fragments,surface_area,solid_volume\n";
+    std::size_t e = 0;
+    for (std::size_t k = 0; k < reader.frames(); ++k) {
+        const Frame f = reader.frame(k);
+        while (e < events.size() && events[e].time <= f.time)
+            ++e;
+        double area = 0.0, volume = 0.0;
+        std::uint64_t fragments = 0;
+        for (std::size_t i = 0; i < f.size(); ++i) {
+            const double r = f.radius[i];
+            area += 4.0 * std::numbers::pi * r * r;
+            volume += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+            fragments += f.generation_of(i) > 0;
+        }
+        put_number(s, std::uint64_t{k});
+        s += ',', put_number(s, f.time);
+        for (const std::uint64_t v :
+             {f.step, std::uint64_t{f.size()}, std::uint64_t{reader.frame_info(k).contacts},
+              std::uint64_t{e}, fragments})
+            s += ',', put_number(s, v);
+        s += ',', put_number(s, area);
+        s += ',', put_number(s, volume);
+        s += '\n';
+    }
+    return s;
+}
+
+// The vertical distribution of fragments in frame k (paper Fig. 4b): bins
+// over the height the frame's particles span, and the breakages so far by
+// the height at which they happened.
+std::string height_histogram(TrajectoryReader& reader, std::size_t k, int bins) {
+    const Frame f = reader.frame(k);
+    if (f.size() == 0)
+        throw InputError("--histogram: frame " + std::to_string(k) + " holds no particles");
+    const auto [lo_it, hi_it] = std::minmax_element(f.position.z.begin(), f.position.z.end());
+    const double lo = *lo_it, hi = *hi_it, width = (hi - lo) / bins;
+    const auto bin_of = [&](double z) {
+        return width > 0 ? std::clamp(static_cast<int>((z - lo) / width), 0, bins - 1) : 0;
+    };
+    std::vector<std::uint64_t> particles(bins), fragments(bins), breakages(bins);
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        ++particles[bin_of(f.position.z[i])];
+        fragments[bin_of(f.position.z[i])] += f.generation_of(i) > 0;
+    }
+    for (const BreakageEvent& e : reader.events())
+        if (e.time <= f.time)
+            ++breakages[bin_of(e.position.z)];
+    std::string s = "z_low,z_high,particles,fragments,breakages\n";
+    for (int b = 0; b < bins; ++b) {
+        put_number(s, lo + b * width);
+        s += ',', put_number(s, lo + (b + 1) * width);
+        for (const std::uint64_t v : {particles[b], fragments[b], breakages[b]})
+            s += ',', put_number(s, v);
+        s += '\n';
+    }
+    return s;
+}
+
+} // namespace
+
+int replay_stats(const std::filesystem::path& file, const StatsOptions& o) {
+    TrajectoryReader reader(file);
+    const std::string s =
+        o.histogram_frame
+            ? height_histogram(reader, frame_number(reader, *o.histogram_frame), o.bins)
+            : series(reader);
+    write_atomically(o.output, [&](std::ostream& out) { out << s; });
+    return 0;
+}
+
+} // namespace crumble

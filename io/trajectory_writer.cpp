@@ -1,0 +1,226 @@
+#include "engine/errors.hpp"
+#include "engine/simulation.hpp"
+#include "io/trajectory.hpp"
+#include "io/trajectory_codec.hpp"
+
+#include <zstd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <numeric>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+namespace crumble {
+
+using namespace codec;
+
+namespace {
+
+Bytes compress(const Bytes& raw) {
+    Bytes out(ZSTD_compressBound(raw.size()));
+    const std::size_t n = ZSTD_compress(out.data(), out.size(), raw.data(), raw.size(), zstd_level);
+    if (ZSTD_isError(n))
+        throw std::runtime_error(std::string("zstd: ") + ZSTD_getErrorName(n));
+    out.resize(n);
+    return out;
+}
+
+template <class T>
+std::vector<T> gather(const std::vector<T>& column, const std::vector<std::size_t>& order) {
+    std::vector<T> out(order.size());
+    for (std::size_t k = 0; k < order.size(); ++k)
+        out[k] = column[order[k]];
+    return out;
+}
+
+Vec3Column gather(const Vec3Column& c, const std::vector<std::size_t>& order) {
+    return {gather(c.x, order), gather(c.y, order), gather(c.z, order)};
+}
+
+// Touching sphere pairs, named by ids (a < b), force split into its normal
+// magnitude and the tangential part on a.
+ContactFrame touching_pairs(const Simulation& sim) {
+    const Particles& p = sim.particles();
+    const PairList& pairs = sim.broad_phase().pairs();
+    const ContactColumns& c = sim.pair_contacts();
+    struct Row {
+        std::uint64_t a, b;
+        double fn;
+        Vec3 ft;
+    };
+    std::vector<Row> rows;
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+        if (!(c.overlap[k] > 0.0))
+            continue;
+        const Vec3 f = c.force.get(k), n = c.normal.get(k);
+        const double fn = dot(f, n);
+        Row r{p.id[pairs.first[k]], p.id[pairs.partner[k]], fn, f - fn * n};
+        if (r.a > r.b)
+            std::swap(r.a, r.b), r.ft = -r.ft;
+        rows.push_back(r);
+    }
+    std::sort(rows.begin(), rows.end(),
+              [](const Row& l, const Row& r) { return l.a != r.a ? l.a < r.a : l.b < r.b; });
+    ContactFrame out;
+    for (const Row& r : rows) {
+        out.a.push_back(r.a);
+        out.b.push_back(r.b);
+        out.normal_force.push_back(r.fn);
+        out.tangential_force.push_back(r.ft);
+    }
+    return out;
+}
+
+void write_all(int fd, const Bytes& data, const std::filesystem::path& path) {
+    std::size_t done = 0;
+    while (done < data.size()) {
+        const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0)
+            throw std::runtime_error(path.string() + ": write failed: " + std::strerror(errno));
+        done += static_cast<std::size_t>(n);
+    }
+}
+
+} // namespace
+
+std::optional<std::size_t> Frame::find(std::uint64_t particle_id) const {
+    const auto it = std::lower_bound(id.begin(), id.end(), particle_id);
+    if (it == id.end() || *it != particle_id)
+        return std::nullopt;
+    return static_cast<std::size_t>(it - id.begin());
+}
+
+Frame capture_frame(const Simulation& sim, const FrameFields& fields) {
+    const Particles& p = sim.particles();
+    std::vector<std::size_t> order(p.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    if (!std::is_sorted(p.id.begin(), p.id.end()))
+        std::sort(order.begin(), order.end(),
+                  [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
+    Frame f;
+    f.step = sim.steps();
+    f.time = sim.time();
+    f.id = gather(p.id, order);
+    if (fields.lineage) {
+        f.parent = gather(p.parent, order);
+        f.generation = gather(p.generation, order);
+    }
+    f.position = gather(p.position, order);
+    f.radius = gather(p.radius, order);
+    if (fields.velocity)
+        f.velocity = gather(p.velocity, order);
+    if (fields.spin)
+        f.spin = gather(p.spin, order);
+    if (fields.stress)
+        f.stress = {gather(p.stress.xx, order), gather(p.stress.yy, order),
+                    gather(p.stress.zz, order), gather(p.stress.xy, order),
+                    gather(p.stress.xz, order), gather(p.stress.yz, order)};
+    if (fields.q)
+        f.q = gather(p.octahedral_shear, order);
+    if (fields.strength)
+        f.strength = gather(p.strength, order);
+    if (fields.contacts)
+        f.contacts = touching_pairs(sim);
+    return f;
+}
+
+TrajectoryWriter::TrajectoryWriter(const std::filesystem::path& path, TrajectoryHeader header)
+    : path_(path), header_(std::move(header)) {
+    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd_ < 0)
+        throw InputError(path.string() + ": cannot write: " + std::strerror(errno));
+    write_all(fd_, Bytes(std::begin(file_magic), std::end(file_magic)), path_);
+    offset_ = sizeof file_magic;
+    const std::string json = header_json(header_).dump();
+    const Bytes raw(json.begin(), json.end());
+    write_chunk("HEAD", 0, {}, compress(raw), raw.size());
+}
+
+TrajectoryWriter::~TrajectoryWriter() {
+    // Without finish() the file has no footer: a reader rebuilds its index.
+    if (fd_ >= 0)
+        ::close(fd_);
+}
+
+void TrajectoryWriter::write_chunk(const char tag[4], std::uint32_t ordinal, const Bytes& meta,
+                                   const Bytes& body, std::uint64_t raw_size) {
+    ChunkHeader h;
+    std::copy(tag, tag + 4, h.tag.begin());
+    h.ordinal = ordinal;
+    h.stored = meta.size() + body.size();
+    h.raw = raw_size;
+    h.payload_crc = crc32(body.data(), body.size(), crc32(meta.data(), meta.size()));
+    // One write() per chunk: a kill leaves whole chunks and at most one torn one.
+    Bytes chunk = encode_chunk_header(h);
+    chunk.insert(chunk.end(), meta.begin(), meta.end());
+    chunk.insert(chunk.end(), body.begin(), body.end());
+    write_all(fd_, chunk, path_);
+    offset_ += chunk.size();
+}
+
+void TrajectoryWriter::append_frame(const Frame& frame) {
+    if (fd_ < 0)
+        throw std::logic_error("trajectory: append after finish");
+    if (std::adjacent_find(frame.id.begin(), frame.id.end(), std::greater_equal<>()) !=
+        frame.id.end())
+        throw std::logic_error("trajectory: frame ids must be strictly ascending");
+    FrameWords words = to_words(frame, header_.fields, header_.position_quantum);
+    const bool key = index_.size() % header_.keyframe_interval == 0;
+    const auto spec = particle_columns(header_.fields, header_.position_quantum > 0);
+    const Bytes raw = encode_columns(words, spec, key ? nullptr : &previous_);
+    Bytes meta;
+    put64(meta, frame.step);
+    put64(meta, bits(frame.time));
+    put64(meta, frame.size());
+    put64(meta, frame.contacts.size());
+    const std::uint64_t at = offset_;
+    write_chunk("FRAM", static_cast<std::uint32_t>(index_.size()), meta, compress(raw), raw.size());
+    index_.push_back({at, frame.step, frame.time, frame.size(), frame.contacts.size()});
+    previous_ = std::move(words.particle);
+}
+
+void TrajectoryWriter::append_events(const std::vector<BreakageEvent>& events) {
+    if (events.empty())
+        return;
+    Bytes raw;
+    for (const BreakageEvent& e : events) {
+        const Bytes r = encode_event(e);
+        raw.insert(raw.end(), r.begin(), r.end());
+    }
+    Bytes meta;
+    put64(meta, events.size());
+    const std::uint64_t at = offset_;
+    write_chunk("EVNT", static_cast<std::uint32_t>(event_index_.size()), meta, compress(raw),
+                raw.size());
+    event_index_.push_back({at, events.size()});
+}
+
+void TrajectoryWriter::finish() {
+    if (fd_ < 0)
+        return;
+    Bytes raw;
+    put64(raw, index_.size());
+    for (const FrameEntry& e : index_)
+        for (std::uint64_t w : {e.offset, e.step, bits(e.time), e.particles, e.contacts})
+            put64(raw, w);
+    put64(raw, event_index_.size());
+    for (const EventEntry& e : event_index_)
+        put64(raw, e.offset), put64(raw, e.count);
+    const std::uint64_t at = offset_;
+    write_chunk("INDX", 0, {}, compress(raw), raw.size());
+    Bytes footer;
+    put64(footer, at);
+    footer.insert(footer.end(), std::begin(footer_magic), std::end(footer_magic));
+    write_all(fd_, footer, path_);
+    offset_ += footer.size();
+    const int fd = std::exchange(fd_, -1);
+    if (::close(fd) != 0)
+        throw std::runtime_error(path_.string() + ": close failed: " + std::strerror(errno));
+}
+
+} // namespace crumble
