@@ -163,7 +163,8 @@ bool TrajectoryReader::read_footer() {
 void TrajectoryReader::scan() {
     std::uint64_t pos = body_start_;
     while (pos < size_) {
-        const std::string next = "frame " + std::to_string(index_.size());
+        const std::string next = index_.empty() ? "the first chunk after the header"
+                                                : "the chunk after frame " + std::to_string(index_.size() - 1);
         unsigned char h[chunk_header_bytes];
         ChunkHeader header;
         if (size_ - pos < chunk_header_bytes || !read_exact(pos, h, sizeof h))
@@ -172,8 +173,10 @@ void TrajectoryReader::scan() {
             fail(next, "damaged chunk header (checksum mismatch)" + at_byte(pos));
         if (header.stored > size_ - pos - chunk_header_bytes)
             break; // a torn last write
+        if (tag_is(header, "INDX"))
+            return; // the frames and events are all before it; only the footer was lost
         const bool frame = tag_is(header, "FRAM"), events = tag_is(header, "EVNT");
-        const std::string what = frame    ? "frame " + std::to_string(header.ordinal)
+        const std::string what = frame                    ? "frame " + std::to_string(header.ordinal)
                                  : events ? "event chunk " + std::to_string(header.ordinal)
                                           : next;
         const Chunk c = read_chunk(pos, what);
@@ -187,8 +190,6 @@ void TrajectoryReader::scan() {
             if (c.payload.size() < event_meta_bytes)
                 fail(what, "chunk too short" + at_byte(pos));
             event_index_.push_back({pos, get64(c.payload.data())});
-        } else if (tag_is(header, "INDX")) {
-            return; // only the footer was lost
         }
         pos += chunk_header_bytes + header.stored;
     }

@@ -9,9 +9,12 @@ add_executable(crumble_tests
   stress_test.cpp
   broad_phase_test.cpp
   scene_test.cpp
+  trajectory_test.cpp
 )
 target_link_libraries(crumble_tests PRIVATE crumble::io Catch2::Catch2)
-target_compile_definitions(crumble_tests PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_compile_definitions(crumble_tests PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                           CRUMBLE_BINARY="$<TARGET_FILE:crumble>")
+add_dependencies(crumble_tests crumble) # the killed-run test runs it
 catch_discover_tests(crumble_tests)
 
 # The command-line contract: exit codes, messages, nothing overwritten.

@@ -66,5 +66,54 @@ check "--force replaces a previous run" '[ $? -eq 0 ] && [ -s "$work/run/summary
 "$crumble" --version | grep -q "^crumble "
 check "--version names the build" '[ $? -eq 0 ]'
 
+# crumble replay: the trajectory of the impact run, then bad input.
+traj="$work/run/trajectory.crumble"
+"$crumble" replay "$traj" info > "$work/info.json"
+check "replay info exits 0" '[ $? -eq 0 ]'
+check "info gives the format version" 'grep -q "\"version\": 1" "$work/info.json"'
+check "info counts the frames" 'grep -q "\"frames\": 21" "$work/info.json"'
+"$crumble" replay "$traj" export --particle 0 --format csv > "$work/p0.csv"
+check "a particle's history has the SPEC header" '[ "$(head -1 "$work/p0.csv")" = "time,x,y,z,vx,vy,vz,wx,wy,wz,radius" ]'
+check "a particle's history has a row per frame" '[ $(wc -l < "$work/p0.csv") -eq 22 ]'
+"$crumble" replay "$traj" export --frame last -o "$work/last.csv"
+check "export --frame last writes a csv" '[ $(wc -l < "$work/last.csv") -eq 2 ]'
+"$crumble" replay "$traj" render --frame 0 -o "$work/f0.png" --width 64 --height 48
+check "render writes a PNG" '[ "$(head -c 4 "$work/f0.png" | tail -c 3)" = "PNG" ]'
+
+replay_bad() { # message-fragment, output file that must not appear, then replay arguments
+  local want=$1 out=$2; shift 2
+  "$crumble" replay "$@" > /dev/null 2> "$work/err"
+  local rc=$?
+  check "replay $* fails" "[ $rc -ne 0 ]"
+  check "replay $* says '$want'" 'grep -qF -- "$want" "$work/err"'
+  check "replay $* is one line" '[ $(wc -l < "$work/err") -eq 1 ]'
+  check "replay $* leaves no file" '[ ! -e "$out" ] && [ ! -e "$out.partial" ]'
+}
+replay_bad "frame 21 does not exist" "$work/x.csv" "$traj" export --frame 21 -o "$work/x.csv"
+replay_bad "expected a frame number" "$work/x.csv" "$traj" export --frame first -o "$work/x.csv"
+replay_bad "particle 7 is in no frame" "$work/x.csv" "$traj" export --particle 7 -o "$work/x.csv"
+replay_bad "expected csv or vtk" "$work/x.csv" "$traj" export --frame 0 --format xml -o "$work/x.csv"
+replay_bad "exactly one of" "$work/x.csv" "$traj" export -o "$work/x.csv"
+replay_bad "must be a .png" "$work/x.jpg" "$traj" render -o "$work/x.jpg"
+replay_bad "cannot read trajectory" "$work/x.csv" "$work/missing.crumble" export --frame 0 -o "$work/x.csv"
+replay_bad "not a crumble trajectory" "$work/x.csv" "$work/run/series.csv" info
+cp "$traj" "$work/damaged.crumble"
+size=$(stat -c %s "$traj")
+printf '\xff\xff\xff\xff' | dd of="$work/damaged.crumble" bs=1 seek=$((size / 2)) conv=notrunc status=none
+replay_bad "checksum mismatch" "$work/x.csv" "$work/damaged.crumble" export --frames 0:last -o "$work/x.csv"
+head -c $((size - 100)) "$traj" > "$work/torn.crumble"
+"$crumble" replay "$work/torn.crumble" info > "$work/torn.json"
+check "a torn file still reads" '[ $? -eq 0 ] && grep -q "\"complete\": false" "$work/torn.json"'
+
+# VTK: a 4x4x4 lattice, one frame and a range, parsed as XML with its point count.
+printf '[run]\nsteps = 20\n[material.sand]\nshear_modulus = 28e9\npoisson = 0.25\ndensity = 2650\n[[lattice]]\nmaterial = "sand"\nradius = 0.002\nspacing = 0.0041\ncount = [4, 4, 4]\nrandom_speed = 0.01\n[output]\nevery = 1e-6\nfields = ["velocity", "q"]\n' > "$work/lattice.toml"
+"$crumble" run "$work/lattice.toml" -o "$work/lattice" > /dev/null 2>&1
+check "the lattice runs" '[ $? -eq 0 ]'
+"$crumble" replay "$work/lattice/trajectory.crumble" export --frame last --format vtk -o "$work/last.vtp"
+check "a frame exports to VTK with its 64 points" 'python3 "$src/tests/vtk_check.py" "$work/last.vtp" 64 > /dev/null'
+"$crumble" replay "$work/lattice/trajectory.crumble" export --frames 0:2 --format vtk -o "$work/series.pvd"
+check "a range exports a .pvd and one .vtp per frame" '[ -s "$work/series.pvd" ] && [ -s "$work/series_000002.vtp" ]'
+check "the .pvd is XML naming its frames" 'python3 -c "import sys, xml.etree.ElementTree as E; r=E.parse(sys.argv[1]).getroot(); assert len(r.findall(\"Collection/DataSet\")) == 3" "$work/series.pvd"'
+
 [ $fail -eq 0 ] && echo "cli: all checks passed"
 exit $fail
