@@ -11,6 +11,7 @@ endif()
 
 option(CRUMBLE_NATIVE "Tune for the build machine's instruction set (-march=native)" ON)
 option(CRUMBLE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(CRUMBLE_FUZZ "Build the trajectory reader's libFuzzer target (clang; implies ASan+UBSan)" OFF)
 option(CRUMBLE_TESTS "Build the unit tests" ON)
 option(CRUMBLE_BENCHMARKS "Build the kernel microbenchmarks" ON)
 
@@ -38,6 +39,15 @@ if(CRUMBLE_SANITIZE)
   target_link_options(crumble_options INTERFACE -fsanitize=address,undefined)
 endif()
 
+if(CRUMBLE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "CRUMBLE_FUZZ needs clang (CXX=clang++)")
+  endif()
+  target_compile_options(crumble_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                         -fno-sanitize=vptr -fno-omit-frame-pointer)
+  target_link_options(crumble_options INTERFACE -fsanitize=address,undefined)
+endif()
+
 execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
                 OUTPUT_VARIABLE CRUMBLE_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
 if(NOT CRUMBLE_COMMIT)
@@ -52,6 +62,9 @@ add_subdirectory(apps)
 if(CRUMBLE_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(CRUMBLE_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(CRUMBLE_BENCHMARKS)
   add_subdirectory(benchmarks)

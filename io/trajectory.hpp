@@ -87,11 +87,26 @@ struct TrajectoryHeader {
 // The frame a simulation is in now, with the header's columns.
 Frame capture_frame(const Simulation& sim, const FrameFields& fields);
 
+// A POSIX file descriptor, closed when it goes (also when a constructor
+// that opened it throws).
+class FileDescriptor {
+public:
+    explicit FileDescriptor(int fd = -1) : fd_(fd) {}
+    ~FileDescriptor();
+    FileDescriptor(const FileDescriptor&) = delete;
+    FileDescriptor& operator=(const FileDescriptor&) = delete;
+    int get() const { return fd_; }
+    // Closes now; false when close() reports an error.
+    bool close();
+
+private:
+    int fd_;
+};
+
 class TrajectoryWriter {
 public:
     // Creates (truncates) `path` and writes the header.
     TrajectoryWriter(const std::filesystem::path& path, TrajectoryHeader header);
-    ~TrajectoryWriter();
     TrajectoryWriter(const TrajectoryWriter&) = delete;
     TrajectoryWriter& operator=(const TrajectoryWriter&) = delete;
 
@@ -119,7 +134,7 @@ private:
 
     std::filesystem::path path_;
     TrajectoryHeader header_;
-    int fd_ = -1;
+    FileDescriptor fd_;
     std::uint64_t offset_ = 0;
     std::vector<FrameEntry> index_;
     std::vector<EventEntry> event_index_;
@@ -142,7 +157,6 @@ class TrajectoryReader {
 public:
     // Throws InputError when the file is not a readable trajectory.
     explicit TrajectoryReader(const std::filesystem::path& path, ReadLimits limits = {});
-    ~TrajectoryReader();
     TrajectoryReader(const TrajectoryReader&) = delete;
     TrajectoryReader& operator=(const TrajectoryReader&) = delete;
 
@@ -179,7 +193,7 @@ private:
 
     std::filesystem::path path_;
     ReadLimits limits_;
-    int fd_ = -1;
+    FileDescriptor fd_;
     std::uint64_t size_ = 0;
     std::uint64_t body_start_ = 0;
     TrajectoryHeader header_;

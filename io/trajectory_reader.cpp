@@ -34,15 +34,14 @@ struct TrajectoryReader::Chunk {
 };
 
 TrajectoryReader::TrajectoryReader(const std::filesystem::path& path, ReadLimits limits)
-    : path_(path), limits_(limits) {
-    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    : path_(path), limits_(limits), fd_(::open(path.c_str(), O_RDONLY | O_CLOEXEC)) {
     struct stat st {};
-    if (fd_ < 0 || ::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode))
+    if (fd_.get() < 0 || ::fstat(fd_.get(), &st) != 0 || !S_ISREG(st.st_mode))
         throw InputError(path.string() + ": cannot read trajectory: " +
-                         (fd_ < 0 ? std::strerror(errno) : "not a regular file"));
+                         (fd_.get() < 0 ? std::strerror(errno) : "not a regular file"));
     size_ = static_cast<std::uint64_t>(st.st_size);
     char magic[sizeof file_magic] = {};
-    if (size_ < sizeof magic || ::pread(fd_, magic, sizeof magic, 0) != sizeof magic ||
+    if (size_ < sizeof magic || ::pread(fd_.get(), magic, sizeof magic, 0) != sizeof magic ||
         std::memcmp(magic, file_magic, sizeof magic) != 0)
         fail("header", "not a crumble trajectory (no CRMBTRJ signature)");
     const Chunk head = read_chunk(sizeof magic, "header");
@@ -61,11 +60,6 @@ TrajectoryReader::TrajectoryReader(const std::filesystem::path& path, ReadLimits
     }
 }
 
-TrajectoryReader::~TrajectoryReader() {
-    if (fd_ >= 0)
-        ::close(fd_);
-}
-
 void TrajectoryReader::fail(const std::string& what, const std::string& reason) const {
     throw InputError(path_.string() + ": " + what + ": " + reason);
 }
@@ -73,7 +67,7 @@ void TrajectoryReader::fail(const std::string& what, const std::string& reason) 
 bool TrajectoryReader::read_exact(std::uint64_t offset, void* out, std::uint64_t size) const {
     auto* p = static_cast<unsigned char*>(out);
     while (size > 0) {
-        const ssize_t n = ::pread(fd_, p, size, static_cast<off_t>(offset));
+        const ssize_t n = ::pread(fd_.get(), p, size, static_cast<off_t>(offset));
         if (n < 0 && errno == EINTR)
             continue;
         if (n <= 0)
@@ -163,8 +157,9 @@ bool TrajectoryReader::read_footer() {
 void TrajectoryReader::scan() {
     std::uint64_t pos = body_start_;
     while (pos < size_) {
-        const std::string next = index_.empty() ? "the first chunk after the header"
-                                                : "the chunk after frame " + std::to_string(index_.size() - 1);
+        const std::string next = index_.empty()
+                                     ? "the first chunk after the header"
+                                     : "the chunk after frame " + std::to_string(index_.size() - 1);
         unsigned char h[chunk_header_bytes];
         ChunkHeader header;
         if (size_ - pos < chunk_header_bytes || !read_exact(pos, h, sizeof h))
@@ -176,7 +171,7 @@ void TrajectoryReader::scan() {
         if (tag_is(header, "INDX"))
             return; // the frames and events are all before it; only the footer was lost
         const bool frame = tag_is(header, "FRAM"), events = tag_is(header, "EVNT");
-        const std::string what = frame                    ? "frame " + std::to_string(header.ordinal)
+        const std::string what = frame    ? "frame " + std::to_string(header.ordinal)
                                  : events ? "event chunk " + std::to_string(header.ordinal)
                                           : next;
         const Chunk c = read_chunk(pos, what);

@@ -130,21 +130,24 @@ Frame capture_frame(const Simulation& sim, const FrameFields& fields) {
 }
 
 TrajectoryWriter::TrajectoryWriter(const std::filesystem::path& path, TrajectoryHeader header)
-    : path_(path), header_(std::move(header)) {
-    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd_ < 0)
+    : path_(path), header_(std::move(header)),
+      fd_(::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644)) {
+    // Without finish() the file has no footer: a reader rebuilds its index.
+    if (fd_.get() < 0)
         throw InputError(path.string() + ": cannot write: " + std::strerror(errno));
-    write_all(fd_, Bytes(std::begin(file_magic), std::end(file_magic)), path_);
+    write_all(fd_.get(), Bytes(std::begin(file_magic), std::end(file_magic)), path_);
     offset_ = sizeof file_magic;
     const std::string json = header_json(header_).dump();
     const Bytes raw(json.begin(), json.end());
     write_chunk("HEAD", 0, {}, compress(raw), raw.size());
 }
 
-TrajectoryWriter::~TrajectoryWriter() {
-    // Without finish() the file has no footer: a reader rebuilds its index.
-    if (fd_ >= 0)
-        ::close(fd_);
+FileDescriptor::~FileDescriptor() {
+    close();
+}
+
+bool FileDescriptor::close() {
+    return fd_ < 0 || ::close(std::exchange(fd_, -1)) == 0;
 }
 
 void TrajectoryWriter::write_chunk(const char tag[4], std::uint32_t ordinal, const Bytes& meta,
@@ -159,12 +162,12 @@ void TrajectoryWriter::write_chunk(const char tag[4], std::uint32_t ordinal, con
     Bytes chunk = encode_chunk_header(h);
     chunk.insert(chunk.end(), meta.begin(), meta.end());
     chunk.insert(chunk.end(), body.begin(), body.end());
-    write_all(fd_, chunk, path_);
+    write_all(fd_.get(), chunk, path_);
     offset_ += chunk.size();
 }
 
 void TrajectoryWriter::append_frame(const Frame& frame) {
-    if (fd_ < 0)
+    if (fd_.get() < 0)
         throw std::logic_error("trajectory: append after finish");
     if (std::adjacent_find(frame.id.begin(), frame.id.end(), std::greater_equal<>()) !=
         frame.id.end())
@@ -201,7 +204,7 @@ void TrajectoryWriter::append_events(const std::vector<BreakageEvent>& events) {
 }
 
 void TrajectoryWriter::finish() {
-    if (fd_ < 0)
+    if (fd_.get() < 0)
         return;
     Bytes raw;
     put64(raw, index_.size());
@@ -216,10 +219,9 @@ void TrajectoryWriter::finish() {
     Bytes footer;
     put64(footer, at);
     footer.insert(footer.end(), std::begin(footer_magic), std::end(footer_magic));
-    write_all(fd_, footer, path_);
+    write_all(fd_.get(), footer, path_);
     offset_ += footer.size();
-    const int fd = std::exchange(fd_, -1);
-    if (::close(fd) != 0)
+    if (!fd_.close())
         throw std::runtime_error(path_.string() + ": close failed: " + std::strerror(errno));
 }
 

@@ -409,3 +409,18 @@ TEST_CASE("a render of one sphere has its silhouette", "[trajectory][render]") {
     const auto lum = [&](int x, int y) { return img.rgb[3 * (y * 101 + x)] + 0; };
     CHECK(lum(40, 40) > lum(62, 62));
 }
+
+// The fuzzer's seed corpus (tests/fuzz/corpus): regenerate on purpose only,
+// with `crumble_tests "[.corpus]"`.
+TEST_CASE("write the fuzzer's seed corpus", "[.corpus]") {
+    const fs::path dir = fs::path(CRUMBLE_SOURCE_DIR) / "tests/fuzz/corpus";
+    const auto frames = synthetic_frames(5, 6, all_fields());
+    write_trajectory(dir / "all-fields.crumble", test_header(all_fields(), 2), frames,
+                     synthetic_events(3));
+    write_trajectory(dir / "no-footer.crumble", test_header(all_fields(), 2), frames,
+                     synthetic_events(2), false);
+    TrajectoryHeader lossy = test_header(FrameFields{});
+    lossy.position_quantum = 1e-9;
+    write_trajectory(dir / "lossy-minimal.crumble", lossy, synthetic_frames(4, 5, FrameFields{}),
+                     {});
+}
