@@ -8,9 +8,16 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <malloc.h>
 #include <iostream>
 
 int main(int argc, char** argv) {
+    // A frame of 1e5 particles lives in a few buffers of megabytes. Served
+    // from the heap rather than fresh mmaps, a freed buffer is reused
+    // without new page faults, which halves the time to decode a frame.
+    mallopt(M_MMAP_THRESHOLD, 256 << 20);
+    mallopt(M_TRIM_THRESHOLD, 512 << 20);
+    mallopt(M_TOP_PAD, 64 << 20);
     CLI::App app{"crumble: discrete element simulation of crushable granular materials"};
     app.require_subcommand(0, 1);
     app.set_version_flag("--version", crumble::version_line());

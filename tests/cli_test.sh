@@ -71,6 +71,7 @@ traj="$work/run/trajectory.crumble"
 "$crumble" replay "$traj" info > "$work/info.json"
 check "replay info exits 0" '[ $? -eq 0 ]'
 check "info gives the format version" 'grep -q "\"version\": 1" "$work/info.json"'
+check "the file follows docs/trajectory-format.md" 'python3 "$src/tests/trajectory_chunks.py" "$traj" > /dev/null'
 check "info counts the frames" 'grep -q "\"frames\": 21" "$work/info.json"'
 "$crumble" replay "$traj" export --particle 0 --format csv > "$work/p0.csv"
 check "a particle's history has the SPEC header" '[ "$(head -1 "$work/p0.csv")" = "time,x,y,z,vx,vy,vz,wx,wy,wz,radius" ]'
