@@ -11,6 +11,7 @@ endif()
 
 option(CRUMBLE_NATIVE "Tune for the build machine's instruction set (-march=native)" ON)
 option(CRUMBLE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(CRUMBLE_FUZZ "Build the trajectory reader's libFuzzer target (clang; implies ASan+UBSan)" OFF)
 option(CRUMBLE_TESTS "Build the unit tests" ON)
 option(CRUMBLE_BENCHMARKS "Build the kernel microbenchmarks" ON)
 
@@ -21,6 +22,7 @@ find_package(xtl REQUIRED)   # xsimd 8 links it
 find_package(xsimd REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(zstd REQUIRED)
+find_package(PNG REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
@@ -34,6 +36,15 @@ if(CRUMBLE_SANITIZE)
   # (uninstrumented) library allocated, which the vptr check reports falsely.
   target_compile_options(crumble_options INTERFACE -fsanitize=address,undefined
                          -fno-sanitize=vptr -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(crumble_options INTERFACE -fsanitize=address,undefined)
+endif()
+
+if(CRUMBLE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "CRUMBLE_FUZZ needs clang (CXX=clang++)")
+  endif()
+  target_compile_options(crumble_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                         -fno-sanitize=vptr -fno-omit-frame-pointer)
   target_link_options(crumble_options INTERFACE -fsanitize=address,undefined)
 endif()
 
@@ -51,6 +62,9 @@ add_subdirectory(apps)
 if(CRUMBLE_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(CRUMBLE_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(CRUMBLE_BENCHMARKS)
   add_subdirectory(benchmarks)

@@ -4,8 +4,10 @@
 #include "apps/progress.hpp"
 #include "engine/oedometer.hpp"
 #include "engine/simulation.hpp"
+#include "engine/triaxial.hpp"
 #include "io/run_outputs.hpp"
 #include "io/scene.hpp"
+#include "io/trajectory.hpp"
 
 #include <tbb/global_control.h>
 #include <tbb/info.h>
@@ -30,10 +32,65 @@ double total_mass(const Simulation& sim) {
     return m;
 }
 
+double surface_area(const Simulation& sim) {
+    double a = 0.0;
+    for (double r : sim.particles().radius)
+        a += 4.0 * std::numbers::pi * r * r;
+    return a;
+}
+
+// trajectory.crumble, written under its .partial name; a run killed on the
+// way leaves that file, whose complete frames and events all read back.
+class TrajectoryOutput {
+public:
+    TrajectoryOutput(const std::filesystem::path& dir, const Scene& scene)
+        : path_(dir / "trajectory.crumble"), partial_(dir / "trajectory.crumble.partial"),
+          scene_(scene) {}
+
+    // Events go out as soon as they happen, frames when asked for.
+    void record(Simulation& sim, bool frame) {
+        const std::vector<BreakageEvent> events = sim.take_breakage_events();
+        if (!writer_ && (frame || !events.empty()))
+            writer_.emplace(partial_, writer_header(sim));
+        if (!events.empty())
+            writer_->append_events(events);
+        if (frame) {
+            const auto t0 = std::chrono::steady_clock::now();
+            writer_->append_frame(capture_frame(sim, writer_header(sim).fields));
+            seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        }
+    }
+    // Checked before the run starts, so that bad output fields stop it early.
+    void check(const Simulation& sim) { writer_header(sim); }
+
+    void finish(nlohmann::json& summary) {
+        summary["frames"] = writer_ ? writer_->frames() : 0;
+        if (!writer_)
+            return;
+        writer_->finish();
+        std::filesystem::rename(partial_, path_);
+        summary["trajectory_bytes"] = writer_->bytes();
+        summary["trajectory_seconds"] = seconds_;
+    }
+
+private:
+    const TrajectoryHeader& writer_header(const Simulation& sim) {
+        if (!header_)
+            header_ = trajectory_header(scene_, sim);
+        return *header_;
+    }
+
+    std::filesystem::path path_, partial_;
+    const Scene& scene_;
+    std::optional<TrajectoryHeader> header_;
+    std::optional<TrajectoryWriter> writer_;
+    double seconds_ = 0.0; // capture, compression and write, for docs/performance.md
+};
+
 // A plain run: `total` steps, series rows and frames at their cadences.
 // Returns the particle-steps done.
 double run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
-                 std::uint64_t& frames_written) {
+                 TrajectoryOutput& trajectory) {
     const double dt = sim.dt();
     const std::uint64_t total =
         scene.steps ? *scene.steps
@@ -45,16 +102,12 @@ double run_plain(const Scene& scene, Simulation& sim, const std::filesystem::pat
     const std::uint64_t frame_every = scene.output.every > 0 ? steps_per(scene.output.every, dt) : 0;
 
     CsvWriter series(dir / "series.csv", series_header(sim));
-    std::optional<CsvWriter> frames;
-    if (frame_every)
-        frames.emplace(dir / "frames.csv", frame_header(scene));
     const auto record = [&](std::uint64_t s) {
         if (s % series_every == 0 || s == total) {
             series.row(series_row(sim));
             series.flush();
         }
-        if (frames && (s % frame_every == 0 || s == total))
-            write_frame(*frames, scene, sim, frames_written++);
+        trajectory.record(sim, frame_every && (s % frame_every == 0 || s == total));
     };
     ProgressBar progress(total);
     double work = 0.0;
@@ -66,13 +119,12 @@ double run_plain(const Scene& scene, Simulation& sim, const std::filesystem::pat
         progress.update(s, work);
     }
     series.commit();
-    if (frames)
-        frames->commit();
     return work;
 }
 
-// The oedometer protocol: one series row per stress stage. Returns the particle-steps done.
-double run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::filesystem::path& dir) {
+// The oedometer protocol: one series row and one frame per stress stage.
+double run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
+                              TrajectoryOutput& trajectory) {
     const OedometerDef& def = *scene.oedometer;
     CsvWriter series(dir / "series.csv",
                      {"stage", "target_stress", "vertical_stress", "height", "void_ratio", "settled",
@@ -84,16 +136,14 @@ double run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::fi
     run_oedometer(
         sim, def,
         [&](const OedometerStage& st) {
-            double area = 0.0;
-            for (double r : sim.particles().radius)
-                area += 4.0 * std::numbers::pi * r * r;
             series.row({static_cast<double>(stage++), st.target_stress, st.stress, st.height,
                         st.void_ratio, st.settled ? 1.0 : 0.0,
                         static_cast<double>(sim.particles().size()),
                         static_cast<double>(sim.breakages()),
-                        static_cast<double>(sim.originals_broken()), sim.broken_mass_fraction(), area,
-                        static_cast<double>(st.steps), st.time, sim.dt()});
+                        static_cast<double>(sim.originals_broken()), sim.broken_mass_fraction(),
+                        surface_area(sim), static_cast<double>(st.steps), st.time, sim.dt()});
             series.flush();
+            trajectory.record(sim, true);
             progress.update(stage, work);
         },
         [&] {
@@ -104,10 +154,10 @@ double run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::fi
     return work;
 }
 
-// The triaxial protocol: one series row per strain increment; stage reports
-// in summary.json.
+// The triaxial protocol: one series row per strain increment, a frame every
+// `frame_every` increments; stage reports in summary.json.
 double run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
-                             nlohmann::json& summary, std::uint64_t& steps, std::size_t& particles) {
+                             TrajectoryOutput& trajectory, nlohmann::json& summary) {
     const TriaxialDef& def = *scene.triaxial;
     CsvWriter series(dir / "series.csv", triaxial_columns());
     const auto increments =
@@ -121,18 +171,21 @@ double run_triaxial_protocol(const Scene& scene, const std::filesystem::path& di
         if (isatty(STDERR_FILENO))
             std::fprintf(stderr, "\r%s: %s\n", stage.c_str(), report.c_str());
     };
-    cb.on_row = [&](const TriaxialRow& row) {
+    cb.on_row = [&](const TriaxialRow& row, Simulation& sim) {
         series.row(triaxial_values(row));
         series.flush();
-        progress.update(++done, work);
-        steps = row.step;
-        particles = row.particles;
+        ++done;
+        trajectory.record(sim, done == 1 || done % def.frame_every == 0 || done == increments);
+        progress.update(done, work);
+        summary["steps"] = row.step;
+        summary["simulated_time"] = row.time;
+        summary["particles_final"] = row.particles;
         summary["breakages"] = row.breakages;
         summary["originals_broken"] = row.originals_broken;
         summary["broken_mass_fraction"] = row.broken_mass_fraction;
         summary["void_ratio_final"] = row.void_ratio;
         summary["axial_strain_final"] = row.axial_strain;
-        summary["simulated_time"] = row.time;
+        summary["particles_by_generation"] = sim.particles_by_generation();
     };
     cb.on_step = [&](const Simulation& sim) {
         work += static_cast<double>(sim.particles().size());
@@ -150,64 +203,55 @@ int run_command(const RunOptions& o) {
     const int threads = o.threads > 0 ? o.threads : tbb::info::default_concurrency();
     tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism,
                                     static_cast<std::size_t>(threads));
-    const std::filesystem::path out_dir =
+    const std::filesystem::path dir =
         o.output.empty() ? std::filesystem::path("out") / o.scene.stem() : o.output;
+    nlohmann::json summary = {{"scene", o.scene.string()}, {"threads", threads}, {"build", build_info()}};
+    TrajectoryOutput trajectory(dir, scene);
+
+    // Everything that can refuse the scene runs before the directory is touched.
+    std::optional<Simulation> sim;
     if (scene.triaxial) {
         check_triaxial(scene.world, *scene.triaxial);
-        prepare_output_dir(out_dir, o.force);
-        nlohmann::json summary = {{"scene", o.scene.string()}, {"threads", threads}, {"build", build_info()},
-                                  {"protocol", "triaxial"}, {"particles_initial", scene.triaxial->grains}};
-        std::uint64_t steps = 0;
-        std::size_t particles = 0;
-        const auto start = std::chrono::steady_clock::now();
-        const double work = run_triaxial_protocol(scene, out_dir, summary, steps, particles);
-        const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        summary["status"] = "completed";
-        summary["steps"] = steps;
-        summary["wall_seconds"] = wall;
-        summary["particle_steps_per_second"] = wall > 0 ? work / wall : 0.0;
-        summary["particles_final"] = particles;
-        write_json(out_dir / "summary.json", summary);
-        return 0;
+        summary["protocol"] = "triaxial";
+        summary["particles_initial"] = scene.triaxial->grains;
+    } else {
+        sim.emplace(scene.world);
+        trajectory.check(*sim);
+        summary["protocol"] = scene.oedometer ? "oedometer" : "none";
+        summary["particles_initial"] = sim->particles().size();
+        summary["dt"] = sim->dt();
+        summary["dt_source"] = scene.world.dt ? "fixed" : "auto";
+        summary["rayleigh_time"] = sim->smallest_rayleigh_time();
     }
-    Simulation sim(scene.world);
-
-    const std::filesystem::path& dir = out_dir;
     prepare_output_dir(dir, o.force);
 
-    const std::size_t particles_initial = sim.particles().size();
-    const double mass_initial = total_mass(sim);
-    nlohmann::json summary = {{"scene", o.scene.string()},
-                              {"threads", threads},
-                              {"dt", sim.dt()},
-                              {"dt_source", scene.world.dt ? "fixed" : "auto"},
-                              {"rayleigh_time", sim.smallest_rayleigh_time()},
-                              {"particles_initial", particles_initial},
-                              {"build", build_info()}};
-    std::uint64_t frames = 0;
+    const double mass_initial = sim ? total_mass(*sim) : 0.0;
     const auto start = std::chrono::steady_clock::now();
-    const double work =
-        scene.oedometer ? run_oedometer_protocol(scene, sim, dir) : run_plain(scene, sim, dir, frames);
+    const double work = scene.triaxial    ? run_triaxial_protocol(scene, dir, trajectory, summary)
+                        : scene.oedometer ? run_oedometer_protocol(scene, *sim, dir, trajectory)
+                                          : run_plain(scene, *sim, dir, trajectory);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    trajectory.finish(summary);
 
     summary["status"] = "completed";
-    summary["steps"] = sim.steps();
-    summary["simulated_time"] = sim.time();
-    summary["dt_final"] = sim.dt();
     summary["wall_seconds"] = wall;
     summary["particle_steps_per_second"] = wall > 0 ? work / wall : 0.0;
-    summary["particles_final"] = sim.particles().size();
-    summary["contacts_final"] = sim.touching_contacts();
-    summary["neighbor_rebuilds"] = sim.broad_phase().rebuilds();
-    summary["frames"] = frames;
-    summary["breakages"] = sim.breakages();
-    if (sim.breakable()) {
-        summary["originals_broken"] = sim.originals_broken();
-        summary["broken_mass_fraction"] = sim.broken_mass_fraction();
-        summary["particles_by_generation"] = sim.particles_by_generation();
-        if (sim.breakage_settings().density_scaling)
-            summary["density_scaling"] = {{"on", true},
-                                          {"mass_added_fraction", total_mass(sim) / mass_initial - 1.0}};
+    if (sim) {
+        summary["steps"] = sim->steps();
+        summary["simulated_time"] = sim->time();
+        summary["dt_final"] = sim->dt();
+        summary["particles_final"] = sim->particles().size();
+        summary["contacts_final"] = sim->touching_contacts();
+        summary["neighbor_rebuilds"] = sim->broad_phase().rebuilds();
+        summary["breakages"] = sim->breakages();
+        if (sim->breakable()) {
+            summary["originals_broken"] = sim->originals_broken();
+            summary["broken_mass_fraction"] = sim->broken_mass_fraction();
+            summary["particles_by_generation"] = sim->particles_by_generation();
+            if (sim->breakage_settings().density_scaling)
+                summary["density_scaling"] = {
+                    {"on", true}, {"mass_added_fraction", total_mass(*sim) / mass_initial - 1.0}};
+        }
     }
     write_json(dir / "summary.json", summary);
     return 0;

@@ -341,6 +341,17 @@ void Simulation::refresh() {
     evaluate_forces(0.0);
 }
 
+void Simulation::stop() {
+    Particles& p = particles_;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p.inv_mass[i] == 0.0)
+            continue; // fixed particles keep their prescribed motion
+        p.velocity.set(i, {});
+        if (p.has_spin())
+            p.spin.set(i, {});
+    }
+}
+
 void Simulation::scale_radii(double factor) {
     Particles& p = particles_;
     const double mass_factor = factor * factor * factor;

@@ -90,6 +90,8 @@ public:
     // Multiplies every radius by `factor` (radius expansion), keeping
     // densities; then rebuilds the lists, the time step and the forces.
     void scale_radii(double factor);
+    // Sets every velocity and spin to zero (a prepared packing at rest).
+    void stop();
     const MaterialTable& materials() const { return materials_; }
     const BroadPhase& broad_phase() const { return broad_phase_; }
     const ContactColumns& pair_contacts() const { return pair_contacts_; }

@@ -34,10 +34,6 @@ double surface_area(const Particles& p) {
     return a;
 }
 
-double kinetic_energy_per_particle(const Simulation& sim) {
-    return sim.energies().translational / static_cast<double>(sim.particles().size());
-}
-
 // The walls of the cell: bottom and top platens, the lateral boundary.
 enum CellWall : std::size_t { bottom = 0, top = 1, side = 2 };
 
@@ -122,13 +118,9 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
             cb.on_step(expand);
         }
     }
-    // Settle: until the grains have stopped (kinetic energy per grain below
-    // that of a grain moving at 0.1 mm/s).
-    const double still = 0.5 * expand.particles().mass[0] * 1e-8;
-    for (std::uint64_t s = 0; s < def.max_settle_steps && kinetic_energy_per_particle(expand) > still; ++s) {
-        expand.step();
-        cb.on_step(expand);
-    }
+    // Frictionless and below jamming, the expanded grains rattle rather than
+    // settle: they are stopped, and the isotropic compression packs them.
+    expand.stop();
     const double e_reached = cell_volume / solid_volume(expand.particles()) - 1.0;
     cb.on_stage("sample", "radius expansion of " + std::to_string(def.grains) + " grains to d = " +
                               fmt(2.0 * expand.particles().radius[0]) + " m: void ratio " +
@@ -283,7 +275,7 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         row.time = sim.time();
         row.step = sim.steps();
         rows.push_back(row);
-        cb.on_row(row);
+        cb.on_row(row, sim);
     }
     cb.on_stage("shear", "reached axial strain " + fmt(rows.back().axial_strain) + ": q = " +
                              fmt(rows.back().deviatoric_stress) + " Pa, void ratio " +

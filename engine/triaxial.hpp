@@ -33,6 +33,7 @@ struct TriaxialDef {
     std::uint64_t settle_steps = 2000;
     std::uint64_t max_settle_steps = 2000000;
     double servo_gain = 0.5, servo_max_speed = 0.05;
+    std::uint64_t frame_every = 100; // strain increments between trajectory frames
 };
 
 // One row of the series: the state after a strain increment (and its
@@ -49,7 +50,7 @@ struct TriaxialRow {
 
 struct TriaxialCallbacks {
     std::function<void(const std::string& stage, const std::string& report)> on_stage;
-    std::function<void(const TriaxialRow&)> on_row;
+    std::function<void(const TriaxialRow&, Simulation&)> on_row;
     std::function<void(const Simulation&)> on_step;
 };
 
