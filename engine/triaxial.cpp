@@ -118,8 +118,13 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
             cb.on_step(expand);
         }
     }
-    // Frictionless and below jamming, the expanded grains rattle rather than
-    // settle: they are stopped, and the isotropic compression packs them.
+    // Let the last growth's overlaps push the grains apart (to 0.1 % of a
+    // radius), then stop them: frictionless and below jamming they would
+    // rattle rather than settle, and the isotropic compression packs them.
+    for (std::uint64_t s = 0; s < def.expansion_steps && expand.max_overlap_ratio() > 1e-3; ++s) {
+        expand.step();
+        cb.on_step(expand);
+    }
     expand.stop();
     const double e_reached = cell_volume / solid_volume(expand.particles()) - 1.0;
     cb.on_stage("sample", "radius expansion of " + std::to_string(def.grains) + " grains to d = " +

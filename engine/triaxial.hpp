@@ -28,7 +28,7 @@ struct TriaxialDef {
     std::uint32_t material = 0;          // the grains'
     std::uint64_t increment_steps = 200; // steps of the platen's accelerate-decelerate move
     double expansion_start = 0.8;        // radius of the random packing over the final radius
-    std::uint64_t expansion_steps = 20000;
+    std::uint64_t expansion_steps = 50000; // over which the radii grow (and, at most, to relax after)
     double tolerance = 0.01;             // relative stress error counted as settled
     std::uint64_t settle_steps = 2000;
     std::uint64_t max_settle_steps = 2000000;

@@ -11,6 +11,7 @@ add_executable(crumble_tests
   scene_test.cpp
   breakage_test.cpp
   servo_test.cpp
+  triaxial_test.cpp
   trajectory_test.cpp
 )
 target_link_libraries(crumble_tests PRIVATE crumble::io Catch2::Catch2)
