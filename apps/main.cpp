@@ -2,6 +2,7 @@
 
 #include "apps/build_info.hpp"
 #include "apps/replay.hpp"
+#include "apps/plot_command.hpp"
 #include "apps/run_command.hpp"
 #include "engine/errors.hpp"
 
@@ -88,6 +89,15 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(1, 100000));
     stats_cmd->add_option("-o,--output", sta.output, "output file (default stdout)");
 
+    crumble::PlotOptions plot;
+    CLI::App* plot_cmd =
+        app.add_subcommand("plot", "the paper's charts (SVG, optionally PNG) from triaxial runs");
+    plot_cmd->add_option("runs", plot.runs, "run directories (each with a triaxial series.csv)")
+        ->required();
+    plot_cmd->add_option("-o,--output", plot.output, "directory for the charts")->required();
+    plot_cmd->add_option("--label", plot.labels, "a legend label per run (default: directory names)");
+    plot_cmd->add_flag("--png", plot.png, "also write PNG (needs rsvg-convert, Debian librsvg2-bin)");
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -96,6 +106,8 @@ int main(int argc, char** argv) {
     try {
         if (*run_cmd)
             return crumble::run_command(run);
+        if (*plot_cmd)
+            return crumble::plot_command(plot);
         if (*info_cmd)
             return crumble::replay_info(replay_file);
         if (*export_cmd)

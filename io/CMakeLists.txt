@@ -1,6 +1,7 @@
 add_library(crumble_io
   particle_files.cpp
   scene.cpp
+  svg_chart.cpp
   toml_reader.cpp
   run_outputs.cpp
   render.cpp

@@ -116,5 +116,25 @@ check "a frame exports to VTK with its 64 points" 'python3 "$src/tests/vtk_check
 check "a range exports a .pvd and one .vtp per frame" '[ -s "$work/series.pvd" ] && [ -s "$work/series_000002.vtp" ]'
 check "the .pvd is XML naming its frames" 'python3 -c "import sys, xml.etree.ElementTree as E; r=E.parse(sys.argv[1]).getroot(); assert len(r.findall(\"Collection/DataSet\")) == 3" "$work/series.pvd"'
 
+# crumble plot: the paper's charts from triaxial series, one polyline per run.
+mkdir -p "$work/tx1" "$work/tx2"
+python3 - "$work" <<'PY'
+import sys
+for k, name in enumerate(("tx1", "tx2")):
+    with open(f"{sys.argv[1]}/{name}/series.csv", "w") as f:
+        f.write("axial_strain,volumetric_strain,deviatoric_stress,mean_stress,void_ratio,stress_ratio,dilatancy,particles,surface_area\n")
+        for i in range(1, 51):
+            e = i * 1e-3
+            q = 1e6 * (1 + k) * e / (e + 0.01)
+            f.write(f"{e},{-0.1 * e},{q},{1e6 + q / 3},{0.75 - e},{q / (1e6 + q / 3)},{0.1},{400 + i * k},{0.02}\n")
+PY
+"$crumble" plot "$work/tx1" "$work/tx2" --label first --label second -o "$work/charts" 2> "$work/err"
+check "plot exits 0" '[ $? -eq 0 ]'
+check "plot draws the deviatoric stress chart, one line per run" \
+  'python3 -c "import sys, xml.etree.ElementTree as E; r = E.parse(sys.argv[1]).getroot(); ls = r.findall(\".//{http://www.w3.org/2000/svg}polyline\"); sys.exit(0 if len(ls) == 2 and all(len(l.get(\"points\").split()) == 50 for l in ls) else 1)" "$work/charts/deviatoric-stress.svg"'
+check "plot labels the runs" 'grep -q ">second<" "$work/charts/volumetric-strain.svg"'
+"$crumble" plot "$work/nowhere" -o "$work/charts2" 2> "$work/err"
+check "plot of a missing run exits 2 naming it" '[ $? -eq 2 ] && grep -q "nowhere/series.csv" "$work/err" && [ ! -e "$work/charts2" ]'
+
 [ $fail -eq 0 ] && echo "cli: all checks passed"
 exit $fail
