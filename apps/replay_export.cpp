@@ -15,19 +15,8 @@ namespace {
 std::vector<std::string> csv_header(const FrameFields& f) {
     std::vector<std::string> h{"frame", "time", "id", "parent", "generation",
                                "x",     "y",    "z",  "radius"};
-    const auto add = [&](std::initializer_list<const char*> names) {
-        h.insert(h.end(), names.begin(), names.end());
-    };
-    if (f.velocity)
-        add({"vx", "vy", "vz"});
-    if (f.spin)
-        add({"wx", "wy", "wz"});
-    if (f.stress)
-        add({"sxx", "syy", "szz", "sxy", "sxz", "syz"});
-    if (f.q)
-        add({"q"});
-    if (f.strength)
-        add({"strength"});
+    for (const char* n : optional_column_names(f))
+        h.push_back(n);
     return h;
 }
 

@@ -37,6 +37,10 @@ struct FrameFields {
     bool operator==(const FrameFields&) const = default;
 };
 
+// The names of the optional per-particle columns these fields record, in
+// file order (after id, lineage, position and radius).
+std::vector<const char*> optional_column_names(const FrameFields& f);
+
 // Touching sphere pairs, a < b by id, sorted by (a, b).
 struct ContactFrame {
     std::vector<std::uint64_t> a, b;

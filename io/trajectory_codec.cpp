@@ -184,23 +184,12 @@ std::vector<ColumnSpec> particle_columns(const FrameFields& f, bool quantized) {
     }
     for (const char* n : {"x", "y", "z"})
         c.push_back({n, quantized ? "quantized" : "float64", Encoding::delta});
-    const auto add = [&](std::initializer_list<const char*> names) {
-        for (const char* n : names)
-            c.push_back({n, "float64", Encoding::delta});
-    };
-    add({"radius"});
-    if (f.velocity)
-        add({"vx", "vy", "vz"});
-    if (f.spin)
-        add({"wx", "wy", "wz"});
-    if (f.stress)
-        add({"sxx", "syy", "szz", "sxy", "sxz", "syz"});
-    if (f.q)
-        add({"q"});
-    if (f.strength)
-        add({"strength"});
+    c.push_back({"radius", "float64", Encoding::delta});
+    for (const char* n : optional_column_names(f))
+        c.push_back({n, "float64", Encoding::delta});
     return c;
 }
+
 
 std::vector<ColumnSpec> contact_columns(const FrameFields& f) {
     if (!f.contacts)
@@ -414,3 +403,25 @@ BreakageEvent decode_event(const unsigned char* p) {
 }
 
 } // namespace crumble::codec
+
+namespace crumble {
+
+std::vector<const char*> optional_column_names(const FrameFields& f) {
+    std::vector<const char*> names;
+    const auto add = [&](std::initializer_list<const char*> more) {
+        names.insert(names.end(), more.begin(), more.end());
+    };
+    if (f.velocity)
+        add({"vx", "vy", "vz"});
+    if (f.spin)
+        add({"wx", "wy", "wz"});
+    if (f.stress)
+        add({"sxx", "syy", "szz", "sxy", "sxz", "syz"});
+    if (f.q)
+        add({"q"});
+    if (f.strength)
+        add({"strength"});
+    return names;
+}
+
+} // namespace crumble
