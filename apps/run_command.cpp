@@ -171,11 +171,12 @@ double run_triaxial_protocol(const Scene& scene, const std::filesystem::path& di
         if (isatty(STDERR_FILENO))
             std::fprintf(stderr, "\r%s: %s\n", stage.c_str(), report.c_str());
     };
+    cb.on_shear_start = [&](Simulation& sim) { trajectory.record(sim, true); };
     cb.on_row = [&](const TriaxialRow& row, Simulation& sim) {
         series.row(triaxial_values(row));
         series.flush();
         ++done;
-        trajectory.record(sim, done == 1 || done % def.frame_every == 0 || done == increments);
+        trajectory.record(sim, done % def.frame_every == 0 || done == increments);
         progress.update(done, work);
         summary["steps"] = row.step;
         summary["simulated_time"] = row.time;

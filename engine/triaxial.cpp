@@ -218,6 +218,8 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
                                  std::to_string(sim.steps()));
 
     // 4. Shear: bottom platen still, the top one moved one increment at a time.
+    if (cb.on_shear_start)
+        cb.on_shear_start(sim);
     sim.set_servo(bottom, std::nullopt);
     sim.set_servo(top, std::nullopt);
     sim.set_wall_velocity(bottom, {});

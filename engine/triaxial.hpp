@@ -50,6 +50,7 @@ struct TriaxialRow {
 
 struct TriaxialCallbacks {
     std::function<void(const std::string& stage, const std::string& report)> on_stage;
+    std::function<void(Simulation&)> on_shear_start; // the specimen, compressed, before any increment
     std::function<void(const TriaxialRow&, Simulation&)> on_row;
     std::function<void(const Simulation&)> on_step;
 };
