@@ -13,8 +13,9 @@ nlohmann::json build_info() {
 
 std::string version_line() {
     const auto b = build_info();
-    return "crumble " + b["version"].get<std::string>() + " (commit " + b["commit"].get<std::string>() +
-           ", " + b["build_type"].get<std::string>() + ", " + b["instruction_set"].get<std::string>() + ")";
+    return "crumble " + b["version"].get<std::string>() + " (commit " +
+           b["commit"].get<std::string>() + ", " + b["build_type"].get<std::string>() + ", " +
+           b["instruction_set"].get<std::string>() + ")";
 }
 
 } // namespace crumble

@@ -1,16 +1,16 @@
 // crumble: the command-line front end. Each subcommand lives in its own file.
 
 #include "apps/build_info.hpp"
-#include "apps/replay.hpp"
 #include "apps/plot_command.hpp"
+#include "apps/replay.hpp"
 #include "apps/run_command.hpp"
 #include "engine/errors.hpp"
 
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
-#include <malloc.h>
 #include <iostream>
+#include <malloc.h>
 
 int main(int argc, char** argv) {
     // A frame of 1e5 particles lives in a few buffers of megabytes. Served
@@ -95,8 +95,10 @@ int main(int argc, char** argv) {
     plot_cmd->add_option("runs", plot.runs, "run directories (each with a triaxial series.csv)")
         ->required();
     plot_cmd->add_option("-o,--output", plot.output, "directory for the charts")->required();
-    plot_cmd->add_option("--label", plot.labels, "a legend label per run (default: directory names)");
-    plot_cmd->add_flag("--png", plot.png, "also write PNG (needs rsvg-convert, Debian librsvg2-bin)");
+    plot_cmd->add_option("--label", plot.labels,
+                         "a legend label per run (default: directory names)");
+    plot_cmd->add_flag("--png", plot.png,
+                       "also write PNG (needs rsvg-convert, Debian librsvg2-bin)");
 
     try {
         app.parse(argc, argv);

@@ -19,7 +19,8 @@ Columns read_series(const std::filesystem::path& run) {
     const std::filesystem::path path = run / "series.csv";
     std::ifstream in(path);
     if (!in)
-        throw InputError(path.string() + ": cannot open (is " + run.string() + " a run directory?)");
+        throw InputError(path.string() + ": cannot open (is " + run.string() +
+                         " a run directory?)");
     std::string line;
     std::getline(in, line);
     std::vector<std::string> names;
@@ -34,7 +35,8 @@ Columns read_series(const std::filesystem::path& run) {
         std::size_t k = 0;
         for (std::string v; std::getline(cells, v, ','); ++k) {
             if (k >= names.size())
-                throw InputError(path.string() + ":" + std::to_string(row) + ": more values than columns");
+                throw InputError(path.string() + ":" + std::to_string(row) +
+                                 ": more values than columns");
             c[names[k]].push_back(std::strtod(v.c_str(), nullptr));
         }
     }
@@ -63,11 +65,12 @@ const Figure figures[] = {
      "axial strain (%)", "volumetric_strain", 100, "volumetric strain (%)"},
     {"stress-dilatancy", "Stress-dilatancy", "dilatancy", 1, "dilatancy d(eps_v)/d(eps_s)",
      "stress_ratio", 1, "q/p'"},
-    {"stress-ratio", "Stress ratio", "axial_strain", 100, "axial strain (%)", "stress_ratio", 1, "q/p'"},
+    {"stress-ratio", "Stress ratio", "axial_strain", 100, "axial strain (%)", "stress_ratio", 1,
+     "q/p'"},
     {"particles", "Number of particles", "axial_strain", 100, "axial strain (%)", "particles", 1,
      "particles"},
-    {"surface-area", "Total surface area", "axial_strain", 100, "axial strain (%)", "surface_area", 1e4,
-     "surface area (cm^2)"},
+    {"surface-area", "Total surface area", "axial_strain", 100, "axial strain (%)", "surface_area",
+     1e4, "surface area (cm^2)"},
     {"void-ratio", "Void ratio", "axial_strain", 100, "axial strain (%)", "void_ratio", 1, "e"},
 };
 
@@ -75,8 +78,8 @@ const Figure figures[] = {
 
 int plot_command(const PlotOptions& o) {
     if (!o.labels.empty() && o.labels.size() != o.runs.size())
-        throw InputError("plot: give one --label per run (" + std::to_string(o.runs.size()) + " runs, " +
-                         std::to_string(o.labels.size()) + " labels)");
+        throw InputError("plot: give one --label per run (" + std::to_string(o.runs.size()) +
+                         " runs, " + std::to_string(o.labels.size()) + " labels)");
     std::vector<Columns> runs;
     for (const auto& r : o.runs)
         runs.push_back(read_series(r));
@@ -108,7 +111,8 @@ int plot_command(const PlotOptions& o) {
         if (o.png) {
             const std::filesystem::path png = o.output / (std::string(f.file) + ".png");
             const std::string partial = png.string() + ".partial";
-            const std::string command = "rsvg-convert -f png -o '" + partial + "' '" + svg.string() + "'";
+            const std::string command =
+                "rsvg-convert -f png -o '" + partial + "' '" + svg.string() + "'";
             if (std::system(command.c_str()) != 0)
                 throw std::runtime_error("rsvg-convert failed on " + svg.string());
             std::filesystem::rename(partial, png);

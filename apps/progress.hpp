@@ -25,7 +25,8 @@ public:
             return;
         last_ = now;
         const double elapsed = std::chrono::duration<double>(now - start_).count();
-        const double fraction = total_ ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
+        const double fraction =
+            total_ ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
         const double rate = elapsed > 0 ? particle_steps / elapsed : 0.0;
         const double left = fraction > 0 ? elapsed * (1.0 - fraction) / fraction : 0.0;
         const int width = 30, filled = static_cast<int>(fraction * width);

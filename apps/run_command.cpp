@@ -57,7 +57,8 @@ public:
         if (frame) {
             const auto t0 = std::chrono::steady_clock::now();
             writer_->append_frame(capture_frame(sim, writer_header(sim).fields));
-            seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            seconds_ +=
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         }
     }
     // Checked before the run starts, so that bad output fields stop it early.
@@ -99,7 +100,8 @@ double run_plain(const Scene& scene, Simulation& sim, const std::filesystem::pat
     const std::uint64_t series_every = scene.output.series_every > 0
                                            ? steps_per(scene.output.series_every, dt)
                                            : std::max<std::uint64_t>(1, total / 200);
-    const std::uint64_t frame_every = scene.output.every > 0 ? steps_per(scene.output.every, dt) : 0;
+    const std::uint64_t frame_every =
+        scene.output.every > 0 ? steps_per(scene.output.every, dt) : 0;
 
     CsvWriter series(dir / "series.csv", series_header(sim));
     const auto record = [&](std::uint64_t s) {
@@ -127,9 +129,9 @@ double run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::fi
                               TrajectoryOutput& trajectory) {
     const OedometerDef& def = *scene.oedometer;
     CsvWriter series(dir / "series.csv",
-                     {"stage", "target_stress", "vertical_stress", "height", "void_ratio", "settled",
-                      "particles", "breakages", "originals_broken", "broken_mass_fraction",
-                      "surface_area", "step", "time", "dt"});
+                     {"stage", "target_stress", "vertical_stress", "height", "void_ratio",
+                      "settled", "particles", "breakages", "originals_broken",
+                      "broken_mass_fraction", "surface_area", "step", "time", "dt"});
     ProgressBar progress(def.stresses.size());
     std::uint64_t stage = 0;
     double work = 0.0;
@@ -206,7 +208,8 @@ int run_command(const RunOptions& o) {
                                     static_cast<std::size_t>(threads));
     const std::filesystem::path dir =
         o.output.empty() ? std::filesystem::path("out") / o.scene.stem() : o.output;
-    nlohmann::json summary = {{"scene", o.scene.string()}, {"threads", threads}, {"build", build_info()}};
+    nlohmann::json summary = {
+        {"scene", o.scene.string()}, {"threads", threads}, {"build", build_info()}};
     TrajectoryOutput trajectory(dir, scene);
 
     // Everything that can refuse the scene runs before the directory is touched.
@@ -231,7 +234,8 @@ int run_command(const RunOptions& o) {
     const double work = scene.triaxial    ? run_triaxial_protocol(scene, dir, trajectory, summary)
                         : scene.oedometer ? run_oedometer_protocol(scene, *sim, dir, trajectory)
                                           : run_plain(scene, *sim, dir, trajectory);
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     trajectory.finish(summary);
 
     summary["status"] = "completed";

@@ -18,7 +18,8 @@
 using namespace crumble;
 
 TEST_CASE("dense-15 stages") {
-    Scene scene = load_scene(CRUMBLE_SOURCE_DIR "/scenes/bench/dense-15.toml", {"output.fields=[\"q\"]"});
+    Scene scene =
+        load_scene(CRUMBLE_SOURCE_DIR "/scenes/bench/dense-15.toml", {"output.fields=[\"q\"]"});
     Simulation sim(scene.world);
     for (int s = 0; s < 100; ++s)
         sim.step();
@@ -30,18 +31,28 @@ TEST_CASE("dense-15 stages") {
     std::cout << p.size() << " particles, " << bp.pairs().size() << " candidate pairs, "
               << sim.touching_contacts() << " touching contacts\n";
 
-    BENCHMARK("one step (flow graph)") { sim.step(); };
+    BENCHMARK("one step (flow graph)") {
+        sim.step();
+    };
     BENCHMARK("pair forces") {
         compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7);
     };
     BENCHMARK("wall forces") {
-        compute_wall_forces(p, sim.materials(), sim.walls(), bp.wall_pairs(), walls, 2e-7, wall_load);
+        compute_wall_forces(p, sim.materials(), sim.walls(), bp.wall_pairs(), walls, 2e-7,
+                            wall_load);
     };
     BENCHMARK("force sum") {
-        sum_particle_forces(p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls, {0, 0, -9.81});
+        sum_particle_forces(p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls,
+                            {0, 0, -9.81});
     };
-    BENCHMARK("stress") { accumulate_stress(p, bp.pairs(), pairs, bp.wall_pairs(), walls); };
-    BENCHMARK("kick and drift") { kick_and_drift(p, 0.0); };
+    BENCHMARK("stress") {
+        accumulate_stress(p, bp.pairs(), pairs, bp.wall_pairs(), walls);
+    };
+    BENCHMARK("kick and drift") {
+        kick_and_drift(p, 0.0);
+    };
     BroadPhase rebuild_copy = bp;
-    BENCHMARK("neighbour rebuild") { rebuild_copy.rebuild(p, sim.walls(), pairs, walls); };
+    BENCHMARK("neighbour rebuild") {
+        rebuild_copy.rebuild(p, sim.walls(), pairs, walls);
+    };
 }

@@ -23,10 +23,10 @@ enum class SiblingContact {
 };
 
 struct BreakageSettings {
-    double q0 = 20e6;       // Pa, 37 % strength at d_ref
-    double weibull_m = 3.3; // modulus m
-    double d_ref = 0.004;   // m
-    double min_diameter = 0.0; // fragments smaller than this do not break (0 = no limit)
+    double q0 = 20e6;              // Pa, 37 % strength at d_ref
+    double weibull_m = 3.3;        // modulus m
+    double d_ref = 0.004;          // m
+    double min_diameter = 0.0;     // fragments smaller than this do not break (0 = no limit)
     std::uint64_t check_every = 1; // steps between checks in a plain run
     std::uint64_t relax_steps = 0; // steps without breakage after a round (the protocol's N)
     SiblingContact sibling_contact = SiblingContact::relaxed;
@@ -43,8 +43,8 @@ double weibull_strength(const BreakageSettings& s, std::uint64_t seed, std::uint
 
 // Where the two fragments of a split go.
 struct Split {
-    double radius;      // r / 2^(1/3): the two conserve the parent's volume
-    Vec3 offset;        // from the parent's centre to the first fragment; the second at -offset
+    double radius; // r / 2^(1/3): the two conserve the parent's volume
+    Vec3 offset;   // from the parent's centre to the first fragment; the second at -offset
 };
 Split split_along(double radius, Vec3 minor_direction);
 

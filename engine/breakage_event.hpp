@@ -9,8 +9,8 @@
 namespace crumble {
 
 struct BreakageEvent {
-    double time = 0.0;            // s
-    std::uint64_t parent = 0;     // id of the particle that broke
+    double time = 0.0;        // s
+    std::uint64_t parent = 0; // id of the particle that broke
     std::uint64_t children[2] = {0, 0};
     double q = 0.0;               // octahedral shear stress at breakage, Pa
     double strength = 0.0;        // the parent's strength, Pa

@@ -228,7 +228,8 @@ void BroadPhase::build_pairs(const Particles& p) {
                      y <= std::min(cy + 1, dims[1] - 1); ++y)
                     for (std::int64_t x = std::max<std::int64_t>(cx - 1, 0);
                          x <= std::min(cx + 1, dims[0] - 1); ++x) {
-                        const std::size_t cc = static_cast<std::size_t>((z * dims[1] + y) * dims[0] + x);
+                        const std::size_t cc =
+                            static_cast<std::size_t>((z * dims[1] + y) * dims[0] + x);
                         for (std::uint32_t k = cell_start_[cc]; k < cell_start_[cc + 1]; ++k) {
                             const std::uint32_t j = cell_particles_[k];
                             if (j <= i)
@@ -257,7 +258,8 @@ void BroadPhase::build_pairs(const Particles& p) {
     for (std::size_t i = 0; i < n; ++i)
         pairs_.reverse_offset[i + 1] += pairs_.reverse_offset[i];
     pairs_.reverse_pair.resize(pair_count);
-    std::vector<std::uint32_t> cursor(pairs_.reverse_offset.begin(), pairs_.reverse_offset.end() - 1);
+    std::vector<std::uint32_t> cursor(pairs_.reverse_offset.begin(),
+                                      pairs_.reverse_offset.end() - 1);
     for (std::size_t k = 0; k < pair_count; ++k)
         pairs_.reverse_pair[cursor[pairs_.partner[k]]++] = static_cast<std::uint32_t>(k);
 }

@@ -26,8 +26,8 @@ public:
     bool needs_rebuild(const Particles& p, const std::vector<WallDef>& walls) const;
     // Rebuilds both lists; contacts are resized to the new lists with their
     // springs carried over by (id, id) and (id, wall).
-    void rebuild(const Particles& p, const std::vector<WallDef>& walls, ContactColumns& pair_contacts,
-                 ContactColumns& wall_contacts);
+    void rebuild(const Particles& p, const std::vector<WallDef>& walls,
+                 ContactColumns& pair_contacts, ContactColumns& wall_contacts);
     void count_step() { ++steps_since_build_; }
 
     const PairList& pairs() const { return pairs_; }

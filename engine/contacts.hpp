@@ -11,9 +11,9 @@
 namespace crumble {
 
 struct ContactColumns {
-    Vec3Column shear;  // tangential spring displacement: the contact's history
-    Vec3Column force;  // on the pair's first particle (or the walled particle)
-    Vec3Column normal; // unit, from the partner (or wall) to the first particle
+    Vec3Column shear;            // tangential spring displacement: the contact's history
+    Vec3Column force;            // on the pair's first particle (or the walled particle)
+    Vec3Column normal;           // unit, from the partner (or wall) to the first particle
     std::vector<double> overlap; // 0 while the pair does not touch
     // Breakable scenes with relaxed sibling contacts: the overlap a pair of
     // fragments was born with, which exerts no force (engine/breakage.hpp).
@@ -40,9 +40,9 @@ struct ContactColumns {
 // particle's forces over both in that fixed order needs no atomics and gives
 // the same bits at any thread count.
 struct PairList {
-    std::vector<std::uint32_t> offset;  // size n+1
-    std::vector<std::uint32_t> first;   // per pair: i
-    std::vector<std::uint32_t> partner; // per pair: j
+    std::vector<std::uint32_t> offset;         // size n+1
+    std::vector<std::uint32_t> first;          // per pair: i
+    std::vector<std::uint32_t> partner;        // per pair: j
     std::vector<std::uint32_t> reverse_offset; // size n+1
     std::vector<std::uint32_t> reverse_pair;   // pair indices, grouped by partner
 

@@ -39,77 +39,83 @@ inline void clear_contact(ContactColumns& c, std::size_t k) {
 
 void compute_pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
                          ContactColumns& c, double dt) {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pairs.size(), grain),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t k = r.begin(); k != r.end(); ++k) {
-            const std::size_t i = pairs.first[k], j = pairs.partner[k];
-            const Vec3 d = p.position.get(i) - p.position.get(j);
-            const double ri = p.radius[i], rj = p.radius[j];
-            const double reach = ri + rj;
-            const double dist2 = dot(d, d);
-            if (dist2 >= reach * reach || dist2 == 0.0) {
-                clear_contact(c, k);
-                if (c.tracks_birth_overlap)
-                    c.birth_overlap[k] = 0.0;
-                continue;
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, pairs.size(), grain),
+        [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                const std::size_t i = pairs.first[k], j = pairs.partner[k];
+                const Vec3 d = p.position.get(i) - p.position.get(j);
+                const double ri = p.radius[i], rj = p.radius[j];
+                const double reach = ri + rj;
+                const double dist2 = dot(d, d);
+                if (dist2 >= reach * reach || dist2 == 0.0) {
+                    clear_contact(c, k);
+                    if (c.tracks_birth_overlap)
+                        c.birth_overlap[k] = 0.0;
+                    continue;
+                }
+                const double dist = std::sqrt(dist2);
+                const Vec3 n = (1.0 / dist) * d;
+                const double overlap = reach - dist;
+                // Fragments born overlapping push only against approach beyond the
+                // closest they have been since birth; the rest of the overlap is inert.
+                double elastic_overlap = overlap;
+                if (c.tracks_birth_overlap && c.birth_overlap[k] > 0.0) {
+                    c.birth_overlap[k] = std::min(c.birth_overlap[k], overlap);
+                    elastic_overlap = overlap - c.birth_overlap[k];
+                }
+                const PointVelocity vi = point_velocity(p, i, -(ri - 0.5 * overlap) * n, 0.5 * dt);
+                const PointVelocity vj = point_velocity(p, j, (rj - 0.5 * overlap) * n, 0.5 * dt);
+                Vec3 force{};
+                if (elastic_overlap > 0.0) {
+                    const ContactState s{n,
+                                         elastic_overlap,
+                                         ri * rj / reach,
+                                         1.0 / (p.inv_mass[i] + p.inv_mass[j]),
+                                         vi.mid - vj.mid,
+                                         vi.end - vj.end};
+                    Vec3 shear = c.shear.get(k);
+                    force =
+                        hertz_mindlin(materials.pair(p.material[i], p.material[j]), s, shear, dt)
+                            .force;
+                    c.shear.set(k, shear);
+                }
+                c.force.set(k, force);
+                c.normal.set(k, n);
+                c.overlap[k] = overlap;
             }
-            const double dist = std::sqrt(dist2);
-            const Vec3 n = (1.0 / dist) * d;
-            const double overlap = reach - dist;
-            // Fragments born overlapping push only against approach beyond the
-            // closest they have been since birth; the rest of the overlap is inert.
-            double elastic_overlap = overlap;
-            if (c.tracks_birth_overlap && c.birth_overlap[k] > 0.0) {
-                c.birth_overlap[k] = std::min(c.birth_overlap[k], overlap);
-                elastic_overlap = overlap - c.birth_overlap[k];
-            }
-            const PointVelocity vi = point_velocity(p, i, -(ri - 0.5 * overlap) * n, 0.5 * dt);
-            const PointVelocity vj = point_velocity(p, j, (rj - 0.5 * overlap) * n, 0.5 * dt);
-            Vec3 force{};
-            if (elastic_overlap > 0.0) {
-                const ContactState s{n,
-                                     elastic_overlap,
-                                     ri * rj / reach,
-                                     1.0 / (p.inv_mass[i] + p.inv_mass[j]),
-                                     vi.mid - vj.mid,
-                                     vi.end - vj.end};
-                Vec3 shear = c.shear.get(k);
-                force = hertz_mindlin(materials.pair(p.material[i], p.material[j]), s, shear, dt).force;
-                c.shear.set(k, shear);
-            }
-            c.force.set(k, force);
-            c.normal.set(k, n);
-            c.overlap[k] = overlap;
-        }
-    });
+        });
 }
 
 void compute_wall_forces(const Particles& p, const MaterialTable& materials,
                          const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
                          ContactColumns& c, double dt, std::vector<WallLoad>& wall_load) {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, wall_pairs.size(), grain),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t k = r.begin(); k != r.end(); ++k) {
-            const std::size_t i = wall_pairs.particle[k];
-            const WallDef& w = walls[wall_pairs.wall[k]];
-            WallTouch t;
-            if (!wall_touch(w, p.position.get(i), p.radius[i], 0.0, t) || t.gap >= 0.0) {
-                clear_contact(c, k);
-                continue;
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, wall_pairs.size(), grain),
+        [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                const std::size_t i = wall_pairs.particle[k];
+                const WallDef& w = walls[wall_pairs.wall[k]];
+                WallTouch t;
+                if (!wall_touch(w, p.position.get(i), p.radius[i], 0.0, t) || t.gap >= 0.0) {
+                    clear_contact(c, k);
+                    continue;
+                }
+                const double overlap = -t.gap;
+                const double r_i = p.radius[i];
+                const PointVelocity vi =
+                    point_velocity(p, i, -(r_i - 0.5 * overlap) * t.normal, 0.5 * dt);
+                const ContactState s{
+                    t.normal, overlap, r_i, p.mass[i], vi.mid - w.velocity, vi.end - w.velocity};
+                Vec3 shear = c.shear.get(k);
+                const ContactForce f =
+                    hertz_mindlin(materials.pair(p.material[i], w.material), s, shear, dt);
+                c.shear.set(k, shear);
+                c.force.set(k, f.force);
+                c.normal.set(k, t.normal);
+                c.overlap[k] = overlap;
             }
-            const double overlap = -t.gap;
-            const double r_i = p.radius[i];
-            const PointVelocity vi = point_velocity(p, i, -(r_i - 0.5 * overlap) * t.normal, 0.5 * dt);
-            const ContactState s{t.normal, overlap, r_i, p.mass[i], vi.mid - w.velocity,
-                                 vi.end - w.velocity};
-            Vec3 shear = c.shear.get(k);
-            const ContactForce f = hertz_mindlin(materials.pair(p.material[i], w.material), s, shear, dt);
-            c.shear.set(k, shear);
-            c.force.set(k, f.force);
-            c.normal.set(k, t.normal);
-            c.overlap[k] = overlap;
-        }
-    });
+        });
 
     // Fixed-size chunks combined in a fixed order: the same bits at any thread count.
     using Sums = std::vector<WallLoad>;
@@ -144,8 +150,10 @@ void sum_particle_forces(Particles& p, const MaterialTable& materials, const Pai
                          const ContactColumns& wc, Vec3 gravity) {
     const bool spin = p.has_spin();
     const bool local = materials.any_local_damping();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), grain),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), grain), [&](const tbb::
+                                                                                   blocked_range<
+                                                                                       std::size_t>&
+                                                                                       r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             Vec3 f = p.mass[i] * gravity;
             Vec3 t{};
@@ -158,7 +166,8 @@ void sum_particle_forces(Particles& p, const MaterialTable& materials, const Pai
                 if (spin)
                     t -= (ri - 0.5 * pc.overlap[k]) * cross(pc.normal.get(k), fk);
             }
-            for (std::uint32_t r2 = pairs.reverse_offset[i]; r2 < pairs.reverse_offset[i + 1]; ++r2) {
+            for (std::uint32_t r2 = pairs.reverse_offset[i]; r2 < pairs.reverse_offset[i + 1];
+                 ++r2) {
                 const std::uint32_t k = pairs.reverse_pair[r2];
                 const Vec3 fk = pc.force.get(k);
                 f -= fk;

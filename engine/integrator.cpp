@@ -29,13 +29,13 @@ void half_kick(Particles& p, const tbb::blocked_range<std::size_t>& r, double ha
 void kick_and_drift(Particles& p, double dt) {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), 2048),
                       [&](const tbb::blocked_range<std::size_t>& r) {
-        half_kick(p, r, 0.5 * dt);
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            p.position.x[i] += dt * p.velocity.x[i];
-            p.position.y[i] += dt * p.velocity.y[i];
-            p.position.z[i] += dt * p.velocity.z[i];
-        }
-    });
+                          half_kick(p, r, 0.5 * dt);
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                              p.position.x[i] += dt * p.velocity.x[i];
+                              p.position.y[i] += dt * p.velocity.y[i];
+                              p.position.z[i] += dt * p.velocity.z[i];
+                          }
+                      });
 }
 
 void kick(Particles& p, double dt) {

@@ -13,7 +13,8 @@ void run_oedometer(Simulation& sim, const OedometerDef& def,
     const std::size_t platen = sim.wall_index(def.platen);
     const std::size_t base = sim.wall_index(def.base);
     if (!sim.walls()[platen].servo)
-        throw InputError("oedometer.platen: wall '" + def.platen + "' has no servo (give it servo_stress)");
+        throw InputError("oedometer.platen: wall '" + def.platen +
+                         "' has no servo (give it servo_stress)");
     if (sim.breakable())
         sim.set_automatic_breakage(false);
 
@@ -50,7 +51,8 @@ void run_oedometer(Simulation& sim, const OedometerDef& def,
         OedometerStage st;
         st.target_stress = stress;
         st.stress = load() / def.area;
-        st.height = dot(sim.walls()[platen].point - sim.walls()[base].point, sim.walls()[base].normal);
+        st.height =
+            dot(sim.walls()[platen].point - sim.walls()[base].point, sim.walls()[base].normal);
         st.void_ratio = def.area * st.height / solid - 1.0;
         st.settled = settled;
         st.steps = sim.steps();

@@ -14,11 +14,11 @@
 namespace crumble {
 
 struct OedometerDef {
-    std::string platen;           // a servo wall
-    std::string base;             // the opposite wall: the height is measured from it
-    double area = 0.0;            // m^2, the loaded cross-section
-    std::vector<double> stresses; // Pa, applied in order
-    double tolerance = 0.01;      // relative load error counted as settled
+    std::string platen;                      // a servo wall
+    std::string base;                        // the opposite wall: the height is measured from it
+    double area = 0.0;                       // m^2, the loaded cross-section
+    std::vector<double> stresses;            // Pa, applied in order
+    double tolerance = 0.01;                 // relative load error counted as settled
     std::uint64_t settle_steps = 2000;       // consecutive steps within tolerance
     std::uint64_t max_stage_steps = 2000000; // per settling, before giving up on it
 };

@@ -11,7 +11,8 @@
 
 namespace crumble {
 
-std::vector<ParticleDef> lattice(const LatticeDef& def, std::uint64_t seed, std::uint64_t stream_key) {
+std::vector<ParticleDef> lattice(const LatticeDef& def, std::uint64_t seed,
+                                 std::uint64_t stream_key) {
     std::vector<ParticleDef> out;
     std::uint64_t n = 0;
     for (std::int64_t k = 0; k < def.count[2]; ++k)
@@ -25,9 +26,9 @@ std::vector<ParticleDef> lattice(const LatticeDef& def, std::uint64_t seed, std:
                                                static_cast<double>(k) * def.spacing.z};
                 p.velocity = def.velocity;
                 if (def.random_speed > 0.0)
-                    p.velocity += def.random_speed *
-                                  random_direction(seed, RandomStream::lattice_velocity,
-                                                   (stream_key << 40) + n);
+                    p.velocity +=
+                        def.random_speed * random_direction(seed, RandomStream::lattice_velocity,
+                                                            (stream_key << 40) + n);
                 p.origin = def.name + " sphere " + std::to_string(n);
                 out.push_back(p);
             }
@@ -77,7 +78,9 @@ private:
                 static_cast<std::int64_t>(std::floor(c.z / cell_))};
     }
     static std::uint64_t pack(std::int64_t x, std::int64_t y, std::int64_t z) {
-        const auto u = [](std::int64_t v) { return static_cast<std::uint64_t>(v + (1 << 20)) & 0x1fffff; };
+        const auto u = [](std::int64_t v) {
+            return static_cast<std::uint64_t>(v + (1 << 20)) & 0x1fffff;
+        };
         return (u(x) << 42) | (u(y) << 21) | u(z);
     }
     std::uint64_t key(Vec3 c) const {
@@ -98,8 +101,9 @@ std::vector<ParticleDef> random_packing(const RandomPackingDef& def,
     const std::uint64_t base_key = stream_key << 40;
     std::vector<double> radii(static_cast<std::size_t>(def.count));
     for (std::size_t k = 0; k < radii.size(); ++k)
-        radii[k] = def.radius_min + (def.radius_max - def.radius_min) *
-                                        random_uniform(seed, RandomStream::packing_radius, base_key + k, 0);
+        radii[k] = def.radius_min +
+                   (def.radius_max - def.radius_min) *
+                       random_uniform(seed, RandomStream::packing_radius, base_key + k, 0);
     std::sort(radii.begin(), radii.end(), std::greater<>());
 
     double largest = def.radius_max;
@@ -127,7 +131,8 @@ std::vector<ParticleDef> random_packing(const RandomPackingDef& def,
                 const Vec3 hi = def.box_max - Vec3{keep, keep, keep};
                 if (lo.x > hi.x || lo.y > hi.y || lo.z > hi.z)
                     break;
-                c = {lo.x + (hi.x - lo.x) * u(0), lo.y + (hi.y - lo.y) * u(1), lo.z + (hi.z - lo.z) * u(2)};
+                c = {lo.x + (hi.x - lo.x) * u(0), lo.y + (hi.y - lo.y) * u(1),
+                     lo.z + (hi.z - lo.z) * u(2)};
             } else {
                 const double reach = def.cylinder_radius - keep;
                 const double h = def.cylinder_height - 2.0 * keep;
@@ -141,16 +146,17 @@ std::vector<ParticleDef> random_packing(const RandomPackingDef& def,
             placed = grid.clear(c, r, def.gap);
         }
         if (!placed) {
-            const double region_volume =
-                def.region == RegionKind::box
-                    ? (def.box_max.x - def.box_min.x) * (def.box_max.y - def.box_min.y) *
-                          (def.box_max.z - def.box_min.z)
-                    : std::numbers::pi * def.cylinder_radius * def.cylinder_radius * def.cylinder_height;
-            throw InputError(def.name + ": placed " + std::to_string(k) + " of " +
-                             std::to_string(def.count) + " spheres; no room for sphere " +
-                             std::to_string(k) + " (radius " + std::to_string(r) + " m) after " +
-                             std::to_string(def.max_attempts) + " attempts (solid fraction so far " +
-                             std::to_string(solid / region_volume) + ")");
+            const double region_volume = def.region == RegionKind::box
+                                             ? (def.box_max.x - def.box_min.x) *
+                                                   (def.box_max.y - def.box_min.y) *
+                                                   (def.box_max.z - def.box_min.z)
+                                             : std::numbers::pi * def.cylinder_radius *
+                                                   def.cylinder_radius * def.cylinder_height;
+            throw InputError(
+                def.name + ": placed " + std::to_string(k) + " of " + std::to_string(def.count) +
+                " spheres; no room for sphere " + std::to_string(k) + " (radius " +
+                std::to_string(r) + " m) after " + std::to_string(def.max_attempts) +
+                " attempts (solid fraction so far " + std::to_string(solid / region_volume) + ")");
         }
         grid.insert(c, r);
         solid += 4.0 / 3.0 * std::numbers::pi * r * r * r;

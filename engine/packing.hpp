@@ -28,17 +28,18 @@ struct RandomPackingDef {
     std::int64_t count = 0;
     double radius_min = 0.0, radius_max = 0.0; // radii uniform in [min, max]
     RegionKind region = RegionKind::box;
-    Vec3 box_min, box_max;       // box
-    Vec3 base;                   // cylinder: centre of its base; axis along z
+    Vec3 box_min, box_max; // box
+    Vec3 base;             // cylinder: centre of its base; axis along z
     double cylinder_radius = 0.0, cylinder_height = 0.0;
-    double gap = 0.0;            // least clearance to other spheres and to the region's faces
+    double gap = 0.0; // least clearance to other spheres and to the region's faces
     Vec3 velocity;
     double random_speed = 0.0;
     std::int64_t max_attempts = 1000000; // per sphere
     std::string name;
 };
 
-std::vector<ParticleDef> lattice(const LatticeDef& def, std::uint64_t seed, std::uint64_t stream_key);
+std::vector<ParticleDef> lattice(const LatticeDef& def, std::uint64_t seed,
+                                 std::uint64_t stream_key);
 
 // Places the spheres largest first, clear of `existing` as well as of each other.
 std::vector<ParticleDef> random_packing(const RandomPackingDef& def,

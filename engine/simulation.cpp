@@ -9,8 +9,8 @@
 #include <tbb/flow_graph.h>
 #include <tbb/parallel_reduce.h>
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <numbers>
 #include <sstream>
 #include <unordered_map>
@@ -19,7 +19,9 @@ namespace crumble {
 
 namespace {
 
-bool finite(Vec3 v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+bool finite(Vec3 v) {
+    return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
 
 std::string fmt(double v) {
     std::ostringstream s;
@@ -120,8 +122,8 @@ Simulation::Simulation(WorldDef def)
         if (breakable()) {
             if (d.strength && !(*d.strength > 0.0))
                 throw InputError(d.origin + ": strength must be positive, got " + fmt(*d.strength));
-            p.strength[i] = d.strength ? *d.strength
-                                       : weibull_strength(*breakage_, seed_, i, 2.0 * d.radius);
+            p.strength[i] =
+                d.strength ? *d.strength : weibull_strength(*breakage_, seed_, i, 2.0 * d.radius);
         }
         const double tr = rayleigh_time(d.radius, density, m.shear_modulus, m.poisson);
         if (tr < rayleigh_min_) {
@@ -134,17 +136,18 @@ Simulation::Simulation(WorldDef def)
         if (!(*def.dt > 0.0))
             throw InputError("run.dt must be positive, got " + fmt(*def.dt));
         if (n > 0 && *def.dt > rayleigh_min_)
-            throw InputError("run.dt = " + fmt(*def.dt) + " s is unstable: it exceeds the Rayleigh time " +
-                             fmt(rayleigh_min_) + " s of the smallest particle (" +
-                             def.particles[smallest].origin + ", radius " +
-                             fmt(def.particles[smallest].radius) +
+            throw InputError("run.dt = " + fmt(*def.dt) +
+                             " s is unstable: it exceeds the Rayleigh time " + fmt(rayleigh_min_) +
+                             " s of the smallest particle (" + def.particles[smallest].origin +
+                             ", radius " + fmt(def.particles[smallest].radius) +
                              " m); use dt = \"auto\" or a step below the Rayleigh time");
         dt_ = *def.dt;
     } else {
         if (!(def.dt_fraction > 0.0 && def.dt_fraction <= 1.0))
             throw InputError("run.dt_fraction must be in (0, 1], got " + fmt(def.dt_fraction));
         if (n == 0)
-            throw InputError("run.dt = \"auto\" needs at least one particle to take the Rayleigh time of");
+            throw InputError(
+                "run.dt = \"auto\" needs at least one particle to take the Rayleigh time of");
         dt_ = def.dt_fraction * rayleigh_min_;
     }
 
@@ -173,8 +176,9 @@ Simulation::Simulation(WorldDef def)
         WallTouch t;
         if (wall_touch(walls_[wp.wall[k]], p.position.get(i), p.radius[i], 0.0, t) &&
             -t.gap > def.max_initial_overlap * p.radius[i])
-            throw InputError(def.particles[i].origin + " overlaps wall '" + walls_[wp.wall[k]].name +
-                             "' by " + fmt(-t.gap) + " m, " + fmt(-t.gap / p.radius[i] * 100.0) +
+            throw InputError(def.particles[i].origin + " overlaps wall '" +
+                             walls_[wp.wall[k]].name + "' by " + fmt(-t.gap) + " m, " +
+                             fmt(-t.gap / p.radius[i] * 100.0) +
                              " % of its radius (run.max_initial_overlap = " +
                              fmt(def.max_initial_overlap * 100.0) + " %)");
     }
@@ -191,7 +195,8 @@ Simulation::Simulation(WorldDef def)
             WallDef& w = walls_[k];
             if (w.servo) {
                 // Positive speed moves towards the particles.
-                const double v = servo_speed(*w.servo, wall_load_[k].normal_load, wall_load_[k].stiffness, dt_);
+                const double v =
+                    servo_speed(*w.servo, wall_load_[k].normal_load, wall_load_[k].stiffness, dt_);
                 if (w.kind == WallKind::plane)
                     w.velocity = v * w.normal;
                 else
@@ -269,8 +274,8 @@ void Simulation::evaluate_forces(double spring_dt) {
     sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                         broad_phase_.wall_pairs(), wall_contacts_, gravity_);
     if (needs_stress_)
-        accumulate_stress(particles_, broad_phase_.pairs(), pair_contacts_, broad_phase_.wall_pairs(),
-                          wall_contacts_);
+        accumulate_stress(particles_, broad_phase_.pairs(), pair_contacts_,
+                          broad_phase_.wall_pairs(), wall_contacts_);
 }
 
 void Simulation::step() {
@@ -334,9 +339,12 @@ void Simulation::refresh() {
     if (dt_auto_) {
         dt_ = dt_fraction_ * rayleigh_min_;
     } else if (dt_ > rayleigh_min_) {
-        throw std::runtime_error("run.dt = " + fmt(dt_) + " s is now unstable: the smallest Rayleigh time "
-                                 "is down to " + fmt(rayleigh_min_) +
-                                 " s; use dt = \"auto\" or a comminution limit (breakage.min_diameter)");
+        throw std::runtime_error(
+            "run.dt = " + fmt(dt_) +
+            " s is now unstable: the smallest Rayleigh time "
+            "is down to " +
+            fmt(rayleigh_min_) +
+            " s; use dt = \"auto\" or a comminution limit (breakage.min_diameter)");
     }
     evaluate_forces(0.0);
 }
@@ -504,15 +512,17 @@ Energies Simulation::energies() const {
             continue;
         const std::size_t i = pairs.first[k], j = pairs.partner[k];
         const double r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-        e.elastic += hertz_energy(materials_.pair(p.material[i], p.material[j]).e_star, r_eff, overlap);
+        e.elastic +=
+            hertz_energy(materials_.pair(p.material[i], p.material[j]).e_star, r_eff, overlap);
     }
     const auto& wp = broad_phase_.wall_pairs();
     for (std::size_t k = 0; k < wp.size(); ++k) {
         if (wall_contacts_.overlap[k] <= 0.0)
             continue;
         const std::size_t i = wp.particle[k];
-        e.elastic += hertz_energy(materials_.pair(p.material[i], walls_[wp.wall[k]].material).e_star,
-                                  p.radius[i], wall_contacts_.overlap[k]);
+        e.elastic +=
+            hertz_energy(materials_.pair(p.material[i], walls_[wp.wall[k]].material).e_star,
+                         p.radius[i], wall_contacts_.overlap[k]);
     }
     return e;
 }

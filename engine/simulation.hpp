@@ -30,10 +30,10 @@ struct ParticleDef {
     std::uint32_t material = 0;
     double radius = 0.0;
     Vec3 position, velocity, spin;
-    double density = 0.0; // kg/m^3; 0 takes the material's
-    bool fixed = false;   // moves with its velocity, feels no force
+    double density = 0.0;           // kg/m^3; 0 takes the material's
+    bool fixed = false;             // moves with its velocity, feels no force
     std::optional<double> strength; // Pa; breakable scenes draw one when absent
-    std::string origin;   // where it came from, for error messages ("particle 3", "bed.lmp:120")
+    std::string origin; // where it came from, for error messages ("particle 3", "bed.lmp:120")
 };
 
 // Everything a simulation is made from (the scene, less what only the
@@ -46,10 +46,10 @@ struct WorldDef {
     Vec3 gravity;
     std::optional<double> dt; // fixed step; empty = dt_fraction of the smallest Rayleigh time
     double dt_fraction = 0.2;
-    double skin = 0.0;        // 0 = 0.1 of the smallest particle diameter
+    double skin = 0.0; // 0 = 0.1 of the smallest particle diameter
     int rebuild_every = 0;
     bool needs_stress = false;
-    bool needs_spin = false;  // spin is output even without friction
+    bool needs_spin = false; // spin is output even without friction
     // Largest initial overlap accepted, as a fraction of the smaller radius.
     double max_initial_overlap = 0.01;
     std::optional<BreakageSettings> breakage; // present = breakable scene
@@ -107,7 +107,9 @@ public:
     Energies energies() const;
 
     // Breakages since the last call, in the order they happened.
-    std::vector<BreakageEvent> take_breakage_events() { return std::exchange(breakage_events_, {}); }
+    std::vector<BreakageEvent> take_breakage_events() {
+        return std::exchange(breakage_events_, {});
+    }
 
     // Breakage, in breakable scenes. A plain run checks every
     // `check_every` steps inside the step graph; a protocol calls

@@ -14,8 +14,8 @@ void accumulate_stress(Particles& p, const PairList& pairs, const ContactColumns
                        const WallPairList& wall_pairs, const ContactColumns& wall_contacts);
 
 struct PrincipalStresses {
-    std::array<double, 3> value;     // sigma1 >= sigma2 >= sigma3, compression positive
-    std::array<Vec3, 3> direction;   // unit vectors, same order
+    std::array<double, 3> value;   // sigma1 >= sigma2 >= sigma3, compression positive
+    std::array<Vec3, 3> direction; // unit vectors, same order
 };
 
 // Eigen's 3x3 symmetric solver on particle i's stress.

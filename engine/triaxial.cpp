@@ -57,7 +57,6 @@ std::vector<WallDef> cell_walls(const TriaxialDef& def, std::uint32_t platen_mat
     return {b, t, s};
 }
 
-
 double final_grain_radius(const TriaxialDef& def) {
     const double cell_volume = pi * 0.25 * def.diameter * def.diameter * def.height;
     return std::cbrt(3.0 * cell_volume /
@@ -68,16 +67,18 @@ double final_grain_radius(const TriaxialDef& def) {
 
 void check_triaxial(const WorldDef& world, const TriaxialDef& def) {
     if (!world.particles.empty() || !world.walls.empty())
-        throw InputError("triaxial: the protocol makes the specimen and its cell; the scene must have "
-                         "no [[particle]], [[particles_file]], generators or [[wall]]");
+        throw InputError(
+            "triaxial: the protocol makes the specimen and its cell; the scene must have "
+            "no [[particle]], [[particles_file]], generators or [[wall]]");
     if (def.boundary == TriaxialBoundary::membrane)
         throw InputError("triaxial.boundary = \"membrane\" is not available yet; use \"rigid\"");
     const double grain_radius = final_grain_radius(def);
     if (std::abs(2.0 * grain_radius - def.grain_diameter) > 0.01 * def.grain_diameter)
         throw InputError("triaxial: " + std::to_string(def.grains) + " grains at void ratio " +
-                         fmt(def.void_ratio) + " in " + fmt(def.height) + " x " + fmt(def.diameter) +
-                         " m have a diameter of " + fmt(2.0 * grain_radius) + " m, not grain_diameter = " +
-                         fmt(def.grain_diameter) + " m; change one of them");
+                         fmt(def.void_ratio) + " in " + fmt(def.height) + " x " +
+                         fmt(def.diameter) + " m have a diameter of " + fmt(2.0 * grain_radius) +
+                         " m, not grain_diameter = " + fmt(def.grain_diameter) +
+                         " m; change one of them");
 }
 
 void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialCallbacks& cb) {
@@ -146,7 +147,8 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         d.origin = "specimen grain " + std::to_string(i);
         test.particles.push_back(d);
     }
-    test.max_initial_overlap = std::max(world.max_initial_overlap, 2.0 * expand.max_overlap_ratio());
+    test.max_initial_overlap =
+        std::max(world.max_initial_overlap, 2.0 * expand.max_overlap_ratio());
     Simulation sim(test);
     if (sim.breakable())
         sim.set_automatic_breakage(false);
@@ -210,12 +212,13 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
     const std::size_t iso_breakages = break_and_relax(true);
     const double solid = solid_volume(sim.particles());
     const auto volume = [&] { return pi * cell_radius() * cell_radius() * height(); };
-    cb.on_stage("isotropic", std::string(settled ? "reached" : "did not settle at") + " sigma3 = " +
-                                 fmt(s3) + " Pa: platens " + fmt(load(top) / (pi * cell_radius() * cell_radius())) +
-                                 " Pa, cell " + fmt(load(side) / (2 * pi * cell_radius() * height())) +
-                                 " Pa, void ratio " + fmt(volume() / solid - 1.0) + ", " +
-                                 std::to_string(iso_breakages) + " breakages, step " +
-                                 std::to_string(sim.steps()));
+    cb.on_stage("isotropic",
+                std::string(settled ? "reached" : "did not settle at") + " sigma3 = " + fmt(s3) +
+                    " Pa: platens " + fmt(load(top) / (pi * cell_radius() * cell_radius())) +
+                    " Pa, cell " + fmt(load(side) / (2 * pi * cell_radius() * height())) +
+                    " Pa, void ratio " + fmt(volume() / solid - 1.0) + ", " +
+                    std::to_string(iso_breakages) + " breakages, step " +
+                    std::to_string(sim.steps()));
 
     // 4. Shear: bottom platen still, the top one moved one increment at a time.
     if (cb.on_shear_start)
@@ -241,7 +244,8 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         const double duration = static_cast<double>(n) * sim.dt();
         const double peak = 2.0 * travel / duration;
         for (std::uint64_t s = 0; s < n; ++s) {
-            const double f = 1.0 - std::abs(2.0 * (static_cast<double>(s) + 0.5) / static_cast<double>(n) - 1.0);
+            const double f =
+                1.0 - std::abs(2.0 * (static_cast<double>(s) + 0.5) / static_cast<double>(n) - 1.0);
             sim.set_wall_velocity(top, {0, 0, -peak * f});
             step(false);
         }
@@ -268,7 +272,8 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
             const TriaxialRow& back = rows[rows.size() - 10];
             const double d_es = (row.axial_strain - row.volumetric_strain / 3.0) -
                                 (back.axial_strain - back.volumetric_strain / 3.0);
-            row.dilatancy = d_es != 0.0 ? (row.volumetric_strain - back.volumetric_strain) / d_es : 0.0;
+            row.dilatancy =
+                d_es != 0.0 ? (row.volumetric_strain - back.volumetric_strain) / d_es : 0.0;
         }
         row.particles = sim.particles().size();
         row.breakages = sim.breakages();
@@ -284,25 +289,57 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         rows.push_back(row);
         cb.on_row(row, sim);
     }
-    cb.on_stage("shear", "reached axial strain " + fmt(rows.back().axial_strain) + ": q = " +
-                             fmt(rows.back().deviatoric_stress) + " Pa, void ratio " +
+    cb.on_stage("shear", "reached axial strain " + fmt(rows.back().axial_strain) +
+                             ": q = " + fmt(rows.back().deviatoric_stress) + " Pa, void ratio " +
                              fmt(rows.back().void_ratio) + ", " + std::to_string(sim.breakages()) +
-                             " breakages (" + std::to_string(sim.originals_broken()) + " originals)");
+                             " breakages (" + std::to_string(sim.originals_broken()) +
+                             " originals)");
 }
 
 std::vector<std::string> triaxial_columns() {
-    return {"axial_strain", "volumetric_strain", "deviatoric_stress", "mean_stress", "void_ratio",
-            "stress_ratio", "dilatancy", "particles", "breakages", "originals_broken",
-            "broken_mass_fraction", "surface_area", "inertial_number", "dt", "axial_stress",
-            "radial_stress", "height", "volume", "time", "step"};
+    return {"axial_strain",
+            "volumetric_strain",
+            "deviatoric_stress",
+            "mean_stress",
+            "void_ratio",
+            "stress_ratio",
+            "dilatancy",
+            "particles",
+            "breakages",
+            "originals_broken",
+            "broken_mass_fraction",
+            "surface_area",
+            "inertial_number",
+            "dt",
+            "axial_stress",
+            "radial_stress",
+            "height",
+            "volume",
+            "time",
+            "step"};
 }
 
 std::vector<double> triaxial_values(const TriaxialRow& r) {
-    return {r.axial_strain, r.volumetric_strain, r.deviatoric_stress, r.mean_stress, r.void_ratio,
-            r.stress_ratio, r.dilatancy, static_cast<double>(r.particles),
-            static_cast<double>(r.breakages), static_cast<double>(r.originals_broken),
-            r.broken_mass_fraction, r.surface_area, r.inertial_number, r.dt, r.axial_stress,
-            r.radial_stress, r.height, r.volume, r.time, static_cast<double>(r.step)};
+    return {r.axial_strain,
+            r.volumetric_strain,
+            r.deviatoric_stress,
+            r.mean_stress,
+            r.void_ratio,
+            r.stress_ratio,
+            r.dilatancy,
+            static_cast<double>(r.particles),
+            static_cast<double>(r.breakages),
+            static_cast<double>(r.originals_broken),
+            r.broken_mass_fraction,
+            r.surface_area,
+            r.inertial_number,
+            r.dt,
+            r.axial_stress,
+            r.radial_stress,
+            r.height,
+            r.volume,
+            r.time,
+            static_cast<double>(r.step)};
 }
 
 } // namespace crumble

@@ -20,7 +20,7 @@ struct TriaxialDef {
     std::int64_t grains = 3350;
     double grain_diameter = 0.004; // m, after expansion
     double height = 0.1, diameter = 0.05;
-    double void_ratio = 0.75;      // e0: fixed by the three above, checked against them
+    double void_ratio = 0.75; // e0: fixed by the three above, checked against them
     TriaxialBoundary boundary = TriaxialBoundary::rigid;
     double confining_pressure = 1e6;
     double strain_increment = 1e-4;
@@ -28,8 +28,9 @@ struct TriaxialDef {
     std::uint32_t material = 0;          // the grains'
     std::uint64_t increment_steps = 200; // steps of the platen's accelerate-decelerate move
     double expansion_start = 0.8;        // radius of the random packing over the final radius
-    std::uint64_t expansion_steps = 50000; // over which the radii grow (and, at most, to relax after)
-    double tolerance = 0.01;             // relative stress error counted as settled
+    std::uint64_t expansion_steps =
+        50000;               // over which the radii grow (and, at most, to relax after)
+    double tolerance = 0.01; // relative stress error counted as settled
     std::uint64_t settle_steps = 2000;
     std::uint64_t max_settle_steps = 2000000;
     double servo_gain = 0.5, servo_max_speed = 0.05;
@@ -50,7 +51,8 @@ struct TriaxialRow {
 
 struct TriaxialCallbacks {
     std::function<void(const std::string& stage, const std::string& report)> on_stage;
-    std::function<void(Simulation&)> on_shear_start; // the specimen, compressed, before any increment
+    std::function<void(Simulation&)>
+        on_shear_start; // the specimen, compressed, before any increment
     std::function<void(const TriaxialRow&, Simulation&)> on_row;
     std::function<void(const Simulation&)> on_step;
 };
@@ -61,7 +63,8 @@ void check_triaxial(const WorldDef& world, const TriaxialDef& def);
 
 // Runs the whole test on `world` (materials, breakage, seed; its particles
 // and walls must be empty: the protocol makes them).
-void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialCallbacks& callbacks);
+void run_triaxial(const WorldDef& world, const TriaxialDef& def,
+                  const TriaxialCallbacks& callbacks);
 
 // The column names of TriaxialRow, in order, as series.csv writes them.
 std::vector<std::string> triaxial_columns();

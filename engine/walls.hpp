@@ -25,7 +25,7 @@ enum class WallKind { plane, cylinder };
 struct WallServo {
     double target_force = 0.0; // N, the summed normal force of the wall's contacts
     double gain = 0.5;
-    double max_speed = 0.05;   // m/s
+    double max_speed = 0.05; // m/s
 };
 
 inline double servo_speed(const WallServo& s, double load, double stiffness, double dt) {
@@ -39,11 +39,11 @@ struct WallDef {
     std::string name;
     WallKind kind = WallKind::plane;
     std::uint32_t material = 0;
-    Vec3 point;             // plane: a point on it; cylinder: centre of its base
-    Vec3 normal{0, 0, 1};   // plane: unit normal towards the particles; cylinder: unit axis
-    double radius = 0.0;    // cylinder
-    double height = 0.0;    // cylinder: extent along the axis from `point`
-    Vec3 velocity;          // prescribed translation, m/s (a plane's servo sets it)
+    Vec3 point;                   // plane: a point on it; cylinder: centre of its base
+    Vec3 normal{0, 0, 1};         // plane: unit normal towards the particles; cylinder: unit axis
+    double radius = 0.0;          // cylinder
+    double height = 0.0;          // cylinder: extent along the axis from `point`
+    Vec3 velocity;                // prescribed translation, m/s (a plane's servo sets it)
     double radial_velocity = 0.0; // cylinder: dR/dt, m/s (its servo sets it)
     std::optional<WallServo> servo;
 };

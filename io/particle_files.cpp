@@ -2,10 +2,10 @@
 
 #include "engine/errors.hpp"
 
-#include <charconv>
-#include <fstream>
 #include <cctype>
+#include <charconv>
 #include <cmath>
+#include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
@@ -104,8 +104,8 @@ ParticleFile read_csv_particles(const std::filesystem::path& path) {
     const bool diameter = !column.count("radius");
     if (diameter && !column.count("diameter"))
         throw InputError(header_where + ": header has no 'radius' (or 'diameter') column");
-    static const std::set<std::string> known{"id", "x", "y", "z", "radius", "diameter", "vx",
-                                             "vy", "vz", "wx", "wy", "wz", "density"};
+    static const std::set<std::string> known{"id", "x",  "y",  "z",  "radius", "diameter", "vx",
+                                             "vy", "vz", "wx", "wy", "wz",     "density"};
     for (const std::string& h : header)
         if (!known.count(h))
             throw InputError(header_where + ": unknown column '" + h +
@@ -116,8 +116,8 @@ ParticleFile read_csv_particles(const std::filesystem::path& path) {
         const std::string where = lines.where();
         const auto cells = split(lines.body(), ',');
         if (cells.size() != header.size())
-            throw InputError(where + ": expected " + std::to_string(header.size()) + " values, got " +
-                             std::to_string(cells.size()));
+            throw InputError(where + ": expected " + std::to_string(header.size()) +
+                             " values, got " + std::to_string(cells.size()));
         const auto get = [&](const char* col, double fallback) {
             auto it = column.find(col);
             return it == column.end() ? fallback : to_number(cells[it->second], where, col);
@@ -175,7 +175,8 @@ ParticleFile read_lammps_particles(const std::filesystem::path& path) {
         }
         if (section == "Atoms") {
             if (words.size() != 7 && words.size() != 10)
-                throw InputError(where + ": an atom style sphere row has 7 values (id type "
+                throw InputError(where +
+                                 ": an atom style sphere row has 7 values (id type "
                                  "diameter density x y z) or 10 (with image flags), got " +
                                  std::to_string(words.size()));
             const long long id = static_cast<long long>(to_number(words[0], where, "id"));
@@ -190,12 +191,14 @@ ParticleFile read_lammps_particles(const std::filesystem::path& path) {
             out.particles.push_back(p);
         } else if (section == "Velocities") {
             if (words.size() != 7 && words.size() != 4)
-                throw InputError(where + ": a Velocities row has 7 values (id vx vy vz wx wy wz), got " +
+                throw InputError(where +
+                                 ": a Velocities row has 7 values (id vx vy vz wx wy wz), got " +
                                  std::to_string(words.size()));
             const long long id = static_cast<long long>(to_number(words[0], where, "id"));
             auto it = index_of_id.find(id);
             if (it == index_of_id.end())
-                throw InputError(where + ": velocity for atom " + words[0] + ", which is not in Atoms");
+                throw InputError(where + ": velocity for atom " + words[0] +
+                                 ", which is not in Atoms");
             ParticleDef& p = out.particles[it->second];
             p.velocity = {to_number(words[1], where, "vx"), to_number(words[2], where, "vy"),
                           to_number(words[3], where, "vz")};

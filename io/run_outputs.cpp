@@ -31,8 +31,9 @@ void prepare_output_dir(const std::filesystem::path& dir, bool force) {
     for (const char* f : run_files)
         previous |= fs::exists(dir / f, ec);
     if (previous && !force)
-        throw InputError(dir.string() + ": holds a previous run (summary.json, series.csv or "
-                                        "trajectory.crumble); choose another -o or pass --force to replace it");
+        throw InputError(dir.string() +
+                         ": holds a previous run (summary.json, series.csv or "
+                         "trajectory.crumble); choose another -o or pass --force to replace it");
     fs::create_directories(dir, ec);
     if (ec)
         throw InputError(dir.string() + ": cannot create output directory: " + ec.message());
@@ -64,12 +65,19 @@ void CsvWriter::commit() {
 }
 
 std::vector<std::string> series_header(const Simulation& sim) {
-    std::vector<std::string> h{"time",          "step",          "dt",
-                               "particles",     "contacts",      "kinetic_energy",
-                               "rotational_energy", "elastic_energy", "max_overlap_ratio",
+    std::vector<std::string> h{"time",
+                               "step",
+                               "dt",
+                               "particles",
+                               "contacts",
+                               "kinetic_energy",
+                               "rotational_energy",
+                               "elastic_energy",
+                               "max_overlap_ratio",
                                "rebuilds"};
     if (sim.breakable())
-        h.insert(h.end(), {"breakages", "originals_broken", "broken_mass_fraction", "surface_area"});
+        h.insert(h.end(),
+                 {"breakages", "originals_broken", "broken_mass_fraction", "surface_area"});
     for (const WallDef& w : sim.walls()) {
         for (const char* c : {"_fx", "_fy", "_fz"})
             h.push_back("wall_" + w.name + c);
@@ -98,8 +106,9 @@ std::vector<double> series_row(const Simulation& sim) {
         double area = 0.0;
         for (double radius : sim.particles().radius)
             area += 4.0 * std::numbers::pi * radius * radius;
-        r.insert(r.end(), {static_cast<double>(sim.breakages()),
-                           static_cast<double>(sim.originals_broken()), sim.broken_mass_fraction(), area});
+        r.insert(r.end(),
+                 {static_cast<double>(sim.breakages()), static_cast<double>(sim.originals_broken()),
+                  sim.broken_mass_fraction(), area});
     }
     for (std::size_t w = 0; w < sim.walls().size(); ++w) {
         const Vec3 f = sim.wall_force(w);

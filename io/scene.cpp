@@ -104,7 +104,8 @@ WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t inde
         s.gain = t.number("servo_gain", s.gain);
         if (!(s.gain > 0.0 && s.gain < 1.0))
             t.fail("servo_gain", "must lie in (0, 1): a larger gain overshoots");
-        s.max_speed = positive(t, "servo_max_speed", t.number("servo_max_speed").value_or(s.max_speed));
+        s.max_speed =
+            positive(t, "servo_max_speed", t.number("servo_max_speed").value_or(s.max_speed));
         w.servo = s;
     }
     if (kind == "plane") {
@@ -163,8 +164,8 @@ std::int64_t positive_count(TomlTable& t, const std::string& key) {
 
 } // namespace
 
-Scene parse_scene(const std::string& text, const std::string& source, const std::filesystem::path& dir,
-                  const std::vector<std::string>& overrides) {
+Scene parse_scene(const std::string& text, const std::string& source,
+                  const std::filesystem::path& dir, const std::vector<std::string>& overrides) {
     toml::table root;
     try {
         root = toml::parse(text, source);
@@ -223,7 +224,8 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
             run->fail("max_initial_overlap", "must not be negative");
         run->finish();
     }
-    if (!scene.duration && !scene.steps && !root.contains("oedometer") && !root.contains("triaxial"))
+    if (!scene.duration && !scene.steps && !root.contains("oedometer") &&
+        !root.contains("triaxial"))
         throw InputError(source + ": run.duration (or run.steps) is required");
 
     // [neighbor]
@@ -338,7 +340,8 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
                 t.fail("box_walls", "the file gives no box (xlo xhi, ylo yhi, zlo zhi lines)");
             const Box b = *file.box;
             const char* names[6] = {"x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi"};
-            const Vec3 normals[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+            const Vec3 normals[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                     {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
             for (int k = 0; k < 6; ++k) {
                 WallDef w;
                 w.name = names[k];
@@ -466,8 +469,9 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
             else if (f == "stress" || f == "q")
                 world.needs_stress = true;
             else
-                out->fail("fields", "unknown field \"" + f +
-                                        "\" (known: velocity, spin, stress, q, strength, contacts)");
+                out->fail("fields",
+                          "unknown field \"" + f +
+                              "\" (known: velocity, spin, stress, q, strength, contacts)");
         }
         scene.output.quantize = out->number("quantize", 0.0);
         if (!(scene.output.quantize >= 0.0))
@@ -545,7 +549,8 @@ Scene parse_scene(const std::string& text, const std::string& source, const std:
             tx->fail("servo_gain", "must lie in (0, 1): a larger gain overshoots");
         pos("expansion_start", d.expansion_start);
         if (d.expansion_start >= 1.0)
-            tx->fail("expansion_start", "must lie in (0, 1): the grains grow from it to their size");
+            tx->fail("expansion_start",
+                     "must lie in (0, 1): the grains grow from it to their size");
         const std::string boundary = tx->string("boundary").value_or("rigid");
         if (boundary == "rigid")
             d.boundary = TriaxialBoundary::rigid;

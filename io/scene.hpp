@@ -4,8 +4,8 @@
 // InputError naming the file, line, key and reason.
 
 #include "engine/oedometer.hpp"
-#include "engine/triaxial.hpp"
 #include "engine/simulation.hpp"
+#include "engine/triaxial.hpp"
 
 #include <cstdint>
 #include <filesystem>
@@ -16,15 +16,15 @@
 namespace crumble {
 
 struct OutputSettings {
-    double every = 0.0;        // s between frames; 0 = no frames
-    double series_every = 0.0; // s between series rows
+    double every = 0.0;              // s between frames; 0 = no frames
+    double series_every = 0.0;       // s between series rows
     std::vector<std::string> fields; // extra per-particle frame columns
     double quantize = 0.0;           // m, grid of recorded positions; 0 = lossless
 };
 
 struct Scene {
-    std::string source;           // file name for messages
-    std::string text;             // the scene as run: the file with every --set applied
+    std::string source; // file name for messages
+    std::string text;   // the scene as run: the file with every --set applied
     WorldDef world;
     std::vector<std::string> material_names;
     std::optional<double> duration; // one of duration and steps is set
@@ -37,7 +37,7 @@ struct Scene {
 
 Scene load_scene(const std::filesystem::path& path, const std::vector<std::string>& overrides = {});
 // `dir` resolves relative particle-file paths.
-Scene parse_scene(const std::string& text, const std::string& source, const std::filesystem::path& dir,
-                  const std::vector<std::string>& overrides = {});
+Scene parse_scene(const std::string& text, const std::string& source,
+                  const std::filesystem::path& dir, const std::vector<std::string>& overrides = {});
 
 } // namespace crumble

@@ -25,8 +25,8 @@ std::vector<double> nice_ticks(double lo, double hi, int target) {
 
 namespace {
 
-const char* const colours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b",
-                               "#e377c2", "#7f7f7f"};
+const char* const colours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e",
+                               "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
 
 std::string label_of(double v) {
     std::ostringstream s;
@@ -79,25 +79,26 @@ std::string chart_svg(const Chart& c) {
     std::ostringstream o;
     o.precision(6);
     o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-      << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << c.width << "\" height=\"" << c.height
-      << "\" viewBox=\"0 0 " << c.width << ' ' << c.height << "\" font-family=\"sans-serif\" font-size=\"13\">\n"
+      << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << c.width << "\" height=\""
+      << c.height << "\" viewBox=\"0 0 " << c.width << ' ' << c.height
+      << "\" font-family=\"sans-serif\" font-size=\"13\">\n"
       << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
       << "<text x=\"" << c.width / 2 << "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">"
       << escape(c.title) << "</text>\n";
     for (double t : xt)
-        o << "<line x1=\"" << px(t) << "\" y1=\"" << top << "\" x2=\"" << px(t) << "\" y2=\"" << top + h
-          << "\" stroke=\"#e4e4e4\"/>\n<text x=\"" << px(t) << "\" y=\"" << top + h + 18
+        o << "<line x1=\"" << px(t) << "\" y1=\"" << top << "\" x2=\"" << px(t) << "\" y2=\""
+          << top + h << "\" stroke=\"#e4e4e4\"/>\n<text x=\"" << px(t) << "\" y=\"" << top + h + 18
           << "\" text-anchor=\"middle\">" << label_of(t) << "</text>\n";
     for (double t : yt)
-        o << "<line x1=\"" << left << "\" y1=\"" << py(t) << "\" x2=\"" << left + w << "\" y2=\"" << py(t)
-          << "\" stroke=\"#e4e4e4\"/>\n<text x=\"" << left - 6 << "\" y=\"" << py(t) + 4
+        o << "<line x1=\"" << left << "\" y1=\"" << py(t) << "\" x2=\"" << left + w << "\" y2=\""
+          << py(t) << "\" stroke=\"#e4e4e4\"/>\n<text x=\"" << left - 6 << "\" y=\"" << py(t) + 4
           << "\" text-anchor=\"end\">" << label_of(t) << "</text>\n";
     o << "<rect x=\"" << left << "\" y=\"" << top << "\" width=\"" << w << "\" height=\"" << h
       << "\" fill=\"none\" stroke=\"black\"/>\n"
       << "<text x=\"" << left + w / 2 << "\" y=\"" << c.height - 16 << "\" text-anchor=\"middle\">"
       << escape(c.x_label) << "</text>\n"
-      << "<text transform=\"translate(22," << top + h / 2 << ") rotate(-90)\" text-anchor=\"middle\">"
-      << escape(c.y_label) << "</text>\n";
+      << "<text transform=\"translate(22," << top + h / 2
+      << ") rotate(-90)\" text-anchor=\"middle\">" << escape(c.y_label) << "</text>\n";
     for (std::size_t k = 0; k < c.series.size(); ++k) {
         const ChartSeries& s = c.series[k];
         const char* colour = colours[k % std::size(colours)];
@@ -107,9 +108,9 @@ std::string chart_svg(const Chart& c) {
                 o << px(s.x[i]) << ',' << py(s.y[i]) << ' ';
         o << "\"/>\n";
         const double ly = top + 16 + 18 * static_cast<double>(k);
-        o << "<line x1=\"" << left + 12 << "\" y1=\"" << ly << "\" x2=\"" << left + 36 << "\" y2=\"" << ly
-          << "\" stroke=\"" << colour << "\" stroke-width=\"2\"/>\n<text x=\"" << left + 42 << "\" y=\""
-          << ly + 4 << "\">" << escape(s.label) << "</text>\n";
+        o << "<line x1=\"" << left + 12 << "\" y1=\"" << ly << "\" x2=\"" << left + 36 << "\" y2=\""
+          << ly << "\" stroke=\"" << colour << "\" stroke-width=\"2\"/>\n<text x=\"" << left + 42
+          << "\" y=\"" << ly + 4 << "\">" << escape(s.label) << "</text>\n";
     }
     o << "</svg>\n";
     return o.str();

@@ -11,13 +11,20 @@ namespace {
 
 std::string type_name(const toml::node& n) {
     switch (n.type()) {
-    case toml::node_type::table: return "a table";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a number";
-    case toml::node_type::boolean: return "a boolean";
-    default: return "a date or time";
+    case toml::node_type::table:
+        return "a table";
+    case toml::node_type::array:
+        return "an array";
+    case toml::node_type::string:
+        return "a string";
+    case toml::node_type::integer:
+        return "an integer";
+    case toml::node_type::floating_point:
+        return "a number";
+    case toml::node_type::boolean:
+        return "a boolean";
+    default:
+        return "a date or time";
     }
 }
 
@@ -190,8 +197,8 @@ std::vector<TomlTable> TomlTable::array_of_tables(const std::string& key) {
         const toml::table* t = a->get(k)->as_table();
         if (!t)
             fail(key, "expected an array of tables ([[" + key + "]])");
-        out.emplace_back(*t, (path_.empty() ? key : path_ + "." + key) + "[" + std::to_string(k) + "]",
-                         source_);
+        out.emplace_back(
+            *t, (path_.empty() ? key : path_ + "." + key) + "[" + std::to_string(k) + "]", source_);
     }
     return out;
 }
@@ -251,7 +258,8 @@ void apply_override(toml::table& root, const std::string& assignment) {
     }
     toml::table* target = current->as_table();
     if (!target)
-        throw InputError("--set " + assignment + ": '" + parts[parts.size() - 2] + "' is not a table");
+        throw InputError("--set " + assignment + ": '" + parts[parts.size() - 2] +
+                         "' is not a table");
     holder.get("v")->visit([&](auto&& v) { target->insert_or_assign(parts.back(), v); });
 }
 

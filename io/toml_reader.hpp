@@ -22,7 +22,9 @@ public:
     bool has(const std::string& key) const { return table_.contains(key); }
 
     std::optional<double> number(const std::string& key);
-    double number(const std::string& key, double fallback) { return number(key).value_or(fallback); }
+    double number(const std::string& key, double fallback) {
+        return number(key).value_or(fallback);
+    }
     double required_number(const std::string& key);
     std::optional<std::int64_t> integer(const std::string& key);
     std::optional<std::string> string(const std::string& key);

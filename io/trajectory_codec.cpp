@@ -190,7 +190,6 @@ std::vector<ColumnSpec> particle_columns(const FrameFields& f, bool quantized) {
     return c;
 }
 
-
 std::vector<ColumnSpec> contact_columns(const FrameFields& f) {
     if (!f.contacts)
         return {};

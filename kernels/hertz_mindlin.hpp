@@ -21,10 +21,10 @@ struct ContactConstants {
 
 // Everything the law needs to know about one touching contact this step.
 struct ContactState {
-    Vec3 normal;       // unit normal pointing from the partner (or wall) to the particle
-    double overlap;    // delta > 0
-    double r_eff;      // R*
-    double m_eff;      // m*
+    Vec3 normal;    // unit normal pointing from the partner (or wall) to the particle
+    double overlap; // delta > 0
+    double r_eff;   // R*
+    double m_eff;   // m*
     // Velocity of the particle's contact point relative to the partner's, at
     // mid-step (it moves the spring) and predicted at the end of the step (it
     // sets the damping, which must see the velocity at the time of the force).
@@ -33,8 +33,8 @@ struct ContactState {
 };
 
 struct ContactForce {
-    Vec3 force;           // on the particle (the partner receives -force)
-    double normal_force;  // signed magnitude along the normal, damping included
+    Vec3 force;          // on the particle (the partner receives -force)
+    double normal_force; // signed magnitude along the normal, damping included
 };
 
 // beta of the viscous law from a coefficient of restitution, scaled by 2 sqrt(5/6).

@@ -19,8 +19,8 @@ namespace {
 const double q0 = 5e6, m = 3.3, d_ref = 0.004;
 
 std::string breakage_table(const std::string& extra = "") {
-    return "[breakage]\nq0 = " + num(q0) + "\nweibull_m = " + num(m) + "\nd_ref = " + num(d_ref) + "\n" +
-           extra;
+    return "[breakage]\nq0 = " + num(q0) + "\nweibull_m = " + num(m) + "\nd_ref = " + num(d_ref) +
+           "\n" + extra;
 }
 
 // Grains of 4 mm in a layer between a fixed floor and a platen that closes at
@@ -28,8 +28,10 @@ std::string breakage_table(const std::string& extra = "") {
 std::string platen_scene(const std::string& grains, const std::string& breakage_extra = "") {
     return "[run]\nduration = 1.0\nseed = 11\n" + material("sand", "viscous", 0.5, 0.5) +
            breakage_table(breakage_extra) + grains +
-           "[[wall]]\nname = \"floor\"\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 0.0, 1.0]\n"
-           "[[wall]]\nname = \"platen\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.0, 0.004]\n"
+           "[[wall]]\nname = \"floor\"\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 0.0, "
+           "1.0]\n"
+           "[[wall]]\nname = \"platen\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.0, "
+           "0.004]\n"
            "normal = [0.0, 0.0, -1.0]\nvelocity = [0.0, 0.0, -0.01]\n";
 }
 
@@ -62,7 +64,8 @@ TEST_CASE("A grain between platens breaks at F = s d^2 / 0.900, across the plate
     for (double s : {3e6, 12e6}) {
         auto sim = simulation_from(platen_scene(
             "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.002]\n"
-            "strength = " + num(s) + "\n"));
+            "strength = " +
+            num(s) + "\n"));
         const Particles& p = sim->particles();
         const double mass = p.mass[0];
         double force_before = 0.0;
@@ -72,7 +75,8 @@ TEST_CASE("A grain between platens breaks at F = s d^2 / 0.900, across the plate
         }
         REQUIRE(sim->breakages() == 1);
         const double d = 0.004;
-        INFO("strength " << s << ": platen force " << force_before << " N at the last check before breaking");
+        INFO("strength " << s << ": platen force " << force_before
+                         << " N at the last check before breaking");
         CHECK(force_before == Approx(s * d * d / 0.900).epsilon(0.01));
 
         REQUIRE(p.size() == 2);
@@ -83,15 +87,18 @@ TEST_CASE("A grain between platens breaks at F = s d^2 / 0.900, across the plate
         CHECK(events[0].q >= s);
         CHECK(events[0].q == Approx(s).epsilon(1e-3));
         const Vec3 axis = p.position.get(1) - p.position.get(0);
-        CHECK(std::abs(axis.z) < 1e-9 * norm(axis)); // the minor principal stress lies in the platens' plane
+        CHECK(std::abs(axis.z) <
+              1e-9 * norm(axis)); // the minor principal stress lies in the platens' plane
         for (int k = 0; k < 2; ++k) {
             CHECK(p.radius[k] == Approx(0.002 / std::cbrt(2.0)).epsilon(1e-14));
-            CHECK(norm(p.position.get(k) - events[0].position) + p.radius[k] <= 0.002 * (1 + 1e-12));
+            CHECK(norm(p.position.get(k) - events[0].position) + p.radius[k] <=
+                  0.002 * (1 + 1e-12));
             CHECK(p.parent[k] == 0);
             CHECK(p.generation[k] == 1);
         }
         CHECK(p.mass[0] + p.mass[1] == Approx(mass).epsilon(1e-15));
-        CHECK(std::pow(p.radius[0], 3) + std::pow(p.radius[1], 3) == Approx(std::pow(0.002, 3)).epsilon(1e-14));
+        CHECK(std::pow(p.radius[0], 3) + std::pow(p.radius[1], 3) ==
+              Approx(std::pow(0.002, 3)).epsilon(1e-14));
         CHECK(p.id[0] == 1);
         CHECK(p.id[1] == 2);
     }
@@ -100,7 +107,8 @@ TEST_CASE("A grain between platens breaks at F = s d^2 / 0.900, across the plate
 TEST_CASE("Grains below the comminution limit do not break", "[breakage]") {
     auto sim = simulation_from(platen_scene(
         "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.002]\n"
-        "strength = 3e6\n", "min_diameter = 0.0041\n"));
+        "strength = 3e6\n",
+        "min_diameter = 0.0041\n"));
     for (int s = 0; s < 8000; ++s)
         sim->step();
     CHECK(sim->particles().octahedral_shear[0] > 3e6); // loaded past its strength
@@ -125,11 +133,13 @@ TEST_CASE("Strengths follow the Weibull law and its size effect", "[breakage][we
         return v[static_cast<std::size_t>((1.0 - std::exp(-1.0)) * static_cast<double>(v.size()))];
     };
     // Sampling error of that quantile for n = 20,000 and m = 3.3: about 0.4 %.
-    CHECK(characteristic(small) / characteristic(big) == Approx(std::pow(2.0, 3.0 / m)).epsilon(0.02));
+    CHECK(characteristic(small) / characteristic(big) ==
+          Approx(std::pow(2.0, 3.0 / m)).epsilon(0.02));
     CHECK(characteristic_strength(b, d_ref / 2) == Approx(q0 * std::pow(2.0, 3.0 / m)));
 }
 
-TEST_CASE("Grains crushed between platens fail with Weibull-distributed stresses", "[breakage][weibull]") {
+TEST_CASE("Grains crushed between platens fail with Weibull-distributed stresses",
+          "[breakage][weibull]") {
     // 100 grains of d_ref, loaded alike: each fails when q reaches its own strength.
     auto sim = simulation_from(platen_scene(
         "[[lattice]]\nmaterial = \"sand\"\nradius = 0.002\norigin = [0.0, 0.0, 0.002]\n"
@@ -159,10 +169,13 @@ std::string crushing_block(const std::string& extra = "") {
            "spacing = 0.004\ncount = [4, 4, 4]\n"
            "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 0.0, 1.0]\n"
            "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [1.0, 0.0, 0.0]\n"
-           "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.016, 0.0, 0.0]\nnormal = [-1.0, 0.0, 0.0]\n"
+           "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.016, 0.0, 0.0]\nnormal = "
+           "[-1.0, 0.0, 0.0]\n"
            "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 1.0, 0.0]\n"
-           "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.016, 0.0]\nnormal = [0.0, -1.0, 0.0]\n"
-           "[[wall]]\nname = \"platen\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.0, 0.016]\n"
+           "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.016, 0.0]\nnormal = "
+           "[0.0, -1.0, 0.0]\n"
+           "[[wall]]\nname = \"platen\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.0, "
+           "0.016]\n"
            "normal = [0.0, 0.0, -1.0]\nvelocity = [0.0, 0.0, -0.05]\n";
 }
 
@@ -208,7 +221,8 @@ TEST_CASE("Splits conserve mass, volume and momentum; every fragment traces to a
     CHECK(mass1 == Approx(mass0).epsilon(1e-13));
     CHECK(volume1 == Approx(volume0).epsilon(1e-13));
     CHECK(p.size() == originals + sim->breakages());
-    CHECK(sim->broken_mass_fraction() == Approx(static_cast<double>(sim->originals_broken()) / originals));
+    CHECK(sim->broken_mass_fraction() ==
+          Approx(static_cast<double>(sim->originals_broken()) / originals));
 
     // Lineage: every fragment walks back through the events to one original
     // grain, one generation a step.
@@ -283,14 +297,16 @@ TEST_CASE("Relaxed sibling contacts release none of the birth overlap's energy",
     for (const char* mode : {"relaxed", "full"}) {
         auto sim = simulation_from(platen_scene(
             "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.002]\n"
-            "strength = 3e6\n", std::string("sibling_contact = \"") + mode + "\"\n"));
+            "strength = 3e6\n",
+            std::string("sibling_contact = \"") + mode + "\"\n"));
         double energy_before = 0.0;
         while (sim->breakages() == 0) {
             energy_before = sim->energies().total();
             sim->step();
         }
         const double energy_after = sim->energies().total();
-        INFO(mode << ": energy " << energy_before << " J before the split, " << energy_after << " after");
+        INFO(mode << ": energy " << energy_before << " J before the split, " << energy_after
+                  << " after");
         if (std::string(mode) == "relaxed")
             CHECK(energy_after <= energy_before);
         else
@@ -299,12 +315,15 @@ TEST_CASE("Relaxed sibling contacts release none of the birth overlap's energy",
 }
 
 TEST_CASE("Breakage scene keys are checked", "[breakage][scene]") {
-    const std::string grain = "[run]\nduration = 1.0\n" + material("sand") +
-                              "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0, 0, 0]\n";
+    const std::string grain =
+        "[run]\nduration = 1.0\n" + material("sand") +
+        "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0, 0, 0]\n";
     CHECK_THROWS_WITH(parse_scene(grain + "strength = 1e6\n", "s.toml", "."),
-                      Catch::Contains("particle[0].strength") && Catch::Contains("no enabled [breakage]"));
-    CHECK_THROWS_WITH(parse_scene(grain + "[breakage]\nsibling_contact = \"glued\"\n", "s.toml", "."),
-                      Catch::Contains("breakage.sibling_contact"));
+                      Catch::Contains("particle[0].strength") &&
+                          Catch::Contains("no enabled [breakage]"));
+    CHECK_THROWS_WITH(
+        parse_scene(grain + "[breakage]\nsibling_contact = \"glued\"\n", "s.toml", "."),
+        Catch::Contains("breakage.sibling_contact"));
     CHECK_THROWS_WITH(parse_scene(grain + "[breakage]\nweibull_m = -1\n", "s.toml", "."),
                       Catch::Contains("breakage.weibull_m") && Catch::Contains("positive"));
     const Scene off = parse_scene(grain + "[breakage]\nenabled = false\n", "s.toml", ".");

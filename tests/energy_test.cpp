@@ -13,11 +13,14 @@ TEST_CASE("Undamped frictionless collisions in a box conserve energy over 1e5 st
                         "radius_max = 0.0025\nregion = \"box\"\nbox_min = [0.0, 0.0, 0.0]\n"
                         "box_max = [0.02, 0.02, 0.02]\ngap = 1e-5\nrandom_speed = 0.5\n";
     const char* names[6] = {"x0", "x1", "y0", "y1", "z0", "z1"};
-    const char* points[6] = {"[0,0,0]", "[0.02,0,0]", "[0,0,0]", "[0,0.02,0]", "[0,0,0]", "[0,0,0.02]"};
+    const char* points[6] = {"[0,0,0]",    "[0.02,0,0]", "[0,0,0]",
+                             "[0,0.02,0]", "[0,0,0]",    "[0,0,0.02]"};
     const char* normals[6] = {"[1,0,0]", "[-1,0,0]", "[0,1,0]", "[0,-1,0]", "[0,0,1]", "[0,0,-1]"};
     for (int k = 0; k < 6; ++k)
-        scene += std::string("[[wall]]\nname = \"") + names[k] + "\"\nkind = \"plane\"\nmaterial = \"sand\"\n"
-                 "point = " + points[k] + "\nnormal = " + normals[k] + "\n";
+        scene += std::string("[[wall]]\nname = \"") + names[k] +
+                 "\"\nkind = \"plane\"\nmaterial = \"sand\"\n"
+                 "point = " +
+                 points[k] + "\nnormal = " + normals[k] + "\n";
     auto sim = simulation_from(scene);
     REQUIRE_FALSE(sim->particles().has_spin()); // frictionless: no spin column
 
@@ -37,8 +40,8 @@ TEST_CASE("Undamped frictionless collisions in a box conserve energy over 1e5 st
         worst = std::max(worst, std::abs(sim->energies().total() - e0) / e0);
     }
     const double drift = std::abs(sim->energies().total() - e0) / e0;
-    INFO("relative drift " << drift << ", worst " << worst << ", steps in contact " << contact_samples
-                           << ", free " << free_samples);
+    INFO("relative drift " << drift << ", worst " << worst << ", steps in contact "
+                           << contact_samples << ", free " << free_samples);
     CHECK(contact_samples > 5000); // the gas did collide, often
     CHECK(drift < 1e-4);
     CHECK(worst < 1e-4);

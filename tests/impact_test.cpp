@@ -57,8 +57,11 @@ std::string wall_impact_scene(const std::string& damping, double restitution, do
                               double vn, double vt) {
     return "[run]\nduration = 1.0\n" + material("sand", damping, restitution, friction) +
            "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.0020005]\n"
-           "velocity = [" + num(vt) + ", 0.0, " + num(-vn) + "]\n"
-           "[[wall]]\nname = \"floor\"\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 0.0, 1.0]\n";
+           "velocity = [" +
+           num(vt) + ", 0.0, " + num(-vn) +
+           "]\n"
+           "[[wall]]\nname = \"floor\"\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 0.0, "
+           "1.0]\n";
 }
 
 } // namespace
@@ -118,8 +121,8 @@ TEST_CASE("Viscous damping rebounds with the requested restitution", "[impact]")
 TEST_CASE("Oblique impact in gross sliding: tangential impulse and spin", "[impact]") {
     const double mu = 0.3, e = 0.5, vn = 0.2, vt = 1.0, r = 0.002;
     auto sim = simulation_from(wall_impact_scene("viscous", e, mu, vn, vt));
-    const Measured m = run_impact(*sim, 0, floor_overlap,
-                                  [](const Simulation& s) { return -s.wall_force(0).z; });
+    const Measured m =
+        run_impact(*sim, 0, floor_overlap, [](const Simulation& s) { return -s.wall_force(0).z; });
     // The normal rebound actually reached, so the tangential law is checked on its own.
     const double e_measured = m.velocity_after.z / vn;
     CHECK(e_measured == Approx(e).epsilon(0.01));

@@ -65,13 +65,19 @@ TEST_CASE("Overrides (--set) replace any key by its dotted path", "[scene]") {
 }
 
 TEST_CASE("Bad input is refused with the key, the line and the reason", "[scene][errors]") {
-    SECTION("malformed TOML") { refuses("[run\nduration = 1", {"bad.toml:1", "malformed TOML"}); }
-    SECTION("unknown key") {
-        refuses(one_grain + "[output]\neveyr = 1.0\n", {"bad.toml:15", "output.eveyr", "unknown key"});
+    SECTION("malformed TOML") {
+        refuses("[run\nduration = 1", {"bad.toml:1", "malformed TOML"});
     }
-    SECTION("unknown table") { refuses(one_grain + "[outptu]\n", {"outptu", "unknown key"}); }
+    SECTION("unknown key") {
+        refuses(one_grain + "[output]\neveyr = 1.0\n",
+                {"bad.toml:15", "output.eveyr", "unknown key"});
+    }
+    SECTION("unknown table") {
+        refuses(one_grain + "[outptu]\n", {"outptu", "unknown key"});
+    }
     SECTION("wrong type") {
-        refuses("[run]\nduration = \"long\"\n", {"bad.toml:2", "run.duration", "expected a number"});
+        refuses("[run]\nduration = \"long\"\n",
+                {"bad.toml:2", "run.duration", "expected a number"});
     }
     SECTION("negative radius") {
         std::string s = one_grain;
@@ -94,8 +100,10 @@ TEST_CASE("Bad input is refused with the key, the line and the reason", "[scene]
         refuses(s, {"bad.toml:11", "material 'clay' is not defined", "defined: sand"});
     }
     SECTION("overlapping particles") {
-        refuses(one_grain + "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.0039]\n",
-                {"particle[0] and", "particle[1]", "overlap by 0.0001 m", "5 % of the smaller radius"});
+        refuses(
+            one_grain + "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, "
+                        "0.0039]\n",
+            {"particle[0] and", "particle[1]", "overlap by 0.0001 m", "5 % of the smaller radius"});
     }
     SECTION("unstable fixed time step") {
         refuses(one_grain, {"run.dt = 1e-05 s is unstable", "Rayleigh time 2.107e-06 s"},
@@ -105,7 +113,9 @@ TEST_CASE("Bad input is refused with the key, the line and the reason", "[scene]
         refuses(one_grain, {"material.sand.damping", "\"viscous\", \"local\" or \"none\""},
                 {"material.sand.damping=sticky"});
     }
-    SECTION("no run length") { refuses(material("sand"), {"run.duration (or run.steps) is required"}); }
+    SECTION("no run length") {
+        refuses(material("sand"), {"run.duration (or run.steps) is required"});
+    }
 }
 
 TEST_CASE("Lattice and random packings generate what they promise", "[scene][packing]") {
@@ -113,7 +123,8 @@ TEST_CASE("Lattice and random packings generate what they promise", "[scene][pac
         "[run]\nduration = 1.0\n" + material("sand") +
             "[[lattice]]\nmaterial = \"sand\"\nradius = 0.002\norigin = [0.002, 0.002, 0.002]\n"
             "spacing = 0.004\ncount = [3, 4, 5]\nrandom_speed = 0.01\n"
-            "[[random_packing]]\nmaterial = \"sand\"\ncount = 200\nradius_min = 0.001\nradius_max = 0.002\n"
+            "[[random_packing]]\nmaterial = \"sand\"\ncount = 200\nradius_min = 0.001\nradius_max "
+            "= 0.002\n"
             "region = \"cylinder\"\ncylinder_base = [0.1, 0.1, 0.0]\ncylinder_radius = 0.02\n"
             "cylinder_height = 0.05\ngap = 1e-5\n",
         "gen.toml", ".");
@@ -128,21 +139,24 @@ TEST_CASE("Lattice and random packings generate what they promise", "[scene][pac
         CHECK(rel.z - ps[i].radius >= 0.0);
         CHECK(rel.z + ps[i].radius <= 0.05);
         for (std::size_t j = 60; j < i; ++j)
-            CHECK(norm(ps[i].position - ps[j].position) >= ps[i].radius + ps[j].radius + 1e-5 - 1e-12);
+            CHECK(norm(ps[i].position - ps[j].position) >=
+                  ps[i].radius + ps[j].radius + 1e-5 - 1e-12);
     }
     refuses("[run]\nduration = 1.0\n" + material("sand") +
-                "[[random_packing]]\nmaterial = \"sand\"\ncount = 1000\nradius = 0.002\nregion = \"box\"\n"
+                "[[random_packing]]\nmaterial = \"sand\"\ncount = 1000\nradius = 0.002\nregion = "
+                "\"box\"\n"
                 "box_min = [0,0,0]\nbox_max = [0.02,0.02,0.02]\nmax_attempts = 1000\n",
             {"random_packing[0]: placed", "of 1000 spheres"});
 }
 
 TEST_CASE("Particles come from CSV and LAMMPS data files", "[scene][files]") {
-    const auto csv = temp_file("bed.csv", "x,y,z,radius,vx,vy,vz\n0,0,0.002,0.002,0,0,-1\n0.01,0,0.002,0.001,0,0,0\n");
-    const auto lmp = temp_file("bed.lmp",
-                               "# test bed\n\n2 atoms\n1 atom types\n\n0 0.02 xlo xhi\n0 0.02 ylo yhi\n"
-                               "0 0.03 zlo zhi\n\nAtoms # sphere\n\n7 1 0.004 2650.0 0.005 0.005 0.005\n"
-                               "3 1 0.002 2000.0 0.012 0.005 0.005\n\nVelocities\n\n3 0.1 0.2 0.3 0 0 0\n"
-                               "7 0 0 0 0 0 0\n");
+    const auto csv = temp_file(
+        "bed.csv", "x,y,z,radius,vx,vy,vz\n0,0,0.002,0.002,0,0,-1\n0.01,0,0.002,0.001,0,0,0\n");
+    const auto lmp = temp_file(
+        "bed.lmp", "# test bed\n\n2 atoms\n1 atom types\n\n0 0.02 xlo xhi\n0 0.02 ylo yhi\n"
+                   "0 0.03 zlo zhi\n\nAtoms # sphere\n\n7 1 0.004 2650.0 0.005 0.005 0.005\n"
+                   "3 1 0.002 2000.0 0.012 0.005 0.005\n\nVelocities\n\n3 0.1 0.2 0.3 0 0 0\n"
+                   "7 0 0 0 0 0 0\n");
     const ParticleFile c = read_csv_particles(csv);
     REQUIRE(c.particles.size() == 2);
     CHECK(c.particles[0].velocity.z == -1.0);
@@ -155,17 +169,19 @@ TEST_CASE("Particles come from CSV and LAMMPS data files", "[scene][files]") {
     REQUIRE(l.box);
     CHECK(l.box->hi.z == 0.03);
 
-    const Scene s = parse_scene("[run]\nduration = 1.0\n" + material("sand") +
-                                    "[[particles_file]]\npath = \"" + lmp.filename().string() +
-                                    "\"\nformat = \"lammps\"\nmaterial = \"sand\"\nbox_walls = true\n",
-                                "files.toml", lmp.parent_path());
+    const Scene s =
+        parse_scene("[run]\nduration = 1.0\n" + material("sand") + "[[particles_file]]\npath = \"" +
+                        lmp.filename().string() +
+                        "\"\nformat = \"lammps\"\nmaterial = \"sand\"\nbox_walls = true\n",
+                    "files.toml", lmp.parent_path());
     CHECK(s.world.particles.size() == 2);
     REQUIRE(s.world.walls.size() == 6);
     CHECK(s.world.walls[5].name == "z_hi");
     CHECK(s.world.walls[5].point.z == 0.03);
 
     const auto bad_csv = temp_file("bad.csv", "x,y,z,radius\n0,0,0,0.002\n0,0,zero,0.002\n");
-    CHECK_THROWS_WITH(read_csv_particles(bad_csv), Contains("bad.csv:3") && Contains("z is not a number"));
+    CHECK_THROWS_WITH(read_csv_particles(bad_csv),
+                      Contains("bad.csv:3") && Contains("z is not a number"));
     const auto short_lmp = temp_file("short.lmp", "t\n3 atoms\nAtoms\n\n1 1 0.004 2650 0 0 0\n");
     CHECK_THROWS_WITH(read_lammps_particles(short_lmp), Contains("promises 3 atoms"));
     const auto atomic = temp_file("atomic.lmp", "t\n1 atoms\nAtoms # atomic\n\n1 1 0 0 0\n");

@@ -12,17 +12,23 @@ namespace {
 
 // 64 grains of 4 mm in a 16 mm box, a servo lid 1 mm above them.
 std::string boxed_block(double stress, const std::string& extra = "") {
-    std::string s = "[run]\nduration = 1.0\n" + material("sand", "local", 0.5, 0.5) +
-                    "[[lattice]]\nmaterial = \"sand\"\nradius = 0.002\norigin = [0.002, 0.002, 0.002]\n"
-                    "spacing = 0.004\ncount = [4, 4, 4]\n";
-    const char* walls[5][3] = {{"base", "[0,0,0]", "[0,0,1]"},     {"x0", "[0,0,0]", "[1,0,0]"},
-                               {"x1", "[0.016,0,0]", "[-1,0,0]"}, {"y0", "[0,0,0]", "[0,1,0]"},
+    std::string s =
+        "[run]\nduration = 1.0\n" + material("sand", "local", 0.5, 0.5) +
+        "[[lattice]]\nmaterial = \"sand\"\nradius = 0.002\norigin = [0.002, 0.002, 0.002]\n"
+        "spacing = 0.004\ncount = [4, 4, 4]\n";
+    const char* walls[5][3] = {{"base", "[0,0,0]", "[0,0,1]"},
+                               {"x0", "[0,0,0]", "[1,0,0]"},
+                               {"x1", "[0.016,0,0]", "[-1,0,0]"},
+                               {"y0", "[0,0,0]", "[0,1,0]"},
                                {"y1", "[0,0.016,0]", "[0,-1,0]"}};
     for (auto& w : walls)
-        s += std::string("[[wall]]\nname = \"") + w[0] + "\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = " +
-             w[1] + "\nnormal = " + w[2] + "\n";
+        s += std::string("[[wall]]\nname = \"") + w[0] +
+             "\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = " + w[1] + "\nnormal = " + w[2] +
+             "\n";
     s += "[[wall]]\nname = \"lid\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0, 0, 0.017]\n"
-         "normal = [0, 0, -1]\nservo_stress = " + num(stress) + "\nservo_area = 0.000256\n"
+         "normal = [0, 0, -1]\nservo_stress = " +
+         num(stress) +
+         "\nservo_area = 0.000256\n"
          "servo_max_speed = 0.1\n";
     return s + extra;
 }
@@ -58,13 +64,16 @@ TEST_CASE("A servo cylinder holds a lateral pressure within 1 %", "[servo]") {
                         "\nposition = [0, 0, 0.002]\nfixed = true\n";
     for (int k = 0; k < 12; ++k) {
         const double a = 2 * std::numbers::pi * k / 12;
-        scene += "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [" + num(ring * std::cos(a)) +
-                 ", " + num(ring * std::sin(a)) + ", 0.002]\n";
+        scene += "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [" +
+                 num(ring * std::cos(a)) + ", " + num(ring * std::sin(a)) + ", 0.002]\n";
     }
     const double radius = ring + r + 5e-5, height = 0.004;
-    scene += "[[wall]]\nname = \"cell\"\nkind = \"cylinder\"\nmaterial = \"sand\"\npoint = [0, 0, -0.001]\n"
-             "radius = " + num(radius) + "\nheight = 0.006\nservo_stress = " + num(pressure) +
-             "\nservo_area = " + num(2 * std::numbers::pi * radius * height) + "\nservo_max_speed = 0.05\n";
+    scene += "[[wall]]\nname = \"cell\"\nkind = \"cylinder\"\nmaterial = \"sand\"\npoint = [0, 0, "
+             "-0.001]\n"
+             "radius = " +
+             num(radius) + "\nheight = 0.006\nservo_stress = " + num(pressure) +
+             "\nservo_area = " + num(2 * std::numbers::pi * radius * height) +
+             "\nservo_max_speed = 0.05\n";
     auto sim = simulation_from(scene);
     const std::size_t cell = sim->wall_index("cell");
     const double target = sim->walls()[cell].servo->target_force;
@@ -80,7 +89,8 @@ TEST_CASE("A servo cylinder holds a lateral pressure within 1 %", "[servo]") {
     CHECK(worst < 0.01);
 }
 
-TEST_CASE("The oedometer takes a packing through its stresses, denser at each", "[servo][oedometer]") {
+TEST_CASE("The oedometer takes a packing through its stresses, denser at each",
+          "[servo][oedometer]") {
     const Scene scene = parse_scene(
         boxed_block(1e5, "[oedometer]\nplaten = \"lid\"\nbase = \"base\"\narea = 0.000256\n"
                          "stresses = [1e5, 1e6, 4e6]\nsettle_steps = 500\n"),
@@ -88,7 +98,8 @@ TEST_CASE("The oedometer takes a packing through its stresses, denser at each", 
     REQUIRE(scene.oedometer);
     Simulation sim(scene.world);
     std::vector<OedometerStage> stages;
-    run_oedometer(sim, *scene.oedometer, [&](const OedometerStage& s) { stages.push_back(s); }, [] {});
+    run_oedometer(
+        sim, *scene.oedometer, [&](const OedometerStage& s) { stages.push_back(s); }, [] {});
     REQUIRE(stages.size() == 3);
     for (std::size_t k = 0; k < stages.size(); ++k) {
         CHECK(stages[k].settled);

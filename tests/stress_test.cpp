@@ -12,18 +12,20 @@ using namespace crumble::test;
 namespace {
 
 std::string wall(const std::string& name, const std::string& point, const std::string& normal) {
-    return "[[wall]]\nname = \"" + name + "\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = " + point +
-           "\nnormal = " + normal + "\n";
+    return "[[wall]]\nname = \"" + name +
+           "\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = " + point + "\nnormal = " + normal +
+           "\n";
 }
 
 std::string squeezed_sphere(double d, double overlap, bool three_axes) {
     const double r = 0.5 * d, h = d - overlap; // platens a little closer than the diameter
     const std::string lo = "0.0", hi = num(h);
-    std::string s = "[run]\nduration = 1.0\n" + material("sand") +
-                    "[output]\nfields = [\"q\"]\n[[particle]]\nmaterial = \"sand\"\nradius = " +
-                    num(r) + "\nposition = [" + num(h / 2) + ", " +
-                    num(h / 2) + ", " + num(h / 2) + "]\n";
-    s += wall("bottom", "[0,0," + lo + "]", "[0,0,1]") + wall("top", "[0,0," + hi + "]", "[0,0,-1]");
+    std::string s =
+        "[run]\nduration = 1.0\n" + material("sand") +
+        "[output]\nfields = [\"q\"]\n[[particle]]\nmaterial = \"sand\"\nradius = " + num(r) +
+        "\nposition = [" + num(h / 2) + ", " + num(h / 2) + ", " + num(h / 2) + "]\n";
+    s +=
+        wall("bottom", "[0,0," + lo + "]", "[0,0,1]") + wall("top", "[0,0," + hi + "]", "[0,0,-1]");
     if (three_axes) {
         s += wall("x0", "[" + lo + ",0,0]", "[1,0,0]") + wall("x1", "[" + hi + ",0,0]", "[-1,0,0]");
         s += wall("y0", "[0," + lo + ",0]", "[0,1,0]") + wall("y1", "[0," + hi + ",0]", "[0,-1,0]");
@@ -39,7 +41,8 @@ TEST_CASE("A sphere between two platens has q = 0.900 F / d^2", "[stress]") {
         const double f = sim->wall_force(1).z; // the top platen is pushed up
         REQUIRE(f > 0.0);
         const double q = sim->particles().octahedral_shear[0];
-        CHECK(q == Approx(std::sqrt(2.0) / 3.0 * 6.0 / std::numbers::pi * f / (d * d)).epsilon(0.01));
+        CHECK(q ==
+              Approx(std::sqrt(2.0) / 3.0 * 6.0 / std::numbers::pi * f / (d * d)).epsilon(0.01));
         CHECK(q == Approx(0.900 * f / (d * d)).epsilon(0.01));
         // Minor principal direction lies in the platens' plane, major along their axis.
         const PrincipalStresses ps = principal_stresses(sim->particles(), 0);
@@ -69,7 +72,8 @@ TEST_CASE("q from invariants equals q from Eigen's principal stresses", "[stress
     CHECK(s[1] >= s[2]);
     const double q_principal =
         std::sqrt((s[0] - s[1]) * (s[0] - s[1]) + (s[1] - s[2]) * (s[1] - s[2]) +
-                  (s[0] - s[2]) * (s[0] - s[2])) / 3.0;
+                  (s[0] - s[2]) * (s[0] - s[2])) /
+        3.0;
     CHECK(octahedral_shear_stress(c[0], c[1], c[2], c[3], c[4], c[5]) ==
           Approx(q_principal).epsilon(1e-12));
 }

@@ -21,16 +21,19 @@ struct Run {
 };
 
 Run triaxial(const std::string& breakage) {
-    const std::string scene = "[run]\nseed = 1\n" + material("sand", "local", 0.5, 0.5) + breakage +
-                              "[triaxial]\ngrains = 400\ngrain_diameter = 0.004\nheight = 0.049254\n"
-                              "diameter = 0.024627\nvoid_ratio = 0.75\nconfining_pressure = 1e6\n"
-                              "axial_strain_max = 0.05\nincrement_steps = 100\nexpansion_steps = 20000\n"
-                              "settle_steps = 300\n";
+    const std::string scene =
+        "[run]\nseed = 1\n" + material("sand", "local", 0.5, 0.5) + breakage +
+        "[triaxial]\ngrains = 400\ngrain_diameter = 0.004\nheight = 0.049254\n"
+        "diameter = 0.024627\nvoid_ratio = 0.75\nconfining_pressure = 1e6\n"
+        "axial_strain_max = 0.05\nincrement_steps = 100\nexpansion_steps = 20000\n"
+        "settle_steps = 300\n";
     const Scene s = parse_scene(scene, "triaxial.toml", ".");
     REQUIRE(s.triaxial);
     Run run;
     TriaxialCallbacks cb;
-    cb.on_stage = [&](const std::string& stage, const std::string& report) { run.stages[stage] = report; };
+    cb.on_stage = [&](const std::string& stage, const std::string& report) {
+        run.stages[stage] = report;
+    };
     cb.on_row = [&](const TriaxialRow& row, Simulation&) { run.rows.push_back(row); };
     cb.on_step = [](const Simulation&) {};
     run_triaxial(s.world, *s.triaxial, cb);
@@ -39,8 +42,9 @@ Run triaxial(const std::string& breakage) {
 
 } // namespace
 
-TEST_CASE("Triaxial: the series obeys its definitions; dense grains dilate, weak ones break and contract",
-          "[triaxial]") {
+TEST_CASE(
+    "Triaxial: the series obeys its definitions; dense grains dilate, weak ones break and contract",
+    "[triaxial]") {
     const Run strong = triaxial("");
     const Run weak = triaxial("[breakage]\nq0 = 5e6\nrelax_steps = 300\n");
 
@@ -53,7 +57,8 @@ TEST_CASE("Triaxial: the series obeys its definitions; dense grains dilate, weak
             CHECK(r.deviatoric_stress == Approx(r.axial_stress - 1e6).margin(1e-6));
             CHECK(r.mean_stress == Approx((r.axial_stress + 2e6) / 3.0).epsilon(1e-12));
             CHECK(r.stress_ratio == Approx(r.deviatoric_stress / r.mean_stress).epsilon(1e-12));
-            CHECK(r.volume / (1.0 + r.void_ratio) == Approx(solid).epsilon(1e-9)); // volume of solids kept
+            CHECK(r.volume / (1.0 + r.void_ratio) ==
+                  Approx(solid).epsilon(1e-9)); // volume of solids kept
             // The cell's servo holds sigma3; it lags the platen's moves by a few per cent.
             CHECK(r.radial_stress == Approx(1e6).epsilon(0.05));
         }
@@ -61,11 +66,13 @@ TEST_CASE("Triaxial: the series obeys its definitions; dense grains dilate, weak
     }
 
     // Dense and unbreakable: past its peak, it dilates (contraction positive).
-    const auto peak = std::max_element(strong.rows.begin(), strong.rows.end(), [](auto& a, auto& b) {
-        return a.deviatoric_stress < b.deviatoric_stress;
-    });
+    const auto peak =
+        std::max_element(strong.rows.begin(), strong.rows.end(), [](auto& a, auto& b) {
+            return a.deviatoric_stress < b.deviatoric_stress;
+        });
     INFO("unbreakable: peak q " << peak->deviatoric_stress << " Pa at " << peak->axial_strain
-                                << ", final volumetric strain " << strong.rows.back().volumetric_strain);
+                                << ", final volumetric strain "
+                                << strong.rows.back().volumetric_strain);
     CHECK(strong.rows.back().volumetric_strain < peak->volumetric_strain);
     CHECK(strong.rows.back().volumetric_strain < 0.0);
     CHECK(strong.rows.back().breakages == 0);
@@ -86,8 +93,10 @@ TEST_CASE("Triaxial definitions that cannot run are refused", "[triaxial][scene]
     const Scene wrong = parse_scene(base + "[triaxial]\ngrains = 1000\n", "t.toml", ".");
     CHECK_THROWS_WITH(check_triaxial(wrong.world, *wrong.triaxial),
                       Catch::Contains("not grain_diameter = 0.004"));
-    const Scene extra = parse_scene(base + "[triaxial]\n[[particle]]\nmaterial = \"sand\"\nradius = 0.001\n"
-                                           "position = [0, 0, 0]\n",
-                                    "t.toml", ".");
-    CHECK_THROWS_WITH(check_triaxial(extra.world, *extra.triaxial), Catch::Contains("makes the specimen"));
+    const Scene extra =
+        parse_scene(base + "[triaxial]\n[[particle]]\nmaterial = \"sand\"\nradius = 0.001\n"
+                           "position = [0, 0, 0]\n",
+                    "t.toml", ".");
+    CHECK_THROWS_WITH(check_triaxial(extra.world, *extra.triaxial),
+                      Catch::Contains("makes the specimen"));
 }
