@@ -55,6 +55,7 @@ struct Figure {
     const char* y_column;
     double y_scale;
     const char* y_label;
+    double x_lo = 0.0, x_hi = 0.0; // a fixed x range, or fit the data
 };
 
 // The paper's figures (de Bono & McDowell): 2/5/6, 7, 8, 10, 11.
@@ -63,8 +64,8 @@ const Figure figures[] = {
      "deviatoric_stress", 1e-6, "q (MPa)"},
     {"volumetric-strain", "Volumetric strain (contraction positive)", "axial_strain", 100,
      "axial strain (%)", "volumetric_strain", 100, "volumetric strain (%)"},
-    {"stress-dilatancy", "Stress-dilatancy", "dilatancy", 1, "dilatancy d(eps_v)/d(eps_s)",
-     "stress_ratio", 1, "q/p'"},
+    {"stress-dilatancy", "Stress-dilatancy", "dilatancy", 1,
+     "dilatancy d(eps_v)/d(eps_s) (contraction positive)", "stress_ratio", 1, "q/p'", -1.5, 1.5},
     {"stress-ratio", "Stress ratio", "axial_strain", 100, "axial strain (%)", "stress_ratio", 1,
      "q/p'"},
     {"particles", "Number of particles", "axial_strain", 100, "axial strain (%)", "particles", 1,
@@ -92,6 +93,8 @@ int plot_command(const PlotOptions& o) {
         chart.title = f.title;
         chart.x_label = f.x_label;
         chart.y_label = f.y_label;
+        chart.x_lo = f.x_lo;
+        chart.x_hi = f.x_hi;
         for (std::size_t k = 0; k < runs.size(); ++k) {
             const Columns& c = runs[k];
             if (!c.count(f.x_column) || !c.count(f.y_column))

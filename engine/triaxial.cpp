@@ -234,6 +234,8 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
     const double density = world.materials.at(def.material).density;
 
     std::vector<TriaxialRow> rows;
+    const std::size_t dilatancy_window =
+        std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(0.005 / def.strain_increment)));
     const std::uint64_t increments =
         static_cast<std::uint64_t>(std::ceil(def.axial_strain_max / def.strain_increment - 1e-9));
     for (std::uint64_t inc = 1; inc <= increments; ++inc) {
@@ -266,10 +268,11 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         row.void_ratio = v / solid_volume(sim.particles()) - 1.0;
         row.stress_ratio = row.deviatoric_stress / row.mean_stress;
         // Dilatancy d(eps_v)/d(eps_s), eps_s = eps_a - eps_v/3, over the last
-        // ten increments (a single increment's change is mostly noise).
+        // 0.5 % of axial strain (over less, the change is mostly noise, and a
+        // breakage collapse can make d(eps_s) vanish).
         row.dilatancy = 0.0;
-        if (rows.size() >= 10) {
-            const TriaxialRow& back = rows[rows.size() - 10];
+        if (rows.size() >= dilatancy_window) {
+            const TriaxialRow& back = rows[rows.size() - dilatancy_window];
             const double d_es = (row.axial_strain - row.volumetric_strain / 3.0) -
                                 (back.axial_strain - back.volumetric_strain / 3.0);
             row.dilatancy =

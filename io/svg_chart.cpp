@@ -53,16 +53,22 @@ std::string escape(const std::string& text) {
 } // namespace
 
 std::string chart_svg(const Chart& c) {
+    const bool fixed_x = c.x_lo < c.x_hi;
+    const auto shown = [&](double x, double y) {
+        return std::isfinite(x) && std::isfinite(y) && (!fixed_x || (x >= c.x_lo && x <= c.x_hi));
+    };
     double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
     for (const ChartSeries& s : c.series)
         for (std::size_t k = 0; k < s.x.size(); ++k) {
-            if (!std::isfinite(s.x[k]) || !std::isfinite(s.y[k]))
+            if (!shown(s.x[k], s.y[k]))
                 continue;
             x0 = std::min(x0, s.x[k]), x1 = std::max(x1, s.x[k]);
             y0 = std::min(y0, s.y[k]), y1 = std::max(y1, s.y[k]);
         }
     if (!std::isfinite(x0))
         x0 = 0, x1 = 1, y0 = 0, y1 = 1;
+    if (fixed_x)
+        x0 = c.x_lo, x1 = c.x_hi;
     const std::vector<double> xt = nice_ticks(x0, x1), yt = nice_ticks(y0, y1);
     x0 = std::min(x0, xt.front()), x1 = std::max(x1, xt.back());
     y0 = std::min(y0, yt.front()), y1 = std::max(y1, yt.back());
@@ -104,7 +110,7 @@ std::string chart_svg(const Chart& c) {
         const char* colour = colours[k % std::size(colours)];
         o << "<polyline fill=\"none\" stroke=\"" << colour << "\" stroke-width=\"1.6\" points=\"";
         for (std::size_t i = 0; i < s.x.size(); ++i)
-            if (std::isfinite(s.x[i]) && std::isfinite(s.y[i]))
+            if (shown(s.x[i], s.y[i]))
                 o << px(s.x[i]) << ',' << py(s.y[i]) << ' ';
         o << "\"/>\n";
         const double ly = top + 16 + 18 * static_cast<double>(k);

@@ -16,6 +16,8 @@ struct Chart {
     std::string title, x_label, y_label;
     std::vector<ChartSeries> series;
     int width = 720, height = 480;
+    // A fixed x range (points outside are left out); lo >= hi means "fit the data".
+    double x_lo = 0.0, x_hi = 0.0;
 };
 
 std::string chart_svg(const Chart& chart);
