@@ -36,15 +36,14 @@ void run_oedometer(Simulation& sim, const OedometerDef& def,
         const double target = stress * def.area;
         sim.set_servo_target(platen, target);
         bool settled = settle(target);
-        if (sim.breakable()) {
-            while (sim.check_breakage() > 0) {
+        if (sim.breakable())
+            sim.break_and_relax([&] {
                 for (std::uint64_t s = 0; s < sim.breakage_settings().relax_steps; ++s) {
                     sim.step();
                     on_step();
                 }
                 settled = settle(target) && settled;
-            }
-        }
+            });
         double solid = 0.0;
         for (double r : sim.particles().radius)
             solid += 4.0 / 3.0 * std::numbers::pi * r * r * r;

@@ -421,17 +421,23 @@ void Simulation::split(std::size_t i, Vec3 minor_direction, double q) {
     ++breakages_;
 }
 
-std::size_t Simulation::break_and_relax(std::uint64_t relax_steps) {
+std::size_t Simulation::break_and_relax(const std::function<void()>& relax) {
     const bool automatic = automatic_breakage_;
     automatic_breakage_ = false;
     std::size_t total = 0;
     while (const std::size_t n = check_breakage()) {
         total += n;
-        for (std::uint64_t s = 0; s < relax_steps; ++s)
-            step();
+        relax();
     }
     automatic_breakage_ = automatic;
     return total;
+}
+
+std::size_t Simulation::break_and_relax(std::uint64_t relax_steps) {
+    return break_and_relax([&] {
+        for (std::uint64_t s = 0; s < relax_steps; ++s)
+            step();
+    });
 }
 
 double Simulation::current_smallest_rayleigh_time() const {

@@ -18,6 +18,7 @@
 #include "engine/walls.hpp"
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -118,8 +119,11 @@ public:
     const BreakageSettings& breakage_settings() const { return *breakage_; }
     // One round: every particle with q >= strength splits. Returns how many did.
     std::size_t check_breakage();
-    // Check, relax `relax_steps` steps with breakage off, repeat until a check
-    // finds none (paper §2.3). Returns the breakages of all rounds.
+    // Check; if anything broke, relax with breakage off; repeat until a check
+    // finds none (paper §2.3). Returns the breakages of all rounds. `relax`
+    // is what a protocol does between checks (step, keep its servos, settle).
+    std::size_t break_and_relax(const std::function<void()>& relax);
+    // The same, relaxing by `relax_steps` plain steps.
     std::size_t break_and_relax(std::uint64_t relax_steps);
     void set_automatic_breakage(bool on) { automatic_breakage_ = on; }
     std::uint64_t breakages() const { return breakages_; }

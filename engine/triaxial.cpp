@@ -194,17 +194,14 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         return false;
     };
     // The check/relax loop of paper §2.3, with the boundary held at s3.
-    const auto break_and_relax = [&](bool platens) {
-        std::size_t broken = 0;
+    const auto break_and_relax = [&](bool platens) -> std::size_t {
         if (!sim.breakable())
-            return broken;
-        while (const std::size_t n = sim.check_breakage()) {
-            broken += n;
+            return 0;
+        return sim.break_and_relax([&] {
             for (std::uint64_t s = 0; s < sim.breakage_settings().relax_steps; ++s)
                 step(platens);
             settle(platens);
-        }
-        return broken;
+        });
     };
 
     // 3. Isotropic compression to s3.
@@ -234,8 +231,8 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
     const double density = world.materials.at(def.material).density;
 
     std::vector<TriaxialRow> rows;
-    const std::size_t dilatancy_window =
-        std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(0.005 / def.strain_increment)));
+    const std::size_t dilatancy_window = std::max<std::size_t>(
+        1, static_cast<std::size_t>(std::llround(0.005 / def.strain_increment)));
     const std::uint64_t increments =
         static_cast<std::uint64_t>(std::ceil(def.axial_strain_max / def.strain_increment - 1e-9));
     for (std::uint64_t inc = 1; inc <= increments; ++inc) {
