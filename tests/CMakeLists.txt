@@ -18,7 +18,8 @@ target_link_libraries(crumble_tests PRIVATE crumble::io Catch2::Catch2)
 target_compile_definitions(crumble_tests PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                            CRUMBLE_BINARY="$<TARGET_FILE:crumble>")
 add_dependencies(crumble_tests crumble) # the killed-run test runs it
-catch_discover_tests(crumble_tests)
+# A test name that matches nothing fails (a ";" in a name splits it in CMake).
+catch_discover_tests(crumble_tests EXTRA_ARGS --warn NoTests)
 
 # The command-line contract: exit codes, messages, nothing overwritten.
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:crumble>

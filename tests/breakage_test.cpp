@@ -181,7 +181,7 @@ std::string crushing_block(const std::string& extra = "") {
 
 } // namespace
 
-TEST_CASE("Splits conserve mass, volume and momentum; every fragment traces to a grain",
+TEST_CASE("Splits conserve mass, volume and momentum, and every fragment traces to a grain",
           "[breakage]") {
     auto sim = simulation_from(crushing_block());
     const Particles& p = sim->particles();

@@ -43,7 +43,7 @@ Run triaxial(const std::string& breakage) {
 } // namespace
 
 TEST_CASE(
-    "Triaxial: the series obeys its definitions; dense grains dilate, weak ones break and contract",
+    "Triaxial: the series obeys its definitions, dense grains dilate, weak ones break and contract",
     "[triaxial]") {
     const Run strong = triaxial("");
     const Run weak = triaxial("[breakage]\nq0 = 5e6\nrelax_steps = 300\n");
