@@ -4,6 +4,7 @@ add_library(crumble_engine
   forces.cpp
   integrator.cpp
   materials.cpp
+  membrane.cpp
   oedometer.cpp
   packing.cpp
   simulation.cpp

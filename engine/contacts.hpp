@@ -58,4 +58,11 @@ struct WallPairList {
     std::size_t size() const { return wall.size(); }
 };
 
+// A particle's contacts with a boundary other than the walls (the membrane,
+// whose `wall` is the triangle): absent when both are null.
+struct BoundaryContacts {
+    const WallPairList* pairs = nullptr;
+    const ContactColumns* contacts = nullptr;
+};
+
 } // namespace crumble

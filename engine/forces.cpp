@@ -29,6 +29,12 @@ inline PointVelocity point_velocity(const Particles& p, std::size_t i, Vec3 arm,
     return {v + cross(w, arm), v_end + cross(w_end, arm)};
 }
 
+// Two fixed particles (inverse masses 0) have no reduced mass to damp.
+inline double reduced_mass(double inv_a, double inv_b) {
+    const double sum = inv_a + inv_b;
+    return sum > 0.0 ? 1.0 / sum : 0.0;
+}
+
 inline void clear_contact(ContactColumns& c, std::size_t k) {
     c.overlap[k] = 0.0;
     c.force.set(k, {});
@@ -71,7 +77,7 @@ void compute_pair_forces(const Particles& p, const MaterialTable& materials, con
                     const ContactState s{n,
                                          elastic_overlap,
                                          ri * rj / reach,
-                                         1.0 / (p.inv_mass[i] + p.inv_mass[j]),
+                                         reduced_mass(p.inv_mass[i], p.inv_mass[j]),
                                          vi.mid - vj.mid,
                                          vi.end - vj.end};
                     Vec3 shear = c.shear.get(k);
@@ -147,7 +153,7 @@ void compute_wall_forces(const Particles& p, const MaterialTable& materials,
 
 void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
                          const ContactColumns& pc, const WallPairList& wall_pairs,
-                         const ContactColumns& wc, Vec3 gravity) {
+                         const ContactColumns& wc, Vec3 gravity, BoundaryContacts membrane) {
     const bool spin = p.has_spin();
     const bool local = materials.any_local_damping();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), grain), [&](const tbb::
@@ -180,6 +186,11 @@ void sum_particle_forces(Particles& p, const MaterialTable& materials, const Pai
                 if (spin)
                     t -= (ri - 0.5 * wc.overlap[k]) * cross(wc.normal.get(k), fk);
             }
+            // Membrane contacts are frictionless: their forces pass through the centre.
+            if (membrane.pairs)
+                for (std::uint32_t k = membrane.pairs->offset[i]; k < membrane.pairs->offset[i + 1];
+                     ++k)
+                    f += membrane.contacts->force.get(k);
             if (local) {
                 // PFC local damping: each component loses alpha |F| against its velocity.
                 const double a = materials.local_damping(p.material[i]);

@@ -33,6 +33,7 @@ void compute_wall_forces(const Particles& p, const MaterialTable& materials,
 // damping for materials that use it.
 void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
                          const ContactColumns& pair_contacts, const WallPairList& wall_pairs,
-                         const ContactColumns& wall_contacts, Vec3 gravity);
+                         const ContactColumns& wall_contacts, Vec3 gravity,
+                         BoundaryContacts membrane = {});
 
 } // namespace crumble

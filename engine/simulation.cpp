@@ -183,6 +183,17 @@ Simulation::Simulation(WorldDef def)
                              fmt(def.max_initial_overlap * 100.0) + " %)");
     }
 
+    if (def.membrane) {
+        const MembraneDef& m = *def.membrane;
+        if (m.material >= materials_.size())
+            throw InputError("membrane: material index out of range");
+        for (const auto& w : {m.bottom_wall, m.top_wall})
+            if (w && (*w >= walls_.size() || walls_[*w].kind != WallKind::plane))
+                throw InputError("membrane: its end rings must follow plane walls");
+        membrane_ = std::make_unique<Membrane>(m);
+        move_membrane_ends();
+    }
+
     wall_load_.assign(walls_.size(), WallLoad{});
     evaluate_forces(0.0);
 
@@ -205,6 +216,10 @@ Simulation::Simulation(WorldDef def)
             w.point += dt_ * w.velocity;
             w.radius += dt_ * w.radial_velocity;
         }
+        if (membrane_) {
+            membrane_->kick_and_drift(dt_);
+            move_membrane_ends();
+        }
     });
     Node* broad = g.add([this] {
         broad_phase_.count_step();
@@ -216,10 +231,13 @@ Simulation::Simulation(WorldDef def)
     });
     Node* sum = g.add([this] {
         sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
-                            broad_phase_.wall_pairs(), wall_contacts_, gravity_);
+                            broad_phase_.wall_pairs(), wall_contacts_, gravity_,
+                            membrane_contacts());
     });
     Node* final_kick = g.add([this] {
         kick(particles_, dt_);
+        if (membrane_)
+            membrane_->kick(dt_);
         time_ += dt_;
         ++steps_;
     });
@@ -236,14 +254,22 @@ Simulation::Simulation(WorldDef def)
         tbb::flow::make_edge(*broad, *wall_forces);
         tbb::flow::make_edge(*wall_forces, *sum);
     }
+    Node* membrane_forces = nullptr;
+    if (membrane_) {
+        membrane_forces = g.add([this] { update_membrane(dt_); });
+        tbb::flow::make_edge(*broad, *membrane_forces);
+        tbb::flow::make_edge(*membrane_forces, *sum);
+    }
     if (needs_stress_) {
         Node* stress = g.add([this] {
             accumulate_stress(particles_, broad_phase_.pairs(), pair_contacts_,
-                              broad_phase_.wall_pairs(), wall_contacts_);
+                              broad_phase_.wall_pairs(), wall_contacts_, membrane_contacts());
         });
         tbb::flow::make_edge(*pair_forces, *stress);
         if (wall_forces)
             tbb::flow::make_edge(*wall_forces, *stress);
+        if (membrane_forces)
+            tbb::flow::make_edge(*membrane_forces, *stress);
         if (breakable()) {
             // Splitting changes the storage every other node reads, so it
             // waits for all of them: for the stress it checks and the kick.
@@ -271,11 +297,40 @@ void Simulation::evaluate_forces(double spring_dt) {
     compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, spring_dt);
     compute_wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(), wall_contacts_,
                         spring_dt, wall_load_);
+    if (membrane_)
+        update_membrane(spring_dt);
     sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
-                        broad_phase_.wall_pairs(), wall_contacts_, gravity_);
+                        broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane_contacts());
     if (needs_stress_)
         accumulate_stress(particles_, broad_phase_.pairs(), pair_contacts_,
-                          broad_phase_.wall_pairs(), wall_contacts_);
+                          broad_phase_.wall_pairs(), wall_contacts_, membrane_contacts());
+}
+
+void Simulation::update_membrane(double spring_dt) {
+    Membrane& m = *membrane_;
+    if (m.built_with() != broad_phase_.rebuilds() ||
+        m.needs_rebuild(particles_, broad_phase_.skin())) {
+        m.rebuild(particles_, broad_phase_.skin());
+        m.set_built_with(broad_phase_.rebuilds());
+    }
+    m.compute_forces(particles_, materials_, spring_dt);
+}
+
+void Simulation::move_membrane_ends() {
+    Membrane& m = *membrane_;
+    const auto& d = m.def();
+    const auto z = [&](std::optional<std::size_t> w, double fixed) {
+        return w ? walls_[*w].point.z : fixed;
+    };
+    const auto vz = [&](std::optional<std::size_t> w) { return w ? walls_[*w].velocity.z : 0.0; };
+    m.follow_platens(z(d.bottom_wall, d.bottom), z(d.top_wall, d.top), vz(d.bottom_wall),
+                     vz(d.top_wall));
+}
+
+BoundaryContacts Simulation::membrane_contacts() const {
+    if (!membrane_)
+        return {};
+    return {&membrane_->candidates(), &membrane_->contacts()};
 }
 
 void Simulation::step() {
@@ -481,6 +536,9 @@ std::size_t Simulation::touching_contacts() const {
         count += d > 0.0;
     for (double d : wall_contacts_.overlap)
         count += d > 0.0;
+    if (membrane_)
+        for (double d : membrane_->contacts().overlap)
+            count += d > 0.0;
     return count;
 }
 
@@ -494,6 +552,11 @@ double Simulation::max_overlap_ratio() const {
     const auto& wp = broad_phase_.wall_pairs();
     for (std::size_t k = 0; k < wp.size(); ++k)
         worst = std::max(worst, wall_contacts_.overlap[k] / p.radius[wp.particle[k]]);
+    if (membrane_) {
+        const auto& mp = membrane_->candidates();
+        for (std::size_t k = 0; k < mp.size(); ++k)
+            worst = std::max(worst, membrane_->contacts().overlap[k] / p.radius[mp.particle[k]]);
+    }
     return worst;
 }
 

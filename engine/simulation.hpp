@@ -14,6 +14,7 @@
 #include "engine/broad_phase.hpp"
 #include "engine/forces.hpp"
 #include "engine/materials.hpp"
+#include "engine/membrane.hpp"
 #include "engine/particles.hpp"
 #include "engine/walls.hpp"
 
@@ -53,6 +54,7 @@ struct WorldDef {
     bool needs_spin = false; // spin is output even without friction
     // Largest initial overlap accepted, as a fraction of the smaller radius.
     double max_initial_overlap = 0.01;
+    std::optional<MembraneDef> membrane;      // the triaxial test's flexible boundary
     std::optional<BreakageSettings> breakage; // present = breakable scene
     std::uint64_t seed = 1;                   // of the strength stream
 };
@@ -97,6 +99,8 @@ public:
     const BroadPhase& broad_phase() const { return broad_phase_; }
     const ContactColumns& pair_contacts() const { return pair_contacts_; }
     const ContactColumns& wall_contacts() const { return wall_contacts_; }
+    const Membrane* membrane() const { return membrane_.get(); }
+    Membrane* membrane() { return membrane_.get(); }
 
     double time() const { return time_; }
     double dt() const { return dt_; }
@@ -135,6 +139,11 @@ private:
     struct Graph;
 
     void evaluate_forces(double spring_dt);
+    // The membrane's candidates are rebuilt with the particles' list (the
+    // storage may have changed) and whenever it has moved half the skin.
+    void update_membrane(double spring_dt);
+    void move_membrane_ends();
+    BoundaryContacts membrane_contacts() const;
     // After the storage or the sizes changed: lists, time step, forces, stresses.
     void refresh();
     void split(std::size_t i, Vec3 minor_direction, double q);
@@ -148,6 +157,7 @@ private:
     BroadPhase broad_phase_;
     ContactColumns pair_contacts_;
     ContactColumns wall_contacts_;
+    std::unique_ptr<Membrane> membrane_;
     double dt_ = 0.0;
     bool dt_auto_ = true;
     double dt_fraction_ = 0.2;

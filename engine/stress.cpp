@@ -17,7 +17,8 @@ double octahedral_shear_stress(double xx, double yy, double zz, double xy, doubl
 }
 
 void accumulate_stress(Particles& p, const PairList& pairs, const ContactColumns& pc,
-                       const WallPairList& wall_pairs, const ContactColumns& wc) {
+                       const WallPairList& wall_pairs, const ContactColumns& wc,
+                       BoundaryContacts membrane) {
     tbb::parallel_for(
         tbb::blocked_range<std::size_t>(0, p.size(), 1024),
         [&](const tbb::blocked_range<std::size_t>& r) {
@@ -45,6 +46,10 @@ void accumulate_stress(Particles& p, const PairList& pairs, const ContactColumns
                     add(pc, pairs.reverse_pair[r2]);
                 for (std::uint32_t k = wall_pairs.offset[i]; k < wall_pairs.offset[i + 1]; ++k)
                     add(wc, k);
+                if (membrane.pairs)
+                    for (std::uint32_t k = membrane.pairs->offset[i];
+                         k < membrane.pairs->offset[i + 1]; ++k)
+                        add(*membrane.contacts, k);
                 const double inv_volume = 3.0 / (4.0 * std::numbers::pi * ri * ri * ri);
                 xx *= inv_volume, yy *= inv_volume, zz *= inv_volume;
                 xy *= inv_volume, xz *= inv_volume, yz *= inv_volume;

@@ -11,7 +11,8 @@
 namespace crumble {
 
 void accumulate_stress(Particles& p, const PairList& pairs, const ContactColumns& pair_contacts,
-                       const WallPairList& wall_pairs, const ContactColumns& wall_contacts);
+                       const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
+                       BoundaryContacts membrane = {});
 
 struct PrincipalStresses {
     std::array<double, 3> value;   // sigma1 >= sigma2 >= sigma3, compression positive

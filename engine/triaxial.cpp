@@ -70,8 +70,6 @@ void check_triaxial(const WorldDef& world, const TriaxialDef& def) {
         throw InputError(
             "triaxial: the protocol makes the specimen and its cell; the scene must have "
             "no [[particle]], [[particles_file]], generators or [[wall]]");
-    if (def.boundary == TriaxialBoundary::membrane)
-        throw InputError("triaxial.boundary = \"membrane\" is not available yet; use \"rigid\"");
     const double grain_radius = final_grain_radius(def);
     if (std::abs(2.0 * grain_radius - def.grain_diameter) > 0.01 * def.grain_diameter)
         throw InputError("triaxial: " + std::to_string(def.grains) + " grains at void ratio " +
@@ -134,10 +132,36 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
                               "), largest overlap " + fmt(expand.max_overlap_ratio() * 100.0, 3) +
                               " % of the radius, " + std::to_string(expand.steps()) + " steps");
 
-    // 2. The test itself, frictional, breakable, from the expanded packing.
+    // 2. The test itself, frictional, breakable, from the expanded packing,
+    // in the rigid cell or in the membrane that replaces it.
+    const bool membrane = def.boundary == TriaxialBoundary::membrane;
     WorldDef test = world;
     test.materials.push_back(smooth);
     test.walls = cell_walls(def, smooth_index);
+    if (membrane) {
+        test.walls.pop_back();
+        MaterialDef rubber = smooth;
+        rubber.name = "membrane";
+        rubber.shear_modulus = def.membrane_shear_modulus;
+        rubber.poisson = def.membrane_poisson;
+        rubber.density = 1000.0;
+        test.materials.push_back(rubber);
+        MembraneDef m;
+        m.radius = radius;
+        m.bottom = 0.0;
+        m.top = def.height;
+        m.nodes_around = def.membrane_nodes_around;
+        m.pressure = def.confining_pressure;
+        m.tension_stiffness = def.membrane_tension_stiffness;
+        const double grain_mass = world.materials.at(def.material).density * 4.0 / 3.0 * pi *
+                                  grain_radius * grain_radius * grain_radius;
+        m.node_mass = def.membrane_node_mass > 0.0 ? def.membrane_node_mass : 0.1 * grain_mass;
+        m.damping = def.membrane_damping;
+        m.material = static_cast<std::uint32_t>(test.materials.size() - 1);
+        m.bottom_wall = bottom;
+        m.top_wall = top;
+        test.membrane = m;
+    }
     const Particles& ep = expand.particles();
     for (std::size_t i = 0; i < ep.size(); ++i) {
         ParticleDef d;
@@ -157,19 +181,31 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
     const auto height = [&] { return sim.walls()[top].point.z - sim.walls()[bottom].point.z; };
     const auto cell_radius = [&] { return sim.walls()[side].radius; };
     const auto load = [&](std::size_t w) { return sim.wall_loads()[w].normal_load; };
+    // The specimen's volume: from the membrane's closed surface, or the cell's cylinder.
+    const auto volume = [&] {
+        return membrane ? sim.membrane()->volume() : pi * cell_radius() * cell_radius() * height();
+    };
+    // What the lateral boundary transmits to the grains.
+    const auto radial_stress = [&] {
+        return membrane ? sim.membrane()->transmitted_pressure()
+                        : load(side) / (2.0 * pi * cell_radius() * height());
+    };
     WallServo servo;
     servo.gain = def.servo_gain;
     servo.max_speed = def.servo_max_speed;
-    for (std::size_t w : {bottom, top, side})
-        sim.set_servo(w, servo);
+    sim.set_servo(bottom, servo);
+    sim.set_servo(top, servo);
+    if (!membrane)
+        sim.set_servo(side, servo);
     // The lateral target follows the cell's current area; the platens' the
     // current cross-section.
     const auto update_targets = [&](bool platens) {
-        const double r = cell_radius();
-        sim.set_servo_target(side, s3 * 2.0 * pi * r * height());
+        if (!membrane)
+            sim.set_servo_target(side, s3 * 2.0 * pi * cell_radius() * height());
         if (platens) {
-            sim.set_servo_target(bottom, s3 * pi * r * r);
-            sim.set_servo_target(top, s3 * pi * r * r);
+            const double area = volume() / height();
+            sim.set_servo_target(bottom, s3 * area);
+            sim.set_servo_target(top, s3 * area);
         }
     };
     const auto step = [&](bool platens) {
@@ -181,12 +217,16 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         const double target = sim.walls()[w].servo->target_force;
         return std::abs(load(w) - target) <= def.tolerance * target;
     };
-    // Steps until every servo has been within tolerance for settle_steps.
+    const auto lateral_within = [&] {
+        return std::abs(radial_stress() - s3) <= def.tolerance * s3;
+    };
+    // Steps until every servo (and the membrane's transmitted pressure) has
+    // been within tolerance for settle_steps.
     const auto settle = [&](bool platens) {
         std::uint64_t good = 0;
         for (std::uint64_t s = 0; s < def.max_settle_steps; ++s) {
             step(platens);
-            const bool ok = within(side) && (!platens || (within(bottom) && within(top)));
+            const bool ok = lateral_within() && (!platens || (within(bottom) && within(top)));
             good = ok ? good + 1 : 0;
             if (good >= def.settle_steps)
                 return true;
@@ -208,14 +248,12 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
     bool settled = settle(true);
     const std::size_t iso_breakages = break_and_relax(true);
     const double solid = solid_volume(sim.particles());
-    const auto volume = [&] { return pi * cell_radius() * cell_radius() * height(); };
     cb.on_stage("isotropic",
                 std::string(settled ? "reached" : "did not settle at") + " sigma3 = " + fmt(s3) +
-                    " Pa: platens " + fmt(load(top) / (pi * cell_radius() * cell_radius())) +
-                    " Pa, cell " + fmt(load(side) / (2 * pi * cell_radius() * height())) +
-                    " Pa, void ratio " + fmt(volume() / solid - 1.0) + ", " +
-                    std::to_string(iso_breakages) + " breakages, step " +
-                    std::to_string(sim.steps()));
+                    " Pa: platens " + fmt(load(top) * height() / volume()) + " Pa, " +
+                    (membrane ? "membrane " : "cell ") + fmt(radial_stress()) + " Pa, void ratio " +
+                    fmt(volume() / solid - 1.0) + ", " + std::to_string(iso_breakages) +
+                    " breakages, step " + std::to_string(sim.steps()));
 
     // 4. Shear: bottom platen still, the top one moved one increment at a time.
     if (cb.on_shear_start)
@@ -252,14 +290,14 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         break_and_relax(false);
 
         TriaxialRow row{};
-        const double h = height(), r = cell_radius(), v = volume();
+        const double h = height(), v = volume();
         const double area = v / h;
         row.height = h;
         row.volume = v;
         row.axial_strain = (h0 - h) / h0;
         row.volumetric_strain = (v0 - v) / v0;
         row.axial_stress = 0.5 * (load(top) + load(bottom)) / area;
-        row.radial_stress = load(side) / (2.0 * pi * r * h);
+        row.radial_stress = radial_stress();
         row.deviatoric_stress = row.axial_stress - s3;
         row.mean_stress = (row.axial_stress + 2.0 * s3) / 3.0;
         row.void_ratio = v / solid_volume(sim.particles()) - 1.0;

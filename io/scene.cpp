@@ -578,6 +578,25 @@ Scene parse_scene(const std::string& text, const std::string& source,
         steps("settle_steps", d.settle_steps);
         steps("max_settle_steps", d.max_settle_steps);
         steps("frame_every", d.frame_every);
+        if (auto n = tx->integer("membrane_nodes_around")) {
+            if (*n < 12 || *n > 4096)
+                tx->fail("membrane_nodes_around", "must be an integer from 12 to 4096");
+            d.membrane_nodes_around = static_cast<int>(*n);
+        }
+        const auto non_negative = [&](const char* key, double& v) {
+            v = tx->number(key, v);
+            if (!(v >= 0.0))
+                tx->fail(key, "must not be negative");
+        };
+        non_negative("membrane_tension_stiffness", d.membrane_tension_stiffness);
+        non_negative("membrane_node_mass", d.membrane_node_mass);
+        non_negative("membrane_damping", d.membrane_damping);
+        if (d.membrane_damping >= 1.0)
+            tx->fail("membrane_damping", "must lie in [0, 1)");
+        pos("membrane_shear_modulus", d.membrane_shear_modulus);
+        d.membrane_poisson = tx->number("membrane_poisson", d.membrane_poisson);
+        if (!(d.membrane_poisson > -1.0 && d.membrane_poisson <= 0.5))
+            tx->fail("membrane_poisson", "must lie in (-1, 0.5]");
         tx->finish();
         if (world.materials.empty())
             tx->fail("material", "the scene defines no material for the grains");

@@ -12,6 +12,7 @@ add_executable(crumble_tests
   breakage_test.cpp
   servo_test.cpp
   triaxial_test.cpp
+  membrane_test.cpp
   trajectory_test.cpp
 )
 target_link_libraries(crumble_tests PRIVATE crumble::io Catch2::Catch2)

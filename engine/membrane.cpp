@@ -1,0 +1,495 @@
+#include "engine/membrane.hpp"
+
+#include "engine/errors.hpp"
+#include "kernels/hertz_mindlin.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <set>
+#include <string>
+
+namespace crumble {
+
+namespace {
+
+constexpr double pi = std::numbers::pi;
+
+double sign(double v) {
+    return static_cast<double>((v > 0.0) - (v < 0.0));
+}
+
+std::array<std::uint32_t, 2> edge_key(std::uint32_t a, std::uint32_t b) {
+    return {std::min(a, b), std::max(a, b)};
+}
+
+} // namespace
+
+// Ericson, Real-Time Collision Detection §5.1.5: the Voronoi regions of the
+// vertices, then of the edges, else the face.
+TrianglePoint closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
+    const Vec3 ab = b - a, ac = c - a, ap = p - a;
+    const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+    if (d1 <= 0.0 && d2 <= 0.0)
+        return {a, {1, 0, 0}, TriangleFeature::vertex_a};
+    const Vec3 bp = p - b;
+    const double d3 = dot(ab, bp), d4 = dot(ac, bp);
+    if (d3 >= 0.0 && d4 <= d3)
+        return {b, {0, 1, 0}, TriangleFeature::vertex_b};
+    const double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+        const double t = d1 / (d1 - d3);
+        return {a + t * ab, {1 - t, t, 0}, TriangleFeature::edge_ab};
+    }
+    const Vec3 cp = p - c;
+    const double d5 = dot(ab, cp), d6 = dot(ac, cp);
+    if (d6 >= 0.0 && d5 <= d6)
+        return {c, {0, 0, 1}, TriangleFeature::vertex_c};
+    const double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+        const double t = d2 / (d2 - d6);
+        return {a + t * ac, {1 - t, 0, t}, TriangleFeature::edge_ca};
+    }
+    const double va = d3 * d6 - d5 * d4;
+    if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0) {
+        const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return {b + t * (c - b), {0, 1 - t, t}, TriangleFeature::edge_bc};
+    }
+    const double denom = 1.0 / (va + vb + vc);
+    const double v = vb * denom, w = vc * denom;
+    return {a + v * ab + w * ac, {1 - v - w, v, w}, TriangleFeature::face};
+}
+
+Membrane::Membrane(const MembraneDef& def) : def_(def), around_(def.nodes_around) {
+    const auto fail = [](const std::string& what) { throw InputError("membrane: " + what); };
+    if (around_ < 12)
+        fail("nodes_around must be at least 12, got " + std::to_string(around_));
+    if (!(def.radius > 0.0))
+        fail("radius must be positive");
+    if (!(def.top > def.bottom))
+        fail("the top ring must lie above the bottom ring");
+    if (!(def.pressure >= 0.0) || !std::isfinite(def.pressure))
+        fail("pressure must be a non-negative number");
+    if (!(def.tension_stiffness >= 0.0) || !std::isfinite(def.tension_stiffness))
+        fail("tension_stiffness must be a non-negative number");
+    if (!(def.node_mass > 0.0) || !std::isfinite(def.node_mass))
+        fail("node_mass must be positive");
+    if (!(def.damping >= 0.0 && def.damping < 1.0))
+        fail("damping must be in [0, 1)");
+
+    // Nodes on the circumscribed polygon, so that every face starts on the
+    // cylinder's surface; alternate rings turned by half a spacing, so that
+    // the triangles are near equilateral.
+    const double node_radius = def.radius / std::cos(pi / around_);
+    const double spacing = 2.0 * node_radius * std::sin(pi / around_);
+    const double height = def.top - def.bottom;
+    rings_ =
+        def.rings > 0
+            ? def.rings
+            : std::max(3, static_cast<int>(std::lround(height / (spacing * std::sqrt(3.0) / 2.0))) +
+                              1);
+    if (rings_ < 3)
+        fail("rings must be at least 3, got " + std::to_string(rings_));
+    for (int k = 0; k < rings_; ++k) {
+        const double z = def.bottom + height * k / (rings_ - 1);
+        for (int j = 0; j < around_; ++j) {
+            const double theta = 2.0 * pi * (j + 0.5 * (k % 2)) / around_;
+            node_position_.push_back(
+                {node_radius * std::cos(theta), node_radius * std::sin(theta), z});
+        }
+    }
+    node_velocity_.resize(node_count());
+    node_force_.resize(node_count());
+
+    for (int k = 0; k + 1 < rings_; ++k) {
+        for (int j = 0; j < around_; ++j) {
+            const auto l0 = static_cast<std::uint32_t>(index(k, j));
+            const auto l1 = static_cast<std::uint32_t>(index(k, j + 1));
+            if (k % 2 == 0) { // the upper ring is turned by +half a spacing
+                const auto u0 = static_cast<std::uint32_t>(index(k + 1, j));
+                const auto u1 = static_cast<std::uint32_t>(index(k + 1, j + 1));
+                triangles_.push_back({l0, l1, u0});
+                triangles_.push_back({l1, u1, u0});
+            } else {
+                const auto u1 = static_cast<std::uint32_t>(index(k + 1, j + 1));
+                const auto u0 = static_cast<std::uint32_t>(index(k + 1, j));
+                triangles_.push_back({l0, l1, u1});
+                triangles_.push_back({l0, u1, u0});
+            }
+        }
+    }
+    // Counter-clockwise seen from outside: the area vector points away from the axis.
+    for (auto& t : triangles_) {
+        const Vec3 centroid = (1.0 / 3.0) * (node(t[0]) + node(t[1]) + node(t[2]));
+        if (dot(outward_area(static_cast<std::size_t>(&t - triangles_.data())),
+                Vec3{centroid.x, centroid.y, 0.0}) < 0.0)
+            std::swap(t[1], t[2]);
+    }
+    std::set<std::array<std::uint32_t, 2>> seen;
+    for (const auto& t : triangles_)
+        for (int e = 0; e < 3; ++e) {
+            const auto key = edge_key(t[e], t[(e + 1) % 3]);
+            if (seen.insert(key).second) {
+                edges_.push_back(key);
+                rest_length_.push_back(norm(node(key[1]) - node(key[0])));
+            }
+        }
+}
+
+Vec3 Membrane::outward_area(std::size_t t) const {
+    const auto& tri = triangles_[t];
+    const Vec3 a = node(tri[0]), b = node(tri[1]), c = node(tri[2]);
+    return 0.5 * cross(b - a, c - a);
+}
+
+void Membrane::kick_and_drift(double dt) {
+    const double half = 0.5 * dt / def_.node_mass;
+    for (std::size_t k = 0; k < node_count(); ++k) {
+        if (pinned(k))
+            continue;
+        const Vec3 v = node_velocity_.get(k) + half * node_force_.get(k);
+        node_velocity_.set(k, v);
+        node_position_.add(k, dt * v);
+    }
+}
+
+void Membrane::kick(double dt) {
+    const double half = 0.5 * dt / def_.node_mass;
+    for (std::size_t k = 0; k < node_count(); ++k)
+        if (!pinned(k))
+            node_velocity_.add(k, half * node_force_.get(k));
+}
+
+void Membrane::follow_platens(double bottom_z, double top_z, double bottom_vz, double top_vz) {
+    const std::size_t n = static_cast<std::size_t>(around_);
+    for (std::size_t j = 0; j < n; ++j) {
+        node_position_.z[j] = bottom_z;
+        node_velocity_.set(j, {0, 0, bottom_vz});
+        node_position_.z[node_count() - n + j] = top_z;
+        node_velocity_.set(node_count() - n + j, {0, 0, top_vz});
+    }
+}
+
+bool Membrane::needs_rebuild(const Particles& p, double skin) const {
+    if (position_at_build_.x.size() != p.size())
+        return true;
+    const double limit2 = 0.25 * skin * skin;
+    for (std::size_t k = 0; k < node_count(); ++k) {
+        const Vec3 d = node(k) - node_at_build_.get(k);
+        if (dot(d, d) > limit2)
+            return true;
+    }
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const Vec3 d = p.position.get(i) - position_at_build_.get(i);
+        if (dot(d, d) > limit2)
+            return true;
+    }
+    return false;
+}
+
+void Membrane::rebuild(const Particles& p, double skin) {
+    // A uniform grid of the triangles' boxes, each grown by the reach of the
+    // largest particle: a particle meets every triangle it can touch in the
+    // one cell its centre lies in.
+    double r_max = 0.0;
+    for (double r : p.radius)
+        r_max = std::max(r_max, r);
+    const double reach = r_max + skin;
+    const std::size_t nt = triangles_.size();
+    std::vector<Vec3> lo(nt), hi(nt);
+    Vec3 grid_lo{INFINITY, INFINITY, INFINITY}, grid_hi{-INFINITY, -INFINITY, -INFINITY};
+    double cell = 0.0;
+    for (std::size_t t = 0; t < nt; ++t) {
+        Vec3 a = node(triangles_[t][0]), b = node(triangles_[t][1]), c = node(triangles_[t][2]);
+        lo[t] = {std::min({a.x, b.x, c.x}) - reach, std::min({a.y, b.y, c.y}) - reach,
+                 std::min({a.z, b.z, c.z}) - reach};
+        hi[t] = {std::max({a.x, b.x, c.x}) + reach, std::max({a.y, b.y, c.y}) + reach,
+                 std::max({a.z, b.z, c.z}) + reach};
+        cell = std::max({cell, hi[t].x - lo[t].x, hi[t].y - lo[t].y, hi[t].z - lo[t].z});
+        grid_lo = {std::min(grid_lo.x, lo[t].x), std::min(grid_lo.y, lo[t].y),
+                   std::min(grid_lo.z, lo[t].z)};
+        grid_hi = {std::max(grid_hi.x, hi[t].x), std::max(grid_hi.y, hi[t].y),
+                   std::max(grid_hi.z, hi[t].z)};
+    }
+    const auto cells_along = [&](double extent) {
+        return std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(extent / cell)));
+    };
+    const std::size_t nx = cells_along(grid_hi.x - grid_lo.x),
+                      ny = cells_along(grid_hi.y - grid_lo.y),
+                      nz = cells_along(grid_hi.z - grid_lo.z);
+    const auto coord = [&](double v, double origin, std::size_t n) {
+        return std::min(n - 1, static_cast<std::size_t>(std::max(0.0, (v - origin) / cell)));
+    };
+    const auto for_cells = [&](std::size_t t, auto&& visit) {
+        for (std::size_t z = coord(lo[t].z, grid_lo.z, nz); z <= coord(hi[t].z, grid_lo.z, nz); ++z)
+            for (std::size_t y = coord(lo[t].y, grid_lo.y, ny); y <= coord(hi[t].y, grid_lo.y, ny);
+                 ++y)
+                for (std::size_t x = coord(lo[t].x, grid_lo.x, nx);
+                     x <= coord(hi[t].x, grid_lo.x, nx); ++x)
+                    visit((z * ny + y) * nx + x);
+    };
+    cell_start_.assign(nx * ny * nz + 1, 0);
+    for (std::size_t t = 0; t < nt; ++t)
+        for_cells(t, [&](std::size_t c) { ++cell_start_[c + 1]; });
+    for (std::size_t c = 0; c + 1 < cell_start_.size(); ++c)
+        cell_start_[c + 1] += cell_start_[c];
+    cell_triangles_.assign(cell_start_.back(), 0);
+    std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t t = 0; t < nt; ++t)
+        for_cells(
+            t, [&](std::size_t c) { cell_triangles_[fill[c]++] = static_cast<std::uint32_t>(t); });
+
+    candidates_.offset.assign(p.size() + 1, 0);
+    candidates_.particle.clear();
+    candidates_.wall.clear();
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const Vec3 x = p.position.get(i);
+        candidates_.offset[i] = static_cast<std::uint32_t>(candidates_.particle.size());
+        if (x.x < grid_lo.x || x.y < grid_lo.y || x.z < grid_lo.z || x.x > grid_hi.x ||
+            x.y > grid_hi.y || x.z > grid_hi.z)
+            continue;
+        const std::size_t c = (coord(x.z, grid_lo.z, nz) * ny + coord(x.y, grid_lo.y, ny)) * nx +
+                              coord(x.x, grid_lo.x, nx);
+        const double limit = p.radius[i] + skin;
+        for (std::uint32_t s = cell_start_[c]; s < cell_start_[c + 1]; ++s) {
+            const std::uint32_t t = cell_triangles_[s];
+            const auto& tri = triangles_[t];
+            const Vec3 d =
+                x - closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2])).point;
+            if (dot(d, d) <= limit * limit) {
+                candidates_.particle.push_back(static_cast<std::uint32_t>(i));
+                candidates_.wall.push_back(t);
+            }
+        }
+    }
+    candidates_.offset[p.size()] = static_cast<std::uint32_t>(candidates_.particle.size());
+    contacts_.resize(candidates_.size());
+    weight_.resize(candidates_.size());
+    position_at_build_ = p.position;
+    node_at_build_ = node_position_;
+}
+
+void Membrane::compute_forces(const Particles& p, const MaterialTable& materials, double dt) {
+    struct Near {
+        TrianglePoint at;
+        double distance; // from the nearest point
+        double side;     // of that point's offset along the triangle's inward normal
+        Vec3 inward;
+    };
+    tbb::enumerable_thread_specific<std::vector<Near>> scratch;
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, p.size(), 512),
+        [&](const tbb::blocked_range<std::size_t>& range) {
+            std::vector<Near>& near = scratch.local();
+            for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                const std::uint32_t first = candidates_.offset[i], last = candidates_.offset[i + 1];
+                if (first == last)
+                    continue;
+                const Vec3 x = p.position.get(i);
+                near.clear();
+                double nearest = INFINITY;
+                for (std::uint32_t k = first; k < last; ++k) {
+                    const std::uint32_t t = candidates_.wall[k];
+                    const auto& tri = triangles_[t];
+                    const TrianglePoint at =
+                        closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2]));
+                    const Vec3 area = outward_area(t);
+                    const Vec3 inward = (-1.0 / norm(area)) * area;
+                    const Vec3 d = x - at.point;
+                    near.push_back({at, norm(d), dot(d, inward), inward});
+                    nearest = std::min(nearest, near.back().distance);
+                }
+                // A centre that has got outside (its nearest points all see it
+                // on their outer side) is pushed back by the nearest triangle's
+                // plane, with the whole depth as overlap: no leak is stable.
+                const double tie = 1e-9 * p.radius[i];
+                bool escaped = true;
+                std::uint32_t escape_through = last;
+                for (std::uint32_t k = first; k < last; ++k) {
+                    const Near& n = near[k - first];
+                    if (n.distance > nearest + tie)
+                        continue;
+                    escaped &= n.side < 0.0;
+                    escape_through = std::min(escape_through, k);
+                }
+                // Inside, a nearest point on an edge or a vertex shared by several
+                // candidate triangles is one contact, and none when an adjacent
+                // triangle has its nearest point on a face or an edge (the sphere
+                // lies in that feature's region).
+                const auto feature_nodes = [&](std::uint32_t k) -> std::array<std::uint32_t, 2> {
+                    const auto& tri = triangles_[candidates_.wall[k]];
+                    switch (near[k - first].at.feature) {
+                    case TriangleFeature::vertex_a:
+                        return {tri[0], tri[0]};
+                    case TriangleFeature::vertex_b:
+                        return {tri[1], tri[1]};
+                    case TriangleFeature::vertex_c:
+                        return {tri[2], tri[2]};
+                    case TriangleFeature::edge_ab:
+                        return edge_key(tri[0], tri[1]);
+                    case TriangleFeature::edge_bc:
+                        return edge_key(tri[1], tri[2]);
+                    case TriangleFeature::edge_ca:
+                        return edge_key(tri[2], tri[0]);
+                    case TriangleFeature::face:
+                        break;
+                    }
+                    return {~0u, ~0u};
+                };
+                const auto contains = [&](std::uint32_t k, std::uint32_t node_index) {
+                    const auto& tri = triangles_[candidates_.wall[k]];
+                    return tri[0] == node_index || tri[1] == node_index || tri[2] == node_index;
+                };
+                const auto accepted = [&](std::uint32_t k) {
+                    if (near[k - first].at.feature == TriangleFeature::face)
+                        return true;
+                    const auto f = feature_nodes(k);
+                    const bool vertex = f[0] == f[1];
+                    for (std::uint32_t o = first; o < last; ++o) {
+                        if (o == k || !contains(o, f[0]) || !contains(o, f[1]))
+                            continue;
+                        const auto g = feature_nodes(o);
+                        if (near[o - first].at.feature == TriangleFeature::face ||
+                            (vertex && g[0] != g[1]) || (g == f && o < k))
+                            return false;
+                    }
+                    return true;
+                };
+                const Vec3 v = p.velocity.get(i);
+                const Vec3 v_end = v + (0.5 * dt * p.inv_mass[i]) * p.force.get(i);
+                for (std::uint32_t k = first; k < last; ++k) {
+                    const Near& n = near[k - first];
+                    Vec3 normal;
+                    double overlap;
+                    if (escaped) {
+                        normal = n.inward;
+                        overlap = p.radius[i] - n.side;
+                    } else {
+                        normal =
+                            n.distance > 0.0 ? (1.0 / n.distance) * (x - n.at.point) : n.inward;
+                        overlap = p.radius[i] - n.distance;
+                    }
+                    if ((escaped && k != escape_through) || overlap <= 0.0 ||
+                        (!escaped && !accepted(k))) {
+                        contacts_.overlap[k] = 0.0;
+                        contacts_.force.set(k, {});
+                        continue;
+                    }
+                    const auto& tri = triangles_[candidates_.wall[k]];
+                    Vec3 surface_v{}, surface_v_end{};
+                    for (int m = 0; m < 3; ++m) {
+                        const Vec3 vm = node_velocity_.get(tri[m]);
+                        surface_v += n.at.weight[m] * vm;
+                        surface_v_end += n.at.weight[m] * (vm + (0.5 * dt / def_.node_mass) *
+                                                                    node_force_.get(tri[m]));
+                    }
+                    const ContactState s{
+                        normal,        overlap,
+                        p.radius[i],   1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass),
+                        v - surface_v, v_end - surface_v_end};
+                    ContactConstants law = materials.pair(p.material[i], def_.material);
+                    law.friction = 0.0;
+                    Vec3 no_spring{};
+                    contacts_.force.set(k, hertz_mindlin(law, s, no_spring, dt).force);
+                    contacts_.normal.set(k, normal);
+                    contacts_.overlap[k] = overlap;
+                    weight_.set(k, {n.at.weight[0], n.at.weight[1], n.at.weight[2]});
+                }
+            }
+        });
+
+    // The nodes' forces, summed in a fixed order.
+    node_force_.resize(node_count());
+    const double third = -def_.pressure / 3.0;
+    for (std::size_t t = 0; t < triangles_.size(); ++t) {
+        const Vec3 f = third * outward_area(t);
+        for (std::uint32_t k : triangles_[t])
+            node_force_.add(k, f);
+    }
+    const double k_edge = std::sqrt(3.0) / 2.0 * def_.tension_stiffness;
+    for (std::size_t e = 0; e < edges_.size(); ++e) {
+        const Vec3 d = node(edges_[e][1]) - node(edges_[e][0]);
+        const double length = norm(d);
+        const Vec3 f = (k_edge * (length - rest_length_[e]) / length) * d;
+        node_force_.add(edges_[e][0], f);
+        node_force_.add(edges_[e][1], -f);
+    }
+    for (std::size_t k = 0; k < candidates_.size(); ++k) {
+        if (contacts_.overlap[k] <= 0.0)
+            continue;
+        const auto& tri = triangles_[candidates_.wall[k]];
+        const Vec3 f = contacts_.force.get(k), w = weight_.get(k);
+        node_force_.add(tri[0], -w.x * f);
+        node_force_.add(tri[1], -w.y * f);
+        node_force_.add(tri[2], -w.z * f);
+    }
+    const double a = def_.damping;
+    for (std::size_t k = 0; k < node_count(); ++k) {
+        node_force_.x[k] -= a * std::abs(node_force_.x[k]) * sign(node_velocity_.x[k]);
+        node_force_.y[k] -= a * std::abs(node_force_.y[k]) * sign(node_velocity_.y[k]);
+        node_force_.z[k] -= a * std::abs(node_force_.z[k]) * sign(node_velocity_.z[k]);
+    }
+}
+
+double Membrane::volume() const {
+    // Divergence theorem: V = (1/3) sum over the closed surface of x.n dA.
+    double v = 0.0;
+    for (const auto& t : triangles_)
+        v += dot(node(t[0]), cross(node(t[1]), node(t[2]))) / 6.0;
+    const std::size_t n = static_cast<std::size_t>(around_);
+    const auto polygon_area = [&](std::size_t first) {
+        double a = 0.0;
+        for (std::size_t j = 0; j < n; ++j) {
+            const Vec3 p = node(first + j), q = node(first + (j + 1) % n);
+            a += 0.5 * (p.x * q.y - q.x * p.y);
+        }
+        return a;
+    };
+    v -= node(0).z * polygon_area(0) / 3.0;                               // bottom, normal -z
+    v += node(node_count() - 1).z * polygon_area(node_count() - n) / 3.0; // top, normal +z
+    return v;
+}
+
+double Membrane::lateral_area() const {
+    double a = 0.0;
+    for (std::size_t t = 0; t < triangles_.size(); ++t)
+        a += norm(outward_area(t));
+    return a;
+}
+
+double Membrane::transmitted_pressure() const {
+    double f = 0.0;
+    for (std::size_t k = 0; k < candidates_.size(); ++k)
+        if (contacts_.overlap[k] > 0.0)
+            f += dot(contacts_.force.get(k), contacts_.normal.get(k));
+    return f / lateral_area();
+}
+
+double Membrane::mean_radius() const {
+    double r = 0.0;
+    for (std::size_t k = 0; k < node_count(); ++k)
+        r += std::hypot(node_position_.x[k], node_position_.y[k]);
+    return r / static_cast<double>(node_count());
+}
+
+double Membrane::signed_distance(Vec3 x) const {
+    double best = INFINITY, signed_best = 0.0;
+    for (std::size_t t = 0; t < triangles_.size(); ++t) {
+        const auto& tri = triangles_[t];
+        const TrianglePoint at =
+            closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2]));
+        const Vec3 d = x - at.point;
+        const double dist = norm(d);
+        if (dist < best) {
+            best = dist;
+            signed_best = dot(d, outward_area(t)) > 0.0 ? -dist : dist;
+        }
+    }
+    return signed_best;
+}
+
+} // namespace crumble

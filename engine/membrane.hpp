@@ -1,0 +1,128 @@
+#pragma once
+// The flexible membrane of the triaxial test (SPEC §3, docs/membrane.md): a
+// closed, structured triangulated cylinder of nodes around the specimen,
+// its two end rings tied to the platens' rims. The confining pressure acts
+// on each triangle along its current normal; soft edge springs (the rubber
+// sheet's tension stiffness) keep the mesh regular; the grains touch its
+// triangles through frictionless Hertz contacts, whose reactions the nodes
+// take by barycentric weights. With the two platen polygons it closes the
+// specimen, so the volume is that of a polyhedron, exactly.
+
+#include "engine/contacts.hpp"
+#include "engine/materials.hpp"
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+namespace crumble {
+
+struct MembraneDef {
+    double radius = 0.025;          // m: the faces of the first mesh touch this cylinder
+    double bottom = 0.0, top = 0.1; // m: the end rings' heights (the platens')
+    int nodes_around = 64;
+    int rings = 0;                    // 0: as many as make the triangles near equilateral
+    double pressure = 0.0;            // Pa, on the outer face
+    double tension_stiffness = 420.0; // N/m, E t of the sheet (latex, 1.4 MPa x 0.3 mm)
+    double node_mass = 0.0;           // kg
+    double damping = 0.3;             // local (non-viscous) damping of the nodes
+    std::uint32_t material = 0;       // of its contacts with the grains
+    // The walls whose motion the bottom and top rings follow (their `point.z`).
+    std::optional<std::size_t> bottom_wall, top_wall;
+};
+
+// Where a point lies nearest on a triangle: the point, its barycentric
+// weights on (a, b, c), and the feature it lies on.
+enum class TriangleFeature : std::uint8_t {
+    face,
+    vertex_a,
+    vertex_b,
+    vertex_c,
+    edge_ab,
+    edge_bc,
+    edge_ca
+};
+struct TrianglePoint {
+    Vec3 point;
+    std::array<double, 3> weight;
+    TriangleFeature feature;
+};
+TrianglePoint closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c);
+
+class Membrane {
+public:
+    explicit Membrane(const MembraneDef& def); // throws InputError naming the bad parameter
+
+    // Integration, as the particles': half kick and drift, then half kick.
+    // The end rings are not integrated: they follow their platens.
+    void kick_and_drift(double dt);
+    void kick(double dt);
+    void follow_platens(double bottom_z, double top_z, double bottom_vz, double top_vz);
+
+    bool needs_rebuild(const Particles& p, double skin) const;
+    // Candidate (particle, triangle) pairs: every triangle within reach of
+    // the radius plus the skin of each particle, in particle order.
+    void rebuild(const Particles& p, double skin);
+    // The grains' contacts with the triangles (force on the particle), and
+    // the nodes' forces: pressure, springs, contact reactions, damping.
+    void compute_forces(const Particles& p, const MaterialTable& materials, double dt);
+
+    const WallPairList& candidates() const { return candidates_; }
+    const ContactColumns& contacts() const { return contacts_; }
+    std::size_t built_with() const { return built_with_; }
+    void set_built_with(std::size_t rebuilds) { built_with_ = rebuilds; }
+
+    void set_pressure(double pressure) { def_.pressure = pressure; }
+    double pressure() const { return def_.pressure; }
+    // Enclosed volume of the membrane closed by the two end polygons.
+    double volume() const;
+    double lateral_area() const;
+    // Sum of the grains' contact normal forces over the lateral area: the
+    // confining stress the specimen actually receives.
+    double transmitted_pressure() const;
+    // Largest distance of a node from the axis, and its mean (bulging).
+    double mean_radius() const;
+
+    std::size_t node_count() const { return node_position_.x.size(); }
+    std::size_t triangle_count() const { return triangles_.size(); }
+    int nodes_around() const { return around_; }
+    int rings() const { return rings_; }
+    Vec3 node(std::size_t k) const { return node_position_.get(k); }
+    const std::array<std::uint32_t, 3>& triangle(std::size_t t) const { return triangles_[t]; }
+    const MembraneDef& def() const { return def_; }
+    // Signed distance of a point from the membrane's surface, positive
+    // inside (the nearest triangle's plane where the nearest point is on a
+    // face). For tests and for escape detection.
+    double signed_distance(Vec3 x) const;
+
+private:
+    std::size_t index(int ring, int around) const {
+        return static_cast<std::size_t>(ring) * static_cast<std::size_t>(around_) +
+               static_cast<std::size_t>((around % around_ + around_) % around_);
+    }
+    bool pinned(std::size_t node) const {
+        return node < static_cast<std::size_t>(around_) ||
+               node >= node_count() - static_cast<std::size_t>(around_);
+    }
+    Vec3 outward_area(std::size_t t) const; // area x outward normal
+
+    MembraneDef def_;
+    int around_ = 0, rings_ = 0;
+    Vec3Column node_position_, node_velocity_, node_force_;
+    std::vector<std::array<std::uint32_t, 3>> triangles_; // counter-clockwise seen from outside
+    std::vector<std::array<std::uint32_t, 2>> edges_;
+    std::vector<double> rest_length_;
+
+    WallPairList candidates_; // `wall` holds the triangle
+    ContactColumns contacts_;
+    Vec3Column weight_; // barycentric weights of each contact on its triangle's nodes
+    std::size_t built_with_ = ~std::size_t{0};
+    Vec3Column position_at_build_;
+    Vec3Column node_at_build_;
+
+    // Triangle grid scratch.
+    std::vector<std::uint32_t> cell_start_, cell_triangles_;
+};
+
+} // namespace crumble

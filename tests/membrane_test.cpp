@@ -1,0 +1,208 @@
+// The flexible membrane (docs/membrane.md): its geometry, the volume it
+// encloses, the pressure it passes to a rigid core, and that fragments
+// pressed against it do not pass.
+
+#include "engine/membrane.hpp"
+#include "engine/simulation.hpp"
+#include "helpers.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+using namespace crumble;
+
+namespace {
+
+constexpr double pi = std::numbers::pi;
+
+MaterialDef sand() {
+    MaterialDef m;
+    m.name = "sand";
+    m.shear_modulus = 28e9;
+    m.poisson = 0.25;
+    m.density = 2650.0;
+    m.damping = Damping::local;
+    m.local_damping = 0.7;
+    return m;
+}
+
+MaterialDef rubber() {
+    MaterialDef m = sand();
+    m.name = "membrane";
+    m.shear_modulus = 1e9;
+    m.poisson = 0.5;
+    m.density = 1000.0;
+    return m;
+}
+
+// A rigid core of radius `core` inside a membrane of radius `radius`: a
+// column of fixed spheres 1 mm apart on the axis, whose union is a cylinder
+// to within (1 mm)^2 / (8 core) of its radius, between frictionless platens.
+WorldDef cored_membrane(double core, double radius, double pressure, double height = 0.1) {
+    WorldDef w;
+    w.materials = {sand(), rubber()};
+    const int spheres = static_cast<int>(std::lround(height / 1e-3));
+    for (int k = 0; k <= spheres; ++k) {
+        ParticleDef d;
+        d.radius = core;
+        d.position = {0, 0, height * k / spheres};
+        d.fixed = true;
+        d.origin = "core sphere " + std::to_string(k);
+        w.particles.push_back(d);
+    }
+    w.max_initial_overlap = 3.0; // the core's spheres overlap each other; they never move
+    WallDef bottom;
+    bottom.name = "bottom";
+    WallDef top = bottom;
+    top.name = "top";
+    top.point = {0, 0, height};
+    top.normal = {0, 0, -1};
+    w.walls = {bottom, top};
+    MembraneDef m;
+    m.radius = radius;
+    m.top = height;
+    m.pressure = pressure;
+    m.node_mass = 1e-5;
+    m.material = 1;
+    m.bottom_wall = 0;
+    m.top_wall = 1;
+    w.membrane = m;
+    w.dt = 4e-7; // the sand grains' step (0.2 of a 4 mm grain's Rayleigh time)
+    // A skin as the grains' (the default, a fifth of the smallest radius,
+    // would make every core sphere a candidate of half the membrane).
+    w.skin = 2e-4;
+    return w;
+}
+
+} // namespace
+
+TEST_CASE("closest point on a triangle matches a dense search of the triangle", "[membrane]") {
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const Vec3 a{0, 0, 0}, b{1, 0, 0.2}, c{0.3, 0.9, -0.1};
+    for (int trial = 0; trial < 200; ++trial) {
+        const Vec3 p{2 * u(rng), 2 * u(rng), u(rng)};
+        const TrianglePoint at = closest_point_on_triangle(p, a, b, c);
+        // The point is the weighted sum of the corners, with weights summing to one.
+        const Vec3 rebuilt = at.weight[0] * a + at.weight[1] * b + at.weight[2] * c;
+        REQUIRE(norm(rebuilt - at.point) < 1e-12);
+        REQUIRE(at.weight[0] + at.weight[1] + at.weight[2] == Approx(1.0));
+        double best = INFINITY;
+        const int n = 300;
+        for (int i = 0; i <= n; ++i)
+            for (int j = 0; i + j <= n; ++j) {
+                const double s = double(i) / n, t = double(j) / n;
+                best = std::min(best, norm(p - (a + s * (b - a) + t * (c - a))));
+            }
+        const double found = norm(p - at.point);
+        REQUIRE(found <= best + 1e-12);
+        REQUIRE(found >= best - 4e-3); // the search's own resolution
+    }
+}
+
+TEST_CASE("the undeformed membrane encloses its polygonal prism exactly", "[membrane]") {
+    const int around = GENERATE(12, 64, 200);
+    MembraneDef d;
+    d.radius = 0.025;
+    d.top = 0.1;
+    d.nodes_around = around;
+    d.node_mass = 1e-5;
+    const Membrane m(d);
+    // The faces touch the cylinder: a circumscribed polygon of area n R^2 tan(pi/n).
+    const double prism = around * d.radius * d.radius * std::tan(pi / around) * 0.1;
+    REQUIRE(m.volume() == Approx(prism).epsilon(1e-12));
+    REQUIRE(m.lateral_area() ==
+            Approx(2.0 * around * d.radius * std::tan(pi / around) * 0.1).epsilon(1e-12));
+    // Closed and consistently oriented: every interior edge is shared by two
+    // triangles, and a point on the axis is inside.
+    REQUIRE(m.signed_distance({0, 0, 0.05}) == Approx(d.radius).epsilon(1e-9));
+    REQUIRE(m.signed_distance({0.03, 0, 0.05}) < 0.0);
+    REQUIRE(m.triangle_count() == static_cast<std::size_t>(2 * around * (m.rings() - 1)));
+}
+
+TEST_CASE("the membrane passes sigma3 to a rigid core and measures its volume", "[membrane]") {
+    const double pressure = GENERATE(1e6, 4e6);
+    const double core = 0.025;
+    Simulation sim(cored_membrane(core, core, pressure));
+    const Membrane& m = *sim.membrane();
+    for (int s = 0; s < 1500; ++s) // settled from about 400 on
+        sim.step();
+    // At rest, the contacts carry the pressure on the free part of the
+    // membrane; the end rings hand theirs to the platens' rims.
+    double free_area = 0.0;
+    for (std::size_t t = 0; t < m.triangle_count(); ++t) {
+        const auto& tri = m.triangle(t);
+        const Vec3 a = m.node(tri[0]), b = m.node(tri[1]), c = m.node(tri[2]);
+        int free_nodes = 0;
+        for (std::uint32_t k : tri)
+            free_nodes += k >= static_cast<std::uint32_t>(m.nodes_around()) &&
+                          k < m.node_count() - static_cast<std::uint32_t>(m.nodes_around());
+        free_area += 0.5 * norm(cross(b - a, c - a)) * free_nodes / 3.0;
+    }
+    const double transmitted = m.transmitted_pressure() * m.lateral_area() / free_area;
+    INFO("transmitted " << transmitted << " Pa of " << pressure);
+    REQUIRE(transmitted == Approx(pressure).epsilon(0.01));
+    const double cylinder = pi * core * core * 0.1;
+    INFO("membrane volume " << m.volume() << " against " << cylinder);
+    REQUIRE(m.volume() == Approx(cylinder).epsilon(0.001));
+}
+
+TEST_CASE("fragments pressed against the membrane do not pass it", "[membrane]") {
+    const double pressure = GENERATE(1e6, 2e6, 3e6, 4e6);
+    // The membrane starts 0.2 mm off the core; fragments of 0.02 to 0.16 mm
+    // across lie in the gap and are pressed onto the core.
+    WorldDef w = cored_membrane(0.0248, 0.025, pressure, 0.02);
+    w.membrane->node_mass = 1e-6;
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> angle(0.0, 2.0 * pi), z(0.004, 0.016);
+    const double sizes[] = {0.08e-3, 0.03e-3, 0.01e-3};
+    for (double r : sizes)
+        for (int k = 0; k < 20; ++k) {
+            ParticleDef d;
+            d.radius = r;
+            const double t = angle(rng), at = 0.0249;
+            d.position = {at * std::cos(t), at * std::sin(t), z(rng)};
+            d.origin = "fragment";
+            w.particles.push_back(d);
+        }
+    w.dt = 0.2 * rayleigh_time(0.01e-3, 2650.0, 28e9, 0.25);
+    w.skin = 2e-5;
+    Simulation sim(w);
+    const Membrane& m = *sim.membrane();
+    const std::size_t first = 21; // after the core
+    // Under load, the smallest fragments sink into the sheet, a surface of
+    // no thickness, by up to a few radii (docs/membrane.md); a fragment whose
+    // centre lies beyond the surface must still be held by it, pushed back.
+    double deepest = INFINITY; // least signed distance over the radius
+    std::size_t unheld = 0;
+    const auto& held = m.candidates();
+    for (int s = 0; s < 20000; ++s) {
+        sim.step();
+        if (s % 100 != 99)
+            continue;
+        for (std::size_t i = first; i < sim.particles().size(); ++i) {
+            const double d = m.signed_distance(sim.particles().position.get(i));
+            deepest = std::min(deepest, d / sim.particles().radius[i]);
+            if (d >= 0.0)
+                continue;
+            bool touching = false;
+            for (std::uint32_t k = held.offset[i]; k < held.offset[i + 1]; ++k)
+                touching |= m.contacts().overlap[k] > 0.0;
+            unheld += !touching;
+        }
+    }
+    INFO("deepest fragment centre: " << deepest << " radii beyond the surface");
+    CHECK(unheld == 0);
+    CHECK(deepest > -3.0);
+    // Released, every fragment is inside.
+    sim.membrane()->set_pressure(0.0);
+    for (int s = 0; s < 5000; ++s)
+        sim.step();
+    double outermost = INFINITY;
+    for (std::size_t i = first; i < sim.particles().size(); ++i)
+        outermost = std::min(outermost, m.signed_distance(sim.particles().position.get(i)));
+    CHECK(outermost > 0.0);
+}
