@@ -133,11 +133,25 @@ Membrane::Membrane(const MembraneDef& def) : def_(def), around_(def.nodes_around
     for (const auto& t : triangles_)
         for (int e = 0; e < 3; ++e) {
             const auto key = edge_key(t[e], t[(e + 1) % 3]);
-            if (seen.insert(key).second) {
+            if (seen.insert(key).second)
                 edges_.push_back(key);
-                rest_length_.push_back(norm(node(key[1]) - node(key[0])));
-            }
         }
+    // Edges sorted into families that stretch alike when the specimen
+    // bulges or shortens evenly: each ring's hoop edges (a ring may bulge
+    // on its own), and all the slanted edges between rings together (the
+    // specimen shortens as a whole; a ring sliding along the axis
+    // against its neighbours is resisted).
+    const auto family = [&](const std::array<std::uint32_t, 2>& e) {
+        const std::size_t a = e[0] / around_, b = e[1] / around_;
+        return a == b ? a : static_cast<std::size_t>(rings_);
+    };
+    std::sort(edges_.begin(), edges_.end(), [&](const auto& a, const auto& b) {
+        return std::pair(family(a), a) < std::pair(family(b), b);
+    });
+    family_start_.push_back(0);
+    for (std::size_t e = 1; e <= edges_.size(); ++e)
+        if (e == edges_.size() || family(edges_[e]) != family(edges_[e - 1]))
+            family_start_.push_back(static_cast<std::uint32_t>(e));
 }
 
 Vec3 Membrane::outward_area(std::size_t t) const {
@@ -410,13 +424,24 @@ void Membrane::compute_forces(const Particles& p, const MaterialTable& materials
         for (std::uint32_t k : triangles_[t])
             node_force_.add(k, f);
     }
+    // Each edge resists stretching unlike its family: the even part, a
+    // bulge or a shortening, is relieved (no hoop tension), the uneven
+    // part, a node sinking into a pore, is not. A triangular lattice of
+    // springs k has a sheet stiffness E t = 2k / sqrt(3).
     const double k_edge = std::sqrt(3.0) / 2.0 * def_.tension_stiffness;
-    for (std::size_t e = 0; e < edges_.size(); ++e) {
-        const Vec3 d = node(edges_[e][1]) - node(edges_[e][0]);
-        const double length = norm(d);
-        const Vec3 f = (k_edge * (length - rest_length_[e]) / length) * d;
-        node_force_.add(edges_[e][0], f);
-        node_force_.add(edges_[e][1], -f);
+    for (std::size_t f = 0; f + 1 < family_start_.size(); ++f) {
+        const std::uint32_t first = family_start_[f], last = family_start_[f + 1];
+        double mean = 0.0;
+        for (std::uint32_t e = first; e < last; ++e)
+            mean += norm(node(edges_[e][1]) - node(edges_[e][0]));
+        mean /= static_cast<double>(last - first);
+        for (std::uint32_t e = first; e < last; ++e) {
+            const Vec3 d = node(edges_[e][1]) - node(edges_[e][0]);
+            const double length = norm(d);
+            const Vec3 force = (k_edge * (length - mean) / length) * d;
+            node_force_.add(edges_[e][0], force);
+            node_force_.add(edges_[e][1], -force);
+        }
     }
     for (std::size_t k = 0; k < candidates_.size(); ++k) {
         if (contacts_.overlap[k] <= 0.0)
@@ -461,12 +486,20 @@ double Membrane::lateral_area() const {
     return a;
 }
 
+bool Membrane::free(std::size_t t) const {
+    const auto& tri = triangles_[t];
+    return !pinned(tri[0]) && !pinned(tri[1]) && !pinned(tri[2]);
+}
+
 double Membrane::transmitted_pressure() const {
-    double f = 0.0;
+    double force = 0.0, area = 0.0;
     for (std::size_t k = 0; k < candidates_.size(); ++k)
-        if (contacts_.overlap[k] > 0.0)
-            f += dot(contacts_.force.get(k), contacts_.normal.get(k));
-    return f / lateral_area();
+        if (contacts_.overlap[k] > 0.0 && free(candidates_.wall[k]))
+            force += dot(contacts_.force.get(k), contacts_.normal.get(k));
+    for (std::size_t t = 0; t < triangles_.size(); ++t)
+        if (free(t))
+            area += norm(outward_area(t));
+    return force / area;
 }
 
 double Membrane::mean_radius() const {

@@ -22,12 +22,14 @@ struct MembraneDef {
     double radius = 0.025;          // m: the faces of the first mesh touch this cylinder
     double bottom = 0.0, top = 0.1; // m: the end rings' heights (the platens')
     int nodes_around = 64;
-    int rings = 0;                    // 0: as many as make the triangles near equilateral
-    double pressure = 0.0;            // Pa, on the outer face
-    double tension_stiffness = 420.0; // N/m, E t of the sheet (latex, 1.4 MPa x 0.3 mm)
-    double node_mass = 0.0;           // kg
-    double damping = 0.3;             // local (non-viscous) damping of the nodes
-    std::uint32_t material = 0;       // of its contacts with the grains
+    int rings = 0;         // 0: as many as make the triangles near equilateral
+    double pressure = 0.0; // Pa, on the outer face
+    // N/m: E t of the sheet against uneven stretching (even stretching is
+    // relieved, as the paper relieves its membrane's hoop tension).
+    double tension_stiffness = 2e6;
+    double node_mass = 0.0;     // kg
+    double damping = 0.3;       // local (non-viscous) damping of the nodes
+    std::uint32_t material = 0; // of its contacts with the grains
     // The walls whose motion the bottom and top rings follow (their `point.z`).
     std::optional<std::size_t> bottom_wall, top_wall;
 };
@@ -78,8 +80,9 @@ public:
     // Enclosed volume of the membrane closed by the two end polygons.
     double volume() const;
     double lateral_area() const;
-    // Sum of the grains' contact normal forces over the lateral area: the
-    // confining stress the specimen actually receives.
+    // The grains' contact normal forces on the triangles clear of the end
+    // rings, over their area: the confining stress the specimen receives
+    // away from the platens' rims (which hold the end rows).
     double transmitted_pressure() const;
     // Largest distance of a node from the axis, and its mean (bulging).
     double mean_radius() const;
@@ -106,13 +109,14 @@ private:
                node >= node_count() - static_cast<std::size_t>(around_);
     }
     Vec3 outward_area(std::size_t t) const; // area x outward normal
+    bool free(std::size_t t) const;         // no node of it on an end ring
 
     MembraneDef def_;
     int around_ = 0, rings_ = 0;
     Vec3Column node_position_, node_velocity_, node_force_;
     std::vector<std::array<std::uint32_t, 3>> triangles_; // counter-clockwise seen from outside
     std::vector<std::array<std::uint32_t, 2>> edges_;
-    std::vector<double> rest_length_;
+    std::vector<std::uint32_t> family_start_; // edges_ is sorted by family
 
     WallPairList candidates_; // `wall` holds the triangle
     ContactColumns contacts_;

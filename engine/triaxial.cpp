@@ -150,7 +150,11 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         m.radius = radius;
         m.bottom = 0.0;
         m.top = def.height;
-        m.nodes_around = def.membrane_nodes_around;
+        m.nodes_around =
+            def.membrane_nodes_around > 0
+                ? def.membrane_nodes_around
+                : std::max(12,
+                           static_cast<int>(std::lround(pi * def.diameter / def.grain_diameter)));
         m.pressure = def.confining_pressure;
         m.tension_stiffness = def.membrane_tension_stiffness;
         const double grain_mass = world.materials.at(def.material).density * 4.0 / 3.0 * pi *
@@ -217,11 +221,11 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         const double target = sim.walls()[w].servo->target_force;
         return std::abs(load(w) - target) <= def.tolerance * target;
     };
+    // The membrane applies s3 exactly, as a pressure; the cell by its servo.
     const auto lateral_within = [&] {
-        return std::abs(radial_stress() - s3) <= def.tolerance * s3;
+        return membrane || std::abs(radial_stress() - s3) <= def.tolerance * s3;
     };
-    // Steps until every servo (and the membrane's transmitted pressure) has
-    // been within tolerance for settle_steps.
+    // Steps until every servo has been within tolerance for settle_steps.
     const auto settle = [&](bool platens) {
         std::uint64_t good = 0;
         for (std::uint64_t s = 0; s < def.max_settle_steps; ++s) {

@@ -35,9 +35,9 @@ struct TriaxialDef {
     std::uint64_t max_settle_steps = 2000000;
     double servo_gain = 0.5, servo_max_speed = 0.05;
     // The membrane (docs/membrane.md).
-    int membrane_nodes_around = 64;
-    double membrane_tension_stiffness = 420.0; // N/m, E t of a 0.3 mm latex sheet
-    double membrane_node_mass = 0.0;           // kg; 0 = a tenth of a grain's mass
+    int membrane_nodes_around = 0;           // 0: a node spacing of one grain diameter
+    double membrane_tension_stiffness = 2e6; // N/m, against uneven stretching
+    double membrane_node_mass = 0.0;         // kg; 0 = a tenth of a grain's mass
     double membrane_damping = 0.3;
     double membrane_shear_modulus = 1e9, membrane_poisson = 0.5; // Table 1, of its contacts
     std::uint64_t frame_every = 100; // strain increments between trajectory frames

@@ -579,8 +579,8 @@ Scene parse_scene(const std::string& text, const std::string& source,
         steps("max_settle_steps", d.max_settle_steps);
         steps("frame_every", d.frame_every);
         if (auto n = tx->integer("membrane_nodes_around")) {
-            if (*n < 12 || *n > 4096)
-                tx->fail("membrane_nodes_around", "must be an integer from 12 to 4096");
+            if (*n != 0 && (*n < 12 || *n > 4096))
+                tx->fail("membrane_nodes_around", "must be 0 (automatic) or an integer from 12 to 4096");
             d.membrane_nodes_around = static_cast<int>(*n);
         }
         const auto non_negative = [&](const char* key, double& v) {

@@ -103,7 +103,7 @@ TEST_CASE("closest point on a triangle matches a dense search of the triangle", 
     }
 }
 
-TEST_CASE("the undeformed membrane encloses its polygonal prism exactly", "[membrane]") {
+TEST_CASE("the undeformed membrane encloses its prismatoid bands exactly", "[membrane]") {
     const int around = GENERATE(12, 64, 200);
     MembraneDef d;
     d.radius = 0.025;
@@ -111,14 +111,26 @@ TEST_CASE("the undeformed membrane encloses its polygonal prism exactly", "[memb
     d.nodes_around = around;
     d.node_mass = 1e-5;
     const Membrane m(d);
-    // The faces touch the cylinder: a circumscribed polygon of area n R^2 tan(pi/n).
-    const double prism = around * d.radius * d.radius * std::tan(pi / around) * 0.1;
-    REQUIRE(m.volume() == Approx(prism).epsilon(1e-12));
+    // Rings of n nodes on the circumscribed circle, every other one turned
+    // by half a spacing: each band between two rings is a prismatoid, whose
+    // volume is h/6 (A_bottom + 4 A_middle + A_top) exactly; its middle
+    // section is a regular 2n-gon through the slanted edges' midpoints.
+    const double n = around, rho = d.radius / std::cos(pi / n);
+    const double ring_area = n / 2.0 * rho * rho * std::sin(2.0 * pi / n);
+    const double rm = rho * std::cos(pi / (2.0 * n));
+    const double middle_area = n * rm * rm * std::sin(pi / n);
+    REQUIRE(m.volume() == Approx(0.1 / 3.0 * (ring_area + 2.0 * middle_area)).epsilon(1e-12));
+    // 2n triangles a band, each on a ring edge with its apex on the next ring.
+    const double band = 0.1 / (m.rings() - 1);
+    const double edge = 2.0 * rho * std::sin(pi / n);
+    const double slant = std::hypot(band, rho * (1.0 - std::cos(pi / n)));
     REQUIRE(m.lateral_area() ==
-            Approx(2.0 * around * d.radius * std::tan(pi / around) * 0.1).epsilon(1e-12));
+            Approx(2.0 * n * (m.rings() - 1) * 0.5 * edge * slant).epsilon(1e-10));
     // Closed and consistently oriented: every interior edge is shared by two
     // triangles, and a point on the axis is inside.
-    REQUIRE(m.signed_distance({0, 0, 0.05}) == Approx(d.radius).epsilon(1e-9));
+    const double axis = m.signed_distance({0, 0, 0.05});
+    REQUIRE(axis > d.radius * std::cos(pi / n));
+    REQUIRE(axis < rho);
     REQUIRE(m.signed_distance({0.03, 0, 0.05}) < 0.0);
     REQUIRE(m.triangle_count() == static_cast<std::size_t>(2 * around * (m.rings() - 1)));
 }
@@ -132,17 +144,7 @@ TEST_CASE("the membrane passes sigma3 to a rigid core and measures its volume", 
         sim.step();
     // At rest, the contacts carry the pressure on the free part of the
     // membrane; the end rings hand theirs to the platens' rims.
-    double free_area = 0.0;
-    for (std::size_t t = 0; t < m.triangle_count(); ++t) {
-        const auto& tri = m.triangle(t);
-        const Vec3 a = m.node(tri[0]), b = m.node(tri[1]), c = m.node(tri[2]);
-        int free_nodes = 0;
-        for (std::uint32_t k : tri)
-            free_nodes += k >= static_cast<std::uint32_t>(m.nodes_around()) &&
-                          k < m.node_count() - static_cast<std::uint32_t>(m.nodes_around());
-        free_area += 0.5 * norm(cross(b - a, c - a)) * free_nodes / 3.0;
-    }
-    const double transmitted = m.transmitted_pressure() * m.lateral_area() / free_area;
+    const double transmitted = m.transmitted_pressure();
     INFO("transmitted " << transmitted << " Pa of " << pressure);
     REQUIRE(transmitted == Approx(pressure).epsilon(0.01));
     const double cylinder = pi * core * core * 0.1;

@@ -1,6 +1,6 @@
-// The triaxial protocol on a small specimen with the rigid servo cell: the
-// series obeys its own definitions, a dense unbreakable specimen dilates
-// after its peak, and weak grains break and contract it.
+// The triaxial protocol on a small specimen, in the rigid servo cell and in
+// the membrane: the series obeys its own definitions, a dense unbreakable
+// specimen dilates after its peak, and weak grains break and contract it.
 
 #include "engine/triaxial.hpp"
 #include "helpers.hpp"
@@ -20,13 +20,14 @@ struct Run {
     std::map<std::string, std::string> stages;
 };
 
-Run triaxial(const std::string& breakage) {
+Run triaxial(const std::string& breakage, const std::string& boundary) {
     const std::string scene =
         "[run]\nseed = 1\n" + material("sand", "local", 0.5, 0.5) + breakage +
         "[triaxial]\ngrains = 400\ngrain_diameter = 0.004\nheight = 0.049254\n"
         "diameter = 0.024627\nvoid_ratio = 0.75\nconfining_pressure = 1e6\n"
         "axial_strain_max = 0.05\nincrement_steps = 100\nexpansion_steps = 20000\n"
-        "settle_steps = 300\n";
+        "settle_steps = 300\nboundary = \"" +
+        boundary + "\"\n";
     const Scene s = parse_scene(scene, "triaxial.toml", ".");
     REQUIRE(s.triaxial);
     Run run;
@@ -45,8 +46,10 @@ Run triaxial(const std::string& breakage) {
 TEST_CASE(
     "Triaxial: the series obeys its definitions, dense grains dilate, weak ones break and contract",
     "[triaxial]") {
-    const Run strong = triaxial("");
-    const Run weak = triaxial("[breakage]\nq0 = 5e6\nrelax_steps = 300\n");
+    const std::string boundary = GENERATE(as<std::string>{}, "rigid", "membrane");
+    INFO("boundary " << boundary);
+    const Run strong = triaxial("", boundary);
+    const Run weak = triaxial("[breakage]\nq0 = 5e6\nrelax_steps = 300\n", boundary);
 
     for (const Run* run : {&strong, &weak}) {
         REQUIRE(run->rows.size() == 500);
@@ -62,6 +65,9 @@ TEST_CASE(
             // The cell's servo holds sigma3, lagging the platen's moves: rows are
             // taken right after a move; the worst seen is 3.9 % (Release) and
             // 6.1 % (the sanitizer build, whose rounding gives another history).
+            // The membrane applies it as a pressure; what its contacts pass to
+            // the grains away from the rims, on a specimen only 15 rings high,
+            // is within 5.9 % in the runs seen.
             CHECK(r.radial_stress == Approx(1e6).epsilon(0.10));
         }
         CHECK(run->rows.back().axial_strain == Approx(0.05).epsilon(1e-9));
