@@ -12,6 +12,7 @@
 #include <tbb/global_control.h>
 #include <tbb/info.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -25,11 +26,27 @@ std::uint64_t steps_per(double interval, double dt) {
     return std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(interval / dt)));
 }
 
-double total_mass(const Simulation& sim) {
-    double m = 0.0;
-    for (double x : sim.particles().mass)
-        m += x;
-    return m;
+// How a breakable run kept its time step as fragments shrank: both ways out
+// (docs/stability.md), always written, so that a run without them says so.
+nlohmann::json time_step_report(const Simulation& sim) {
+    const Particles& p = sim.particles();
+    const BreakageSettings& b = sim.breakage_settings();
+    // Density scaling multiplies each generation's mass by 2^(2/3); dividing it
+    // out gives the mass the fragments would have had.
+    double mass = 0.0, unscaled = 0.0, d_min = INFINITY, d_max = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        mass += p.mass[i];
+        unscaled +=
+            b.density_scaling ? p.mass[i] * std::pow(4.0, -p.generation[i] / 3.0) : p.mass[i];
+        d_min = std::min(d_min, 2.0 * p.radius[i]);
+        d_max = std::max(d_max, 2.0 * p.radius[i]);
+    }
+    return {{"density_scaling",
+             {{"on", b.density_scaling}, {"mass_added_fraction", mass / unscaled - 1.0}}},
+            {"min_diameter", b.min_diameter},
+            {"size_ratio_final", d_max / d_min},
+            {"dt_final", sim.dt()},
+            {"rayleigh_time_final", sim.smallest_rayleigh_time()}};
 }
 
 double surface_area(const Simulation& sim) {
@@ -189,6 +206,8 @@ double run_triaxial_protocol(const Scene& scene, const std::filesystem::path& di
         summary["void_ratio_final"] = row.void_ratio;
         summary["axial_strain_final"] = row.axial_strain;
         summary["particles_by_generation"] = sim.particles_by_generation();
+        if (sim.breakable())
+            summary.update(time_step_report(sim));
     };
     cb.on_step = [&](const Simulation& sim) {
         work += static_cast<double>(sim.particles().size());
@@ -229,7 +248,6 @@ int run_command(const RunOptions& o) {
     }
     prepare_output_dir(dir, o.force);
 
-    const double mass_initial = sim ? total_mass(*sim) : 0.0;
     const auto start = std::chrono::steady_clock::now();
     const double work = scene.triaxial    ? run_triaxial_protocol(scene, dir, trajectory, summary)
                         : scene.oedometer ? run_oedometer_protocol(scene, *sim, dir, trajectory)
@@ -253,9 +271,7 @@ int run_command(const RunOptions& o) {
             summary["originals_broken"] = sim->originals_broken();
             summary["broken_mass_fraction"] = sim->broken_mass_fraction();
             summary["particles_by_generation"] = sim->particles_by_generation();
-            if (sim->breakage_settings().density_scaling)
-                summary["density_scaling"] = {
-                    {"on", true}, {"mass_added_fraction", total_mass(*sim) / mass_initial - 1.0}};
+            summary.update(time_step_report(*sim));
         }
     }
     write_json(dir / "summary.json", summary);

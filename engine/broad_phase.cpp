@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 
 namespace crumble {
@@ -106,6 +107,39 @@ void build_rows(std::size_t n, std::vector<std::uint32_t>& offset, Fill fill,
     });
 }
 
+struct Bounds {
+    Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+    double r_min = INFINITY, r_max = 0.0;
+};
+
+Bounds bounds(const Particles& p) {
+    Bounds b;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        b.lo = {std::min(b.lo.x, p.position.x[i]), std::min(b.lo.y, p.position.y[i]),
+                std::min(b.lo.z, p.position.z[i])};
+        b.hi = {std::max(b.hi.x, p.position.x[i]), std::max(b.hi.y, p.position.y[i]),
+                std::max(b.hi.z, p.position.z[i])};
+        b.r_min = std::min(b.r_min, p.radius[i]);
+        b.r_max = std::max(b.r_max, p.radius[i]);
+    }
+    return b;
+}
+
+// A hierarchical cell's key: level in the top 7 bits, then 19 bits per axis.
+constexpr std::int64_t max_cell_coord = (std::int64_t{1} << 19) - 1;
+constexpr std::uint64_t empty_cell = ~std::uint64_t{0}; // level 127: never used
+
+constexpr std::uint64_t cell_key(std::uint64_t level, std::int64_t x, std::int64_t y,
+                                 std::int64_t z) {
+    return (level << 57) | (static_cast<std::uint64_t>(x) << 38) |
+           (static_cast<std::uint64_t>(y) << 19) | static_cast<std::uint64_t>(z);
+}
+
+// Fibonacci hashing: the top bits of the key times 2^64 / golden ratio.
+inline std::size_t table_slot(std::uint64_t key, int shift) {
+    return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ULL) >> shift);
+}
+
 } // namespace
 
 bool BroadPhase::needs_rebuild(const Particles& p, const std::vector<WallDef>& walls) const {
@@ -164,18 +198,22 @@ void BroadPhase::build_pairs(const Particles& p) {
     pairs_.partner.clear();
     pairs_.reverse_offset.assign(n + 1, 0);
     pairs_.reverse_pair.clear();
+    levels_used_ = 0;
     if (n == 0)
         return;
+    if (settings_.grid == GridKind::single)
+        build_pairs_single(p);
+    else
+        build_pairs_hierarchical(p);
+    finish_pairs(n);
+}
 
-    Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
-    double r_max = 0.0;
-    for (std::size_t i = 0; i < n; ++i) {
-        lo = {std::min(lo.x, p.position.x[i]), std::min(lo.y, p.position.y[i]),
-              std::min(lo.z, p.position.z[i])};
-        hi = {std::max(hi.x, p.position.x[i]), std::max(hi.y, p.position.y[i]),
-              std::max(hi.z, p.position.z[i])};
-        r_max = std::max(r_max, p.radius[i]);
-    }
+void BroadPhase::build_pairs_single(const Particles& p) {
+    const std::size_t n = p.size();
+    const Bounds b = bounds(p);
+    const Vec3 lo = b.lo, hi = b.hi;
+    const double r_max = b.r_max;
+    levels_used_ = 1;
     // Cells at least one cutoff wide, so neighbours lie in the 27 around a
     // particle; widened if a sparse scene would need far more cells than particles.
     double cell = 2.0 * r_max + settings_.skin;
@@ -246,7 +284,158 @@ void BroadPhase::build_pairs(const Particles& p) {
             std::sort(out.begin() + static_cast<std::ptrdiff_t>(row_begin), out.end());
         },
         pairs_.partner);
+}
 
+void BroadPhase::build_pairs_hierarchical(const Particles& p) {
+    const std::size_t n = p.size();
+    const Bounds b = bounds(p);
+    const double skin = settings_.skin;
+
+    // Level h has cells c0 2^h wide; a particle lives in the finest level
+    // whose cells are at least its own cutoff 2r + skin wide. Then for any j
+    // in a level h at or above i's, r_i + r_j + skin <= 2 r_max(h) + skin <=
+    // c_h: the cells around i within r_i + r_max(h) + skin, at most 3 along
+    // an axis, hold every partner i has in level h.
+    double c0 = 2.0 * b.r_min + skin;
+    const double extent = std::max({b.hi.x - b.lo.x, b.hi.y - b.lo.y, b.hi.z - b.lo.z});
+    // Wider cells stay correct; the coordinates must fit the key.
+    while (extent / c0 >= static_cast<double>(max_cell_coord))
+        c0 *= 2.0;
+    std::vector<double> level_cell{c0};
+    while (level_cell.back() < 2.0 * b.r_max + skin)
+        level_cell.push_back(2.0 * level_cell.back());
+    const std::size_t levels = level_cell.size();
+    std::vector<double> level_r_max(levels, 0.0);
+    std::vector<std::uint32_t> level_count(levels, 0);
+
+    const auto coord = [&](double v, double lo, double cell) {
+        return std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((v - lo) / cell)), 0,
+                                        max_cell_coord);
+    };
+
+    // Cells numbered in order of their first particle, found through an
+    // open-addressing table over (level, x, y, z); then a counting sort of
+    // the particles by cell, within a cell by index.
+    std::vector<std::uint8_t> level_of(n);
+    cell_of_.resize(n);
+    std::size_t table_size = 16;
+    while (table_size < 2 * n)
+        table_size *= 2;
+    const int shift = 64 - std::countr_zero(table_size);
+    cell_table_.assign(table_size, empty_cell);
+    cell_table_index_.resize(table_size);
+    cell_key_.clear();
+    std::vector<std::uint32_t> count;
+    for (std::size_t i = 0; i < n; ++i) {
+        std::uint64_t h = 0;
+        while (level_cell[h] < 2.0 * p.radius[i] + skin)
+            ++h;
+        level_of[i] = static_cast<std::uint8_t>(h);
+        level_r_max[h] = std::max(level_r_max[h], p.radius[i]);
+        ++level_count[h];
+        const double c = level_cell[h];
+        const std::uint64_t key =
+            cell_key(h, coord(p.position.x[i], b.lo.x, c), coord(p.position.y[i], b.lo.y, c),
+                     coord(p.position.z[i], b.lo.z, c));
+        std::size_t s = table_slot(key, shift);
+        while (cell_table_[s] != empty_cell && cell_table_[s] != key)
+            s = (s + 1) & (table_size - 1);
+        if (cell_table_[s] == empty_cell) {
+            cell_table_[s] = key;
+            cell_table_index_[s] = static_cast<std::uint32_t>(count.size());
+            count.push_back(0);
+        }
+        cell_of_[i] = cell_table_index_[s];
+        ++count[cell_of_[i]];
+    }
+    levels_used_ = static_cast<std::size_t>(
+        std::count_if(level_count.begin(), level_count.end(), [](auto c) { return c > 0; }));
+    const std::size_t cells = count.size();
+    cell_start_.assign(cells + 1, 0);
+    for (std::size_t c = 0; c < cells; ++c)
+        cell_start_[c + 1] = cell_start_[c] + count[c];
+    cell_particles_.resize(n);
+    {
+        std::vector<std::uint32_t> cursor(cell_start_.begin(), cell_start_.end() - 1);
+        for (std::size_t i = 0; i < n; ++i)
+            cell_particles_[cursor[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
+    }
+    const auto find_cell = [&](std::uint64_t key) -> std::int64_t {
+        for (std::size_t s = table_slot(key, shift);; s = (s + 1) & (table_size - 1)) {
+            if (cell_table_[s] == key)
+                return cell_table_index_[s];
+            if (cell_table_[s] == empty_cell)
+                return -1;
+        }
+    };
+
+    // Each pair once, found by its particle in the finer level (in one
+    // level, by the lower index), in blocks of fixed size.
+    const std::size_t blocks = (n + block_size - 1) / block_size;
+    std::vector<std::vector<std::array<std::uint32_t, 2>>> found(blocks);
+    tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t blk) {
+        auto& out = found[blk];
+        const std::size_t end = std::min(n, (blk + 1) * block_size);
+        for (std::size_t i = blk * block_size; i < end; ++i) {
+            const double xi = p.position.x[i], yi = p.position.y[i], zi = p.position.z[i];
+            const double ri = p.radius[i];
+            for (std::uint64_t h = level_of[i]; h < levels; ++h) {
+                if (level_count[h] == 0)
+                    continue;
+                const double c = level_cell[h];
+                const double reach = ri + level_r_max[h] + skin;
+                const bool own_level = h == level_of[i];
+                for (std::int64_t z = coord(zi - reach, b.lo.z, c);
+                     z <= coord(zi + reach, b.lo.z, c); ++z)
+                    for (std::int64_t y = coord(yi - reach, b.lo.y, c);
+                         y <= coord(yi + reach, b.lo.y, c); ++y)
+                        for (std::int64_t x = coord(xi - reach, b.lo.x, c);
+                             x <= coord(xi + reach, b.lo.x, c); ++x) {
+                            const std::int64_t cc = find_cell(cell_key(h, x, y, z));
+                            if (cc < 0)
+                                continue;
+                            for (std::uint32_t k = cell_start_[cc]; k < cell_start_[cc + 1]; ++k) {
+                                const std::uint32_t j = cell_particles_[k];
+                                if (own_level && j <= i)
+                                    continue;
+                                // The distance as the single grid takes it, from the
+                                // lower index, so both grids list the same pairs.
+                                const std::size_t a = std::min<std::size_t>(i, j),
+                                                  bb = std::max<std::size_t>(i, j);
+                                const double dx = p.position.x[a] - p.position.x[bb],
+                                             dy = p.position.y[a] - p.position.y[bb],
+                                             dz = p.position.z[a] - p.position.z[bb];
+                                const double cut = p.radius[a] + p.radius[bb] + skin;
+                                if (dx * dx + dy * dy + dz * dz < cut * cut)
+                                    out.push_back({static_cast<std::uint32_t>(a),
+                                                   static_cast<std::uint32_t>(bb)});
+                            }
+                        }
+            }
+        }
+    });
+
+    // Rows over the lower index with ascending partners, as the single grid
+    // gives them.
+    for (const auto& block : found)
+        for (const auto& pair : block)
+            ++pairs_.offset[pair[0] + 1];
+    for (std::size_t i = 0; i < n; ++i)
+        pairs_.offset[i + 1] += pairs_.offset[i];
+    pairs_.partner.resize(pairs_.offset[n]);
+    {
+        std::vector<std::uint32_t> cursor(pairs_.offset.begin(), pairs_.offset.end() - 1);
+        for (const auto& block : found)
+            for (const auto& pair : block)
+                pairs_.partner[cursor[pair[0]]++] = pair[1];
+    }
+    tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+        std::sort(pairs_.partner.begin() + pairs_.offset[i],
+                  pairs_.partner.begin() + pairs_.offset[i + 1]);
+    });
+}
+
+void BroadPhase::finish_pairs(std::size_t n) {
     const std::size_t pair_count = pairs_.partner.size();
     pairs_.first.resize(pair_count);
     tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {

@@ -1,10 +1,21 @@
 #pragma once
-// Broad phase: a uniform cell grid feeding a Verlet neighbour list with a
-// skin. The list holds every pair closer than R_i + R_j + skin and is rebuilt
-// only when some particle has moved more than half the skin since the last
-// build (or a wall has moved enough to close the gap), so between rebuilds no
+// Broad phase: a cell grid feeding a Verlet neighbour list with a skin. The list holds every pair
+// closer than R_i + R_j + skin and is rebuilt only when some particle has moved more than half the
+// skin since the last build (or a wall has moved enough to close the gap), so between rebuilds no
 // contact can appear that the list does not hold. Tangential springs are
 // carried across a rebuild by the particles' stable ids.
+//
+// Two grids fill the same list (the same pairs in the same order):
+// - single: one uniform grid with cells as wide as the largest cutoff. Every
+//   particle scans the 27 cells around it, so a fragment 400 times smaller
+//   than a grain scans a volume of about 10^8 of its own, and the cost per
+//   particle grows with the cube of the size ratio once fragments fill the pores.
+// - hierarchical (Ogarko & Luding 2012, as MercuryDPM's HGrid): levels of
+//   cells doubling in width from the smallest cutoff up; each particle lives
+//   in the finest level whose cells are as wide as its own cutoff, and
+//   searches its own level and the coarser ones, a few cells each, so each
+//   pair is found once, by its smaller particle. Cells are hashed, so a level
+//   of fine cells costs what its particles do, not what the domain does.
 
 #include "engine/contacts.hpp"
 #include "engine/walls.hpp"
@@ -14,9 +25,12 @@
 
 namespace crumble {
 
+enum class GridKind { single, hierarchical };
+
 struct BroadPhaseSettings {
     double skin = 0.0;     // m
     int rebuild_every = 0; // > 0: rebuild every that many steps whatever moved (tests)
+    GridKind grid = GridKind::hierarchical;
 };
 
 class BroadPhase {
@@ -34,9 +48,16 @@ public:
     const WallPairList& wall_pairs() const { return wall_pairs_; }
     std::uint64_t rebuilds() const { return rebuilds_; }
     double skin() const { return settings_.skin; }
+    GridKind grid() const { return settings_.grid; }
+    // Levels of the hierarchical grid that held particles at the last build
+    // (1 for the single grid).
+    std::size_t levels_used() const { return levels_used_; }
 
 private:
     void build_pairs(const Particles& p);
+    void build_pairs_single(const Particles& p);
+    void build_pairs_hierarchical(const Particles& p);
+    void finish_pairs(std::size_t n);
     void build_wall_pairs(const Particles& p, const std::vector<WallDef>& walls);
 
     BroadPhaseSettings settings_;
@@ -47,9 +68,12 @@ private:
     std::vector<double> wall_radius_at_build_;
     std::uint64_t rebuilds_ = 0;
     int steps_since_build_ = 0;
+    std::size_t levels_used_ = 0;
 
     // Grid scratch, kept to avoid reallocating on every rebuild.
     std::vector<std::uint32_t> cell_of_, cell_start_, cell_particles_;
+    std::vector<std::uint64_t> cell_key_, cell_table_;
+    std::vector<std::uint32_t> cell_table_index_;
 };
 
 } // namespace crumble

@@ -11,6 +11,11 @@
 
 namespace crumble {
 
+double power_law_radius(double r_min, double r_max, double fractal_dimension, double u) {
+    const double tail = std::pow(r_max / r_min, -fractal_dimension);
+    return std::min(r_max, r_min * std::pow(1.0 - u * (1.0 - tail), -1.0 / fractal_dimension));
+}
+
 std::vector<ParticleDef> lattice(const LatticeDef& def, std::uint64_t seed,
                                  std::uint64_t stream_key) {
     std::vector<ParticleDef> out;
@@ -37,33 +42,54 @@ std::vector<ParticleDef> lattice(const LatticeDef& def, std::uint64_t seed,
 
 namespace {
 
-// A sparse grid of placed spheres for overlap queries.
+// Sparse grids of placed spheres for overlap queries, one level per size
+// (cells doubling in width), so that a small sphere tried among large ones
+// scans a few cells of each level rather than every small sphere near it:
+// the same hierarchy as the broad phase's (engine/broad_phase.hpp).
 class PlacementGrid {
 public:
-    explicit PlacementGrid(double cell) : cell_(cell) {}
+    // `smallest` and `largest`: the radii the grid will hold.
+    PlacementGrid(double smallest, double largest, double gap) {
+        level_cell_.push_back(2.0 * smallest + gap);
+        while (level_cell_.back() < 2.0 * largest + gap)
+            level_cell_.push_back(2.0 * level_cell_.back());
+        levels_.resize(level_cell_.size());
+    }
 
     void insert(Vec3 c, double r) {
         spheres_.push_back({c, r});
-        cells_[key(c)].push_back(static_cast<std::uint32_t>(spheres_.size() - 1));
+        std::size_t h = 0;
+        while (h + 1 < level_cell_.size() && level_cell_[h] < 2.0 * r)
+            ++h;
+        Level& level = levels_[h];
+        level.r_max = std::max(level.r_max, r);
+        const auto [x, y, z] = coords(c, level_cell_[h]);
+        level.cells[pack(x, y, z)].push_back(static_cast<std::uint32_t>(spheres_.size() - 1));
     }
 
     // True when a sphere at c of radius r keeps `gap` from everything placed.
-    // Spheres larger than a cell are found because the cell is the largest diameter.
     bool clear(Vec3 c, double r, double gap) const {
-        const auto [cx, cy, cz] = coords(c);
-        for (std::int64_t z = cz - 1; z <= cz + 1; ++z)
-            for (std::int64_t y = cy - 1; y <= cy + 1; ++y)
-                for (std::int64_t x = cx - 1; x <= cx + 1; ++x) {
-                    auto it = cells_.find(pack(x, y, z));
-                    if (it == cells_.end())
-                        continue;
-                    for (std::uint32_t s : it->second) {
-                        const double reach = spheres_[s].r + r + gap;
-                        const Vec3 d = spheres_[s].c - c;
-                        if (dot(d, d) < reach * reach)
-                            return false;
+        for (std::size_t h = 0; h < levels_.size(); ++h) {
+            const Level& level = levels_[h];
+            if (level.cells.empty())
+                continue;
+            const double reach = r + level.r_max + gap;
+            const auto [x0, y0, z0] = coords(c - Vec3{reach, reach, reach}, level_cell_[h]);
+            const auto [x1, y1, z1] = coords(c + Vec3{reach, reach, reach}, level_cell_[h]);
+            for (std::int64_t z = z0; z <= z1; ++z)
+                for (std::int64_t y = y0; y <= y1; ++y)
+                    for (std::int64_t x = x0; x <= x1; ++x) {
+                        auto it = level.cells.find(pack(x, y, z));
+                        if (it == level.cells.end())
+                            continue;
+                        for (std::uint32_t s : it->second) {
+                            const double keep = spheres_[s].r + r + gap;
+                            const Vec3 d = spheres_[s].c - c;
+                            if (dot(d, d) < keep * keep)
+                                return false;
+                        }
                     }
-                }
+        }
         return true;
     }
 
@@ -72,10 +98,14 @@ private:
         Vec3 c;
         double r;
     };
-    std::array<std::int64_t, 3> coords(Vec3 c) const {
-        return {static_cast<std::int64_t>(std::floor(c.x / cell_)),
-                static_cast<std::int64_t>(std::floor(c.y / cell_)),
-                static_cast<std::int64_t>(std::floor(c.z / cell_))};
+    struct Level {
+        double r_max = 0.0;
+        std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells;
+    };
+    static std::array<std::int64_t, 3> coords(Vec3 c, double cell) {
+        return {static_cast<std::int64_t>(std::floor(c.x / cell)),
+                static_cast<std::int64_t>(std::floor(c.y / cell)),
+                static_cast<std::int64_t>(std::floor(c.z / cell))};
     }
     static std::uint64_t pack(std::int64_t x, std::int64_t y, std::int64_t z) {
         const auto u = [](std::int64_t v) {
@@ -83,14 +113,10 @@ private:
         };
         return (u(x) << 42) | (u(y) << 21) | u(z);
     }
-    std::uint64_t key(Vec3 c) const {
-        const auto [x, y, z] = coords(c);
-        return pack(x, y, z);
-    }
 
-    double cell_;
+    std::vector<double> level_cell_;
+    std::vector<Level> levels_;
     std::vector<Placed> spheres_;
-    std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells_;
 };
 
 } // namespace
@@ -100,16 +126,20 @@ std::vector<ParticleDef> random_packing(const RandomPackingDef& def,
                                         std::uint64_t seed, std::uint64_t stream_key) {
     const std::uint64_t base_key = stream_key << 40;
     std::vector<double> radii(static_cast<std::size_t>(def.count));
-    for (std::size_t k = 0; k < radii.size(); ++k)
-        radii[k] = def.radius_min +
-                   (def.radius_max - def.radius_min) *
-                       random_uniform(seed, RandomStream::packing_radius, base_key + k, 0);
+    for (std::size_t k = 0; k < radii.size(); ++k) {
+        const double u = random_uniform(seed, RandomStream::packing_radius, base_key + k, 0);
+        radii[k] = def.distribution == SizeDistribution::uniform
+                       ? def.radius_min + (def.radius_max - def.radius_min) * u
+                       : power_law_radius(def.radius_min, def.radius_max, def.fractal_dimension, u);
+    }
     std::sort(radii.begin(), radii.end(), std::greater<>());
 
-    double largest = def.radius_max;
-    for (const ParticleDef& p : existing)
+    double smallest = def.radius_min, largest = def.radius_max;
+    for (const ParticleDef& p : existing) {
+        smallest = std::min(smallest, p.radius);
         largest = std::max(largest, p.radius);
-    PlacementGrid grid(2.0 * largest + def.gap);
+    }
+    PlacementGrid grid(smallest, largest, def.gap);
     for (const ParticleDef& p : existing)
         grid.insert(p.position, p.radius);
 

@@ -1,6 +1,7 @@
 #pragma once
 // Packing generators: spheres on a lattice, and spheres placed at random
-// without overlap (random sequential addition) in a box or an upright cylinder.
+// without overlap (random sequential addition) in a box or an upright
+// cylinder, with radii uniform or following a power law.
 
 #include "engine/simulation.hpp"
 
@@ -23,10 +24,17 @@ struct LatticeDef {
 
 enum class RegionKind { box, cylinder };
 
+enum class SizeDistribution {
+    uniform,   // radii uniform in [min, max]
+    power_law, // N(> r) proportional to r^-D on [min, max] (a fractal distribution)
+};
+
 struct RandomPackingDef {
     std::uint32_t material = 0;
     std::int64_t count = 0;
-    double radius_min = 0.0, radius_max = 0.0; // radii uniform in [min, max]
+    double radius_min = 0.0, radius_max = 0.0;
+    SizeDistribution distribution = SizeDistribution::uniform;
+    double fractal_dimension = 2.5; // D of the power law (crushed soils: 2.5 to 2.6)
     RegionKind region = RegionKind::box;
     Vec3 box_min, box_max; // box
     Vec3 base;             // cylinder: centre of its base; axis along z
@@ -37,6 +45,10 @@ struct RandomPackingDef {
     std::int64_t max_attempts = 1000000; // per sphere
     std::string name;
 };
+
+// The radius at quantile u in (0, 1) of the power law N(> r) ~ r^-D truncated to
+// [r_min, r_max]: r_min (1 - u (1 - (r_max/r_min)^-D))^(-1/D).
+double power_law_radius(double r_min, double r_max, double fractal_dimension, double u);
 
 std::vector<ParticleDef> lattice(const LatticeDef& def, std::uint64_t seed,
                                  std::uint64_t stream_key);

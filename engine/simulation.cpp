@@ -155,7 +155,7 @@ Simulation::Simulation(WorldDef def)
     for (double r : p.radius)
         r_min = std::min(r_min, r);
     const double skin = def.skin > 0.0 ? def.skin : (n > 0 ? 0.2 * r_min : 0.0);
-    broad_phase_ = BroadPhase(BroadPhaseSettings{skin, def.rebuild_every});
+    broad_phase_ = BroadPhase(BroadPhaseSettings{skin, def.rebuild_every, def.grid});
     broad_phase_.rebuild(p, walls_, pair_contacts_, wall_contacts_);
 
     // Refuse grossly overlapping starts: they would explode on the first step.

@@ -49,6 +49,7 @@ struct WorldDef {
     double dt_fraction = 0.2;
     double skin = 0.0; // 0 = 0.1 of the smallest particle diameter
     int rebuild_every = 0;
+    GridKind grid = GridKind::hierarchical;
     bool needs_stress = false;
     bool needs_spin = false; // spin is output even without friction
     // Largest initial overlap accepted, as a fraction of the smaller radius.

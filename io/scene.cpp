@@ -235,6 +235,13 @@ Scene parse_scene(const std::string& text, const std::string& source,
         if (every < 0)
             nb->fail("rebuild_every", "must not be negative");
         world.rebuild_every = static_cast<int>(every);
+        const std::string grid = nb->string("grid").value_or("hierarchical");
+        if (grid == "hierarchical")
+            world.grid = GridKind::hierarchical;
+        else if (grid == "single")
+            world.grid = GridKind::single;
+        else
+            nb->fail("grid", "must be \"hierarchical\" or \"single\", got \"" + grid + "\"");
         nb->finish();
     }
 
@@ -407,6 +414,19 @@ Scene parse_scene(const std::string& text, const std::string& source,
             d.radius_max = positive(t, "radius_max", t.number("radius_max"));
             if (d.radius_max < d.radius_min)
                 t.fail("radius_max", "must not be below radius_min");
+        }
+        const std::string distribution = t.string("size_distribution").value_or("uniform");
+        if (distribution == "power_law") {
+            if (!(d.radius_max > d.radius_min))
+                t.fail("size_distribution", "\"power_law\" needs radius_min < radius_max");
+            d.distribution = SizeDistribution::power_law;
+            d.fractal_dimension =
+                positive(t, "fractal_dimension", t.number("fractal_dimension", 2.5));
+        } else if (distribution != "uniform") {
+            t.fail("size_distribution",
+                   "must be \"uniform\" or \"power_law\", got \"" + distribution + "\"");
+        } else if (t.has("fractal_dimension")) {
+            t.fail("fractal_dimension", "needs size_distribution = \"power_law\"");
         }
         const std::string region = t.required_string("region");
         if (region == "box") {

@@ -1,12 +1,17 @@
-// Broad phase: the Verlet list holds every pair it must, springs survive
-// rebuilds, and the trajectory does not depend on the thread count.
+// Broad phase: the Verlet list holds every pair it must (both grids, against
+// brute force, at size ratios to 1000), springs survive rebuilds, and the
+// trajectory depends neither on the thread count nor on the grid.
 
+#include "engine/packing.hpp"
+#include "engine/random.hpp"
 #include "helpers.hpp"
 
 #include <catch2/catch.hpp>
 #include <tbb/global_control.h>
 
+#include <cmath>
 #include <cstring>
+#include <numbers>
 #include <set>
 
 using namespace crumble;
@@ -99,4 +104,168 @@ TEST_CASE("One and two threads give bit-identical trajectories", "[broad_phase][
         hashes[t - 1] = state_hash(sim->particles());
     }
     CHECK(hashes[0] == hashes[1]);
+}
+
+namespace {
+
+// Particles of a power-law size distribution (N(> r) ~ 1/r) at random
+// positions in a cube, overlaps allowed, at a solid fraction of 0.5; the
+// first two have the largest and the smallest radius, so the drawn ratio is
+// the one asked for. Every size meets every size, and pairs cross cells of
+// every level.
+Particles polydisperse_cloud(std::size_t n, double ratio, std::uint64_t seed) {
+    const double r_max = 0.002, r_min = r_max / ratio;
+    Particles p;
+    double solid = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const double u = i == 0   ? 1.0
+                         : i == 1 ? 0.0
+                                  : random_uniform(seed, RandomStream::packing_radius, i, 0);
+        const double r = ratio == 1.0 ? r_max : power_law_radius(r_min, r_max, 1.0, u);
+        p.radius.push_back(r);
+        solid += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+    }
+    const double side = std::cbrt(solid / 0.5);
+    for (std::size_t i = 0; i < n; ++i) {
+        const auto u = [&](std::uint64_t k) {
+            return random_uniform(seed, RandomStream::packing_position, i, k);
+        };
+        p.position.push_back({side * u(0), side * u(1), side * u(2)});
+        p.id.push_back(i);
+    }
+    return p;
+}
+
+using PairSet = std::set<std::pair<std::uint32_t, std::uint32_t>>;
+
+PairSet within_cutoff_brute_force(const Particles& p, double skin) {
+    PairSet pairs;
+    for (std::uint32_t i = 0; i < p.size(); ++i)
+        for (std::uint32_t j = i + 1; j < p.size(); ++j) {
+            const double dx = p.position.x[i] - p.position.x[j],
+                         dy = p.position.y[i] - p.position.y[j],
+                         dz = p.position.z[i] - p.position.z[j];
+            const double cut = p.radius[i] + p.radius[j] + skin;
+            if (dx * dx + dy * dy + dz * dz < cut * cut)
+                pairs.insert({i, j});
+        }
+    return pairs;
+}
+
+PairList list_of(const Particles& p, double skin, GridKind grid) {
+    BroadPhase bp(BroadPhaseSettings{skin, 0, grid});
+    ContactColumns pair_contacts, wall_contacts;
+    bp.rebuild(p, {}, pair_contacts, wall_contacts);
+    return bp.pairs();
+}
+
+} // namespace
+
+TEST_CASE("Both grids list exactly the brute-force pairs at size ratios 1 to 1000",
+          "[broad_phase]") {
+    const double ratio = GENERATE(1.0, 4.0, 16.0, 64.0, 400.0, 1000.0);
+    const Particles p = polydisperse_cloud(2000, ratio, 11);
+    double r_min = INFINITY, r_max = 0.0;
+    for (double r : p.radius)
+        r_min = std::min(r_min, r), r_max = std::max(r_max, r);
+    const double skin = 0.2 * r_min;
+    const PairSet expected = within_cutoff_brute_force(p, skin);
+    // Pairs across most of the range: a large particle and one of the smallest.
+    std::size_t wide = 0;
+    for (auto [i, j] : expected)
+        wide += std::max(p.radius[i], p.radius[j]) > 0.25 * r_max &&
+                std::min(p.radius[i], p.radius[j]) < 4.0 * r_min;
+    INFO("size ratio " << ratio << ", drawn " << r_max / r_min << ", " << expected.size()
+                       << " pairs, " << wide << " of them wide");
+    CHECK(r_max / r_min == Approx(ratio));
+    CHECK(expected.size() > p.size() / 4);
+    if (ratio > 1.0)
+        CHECK(wide > 0);
+    for (GridKind grid : {GridKind::single, GridKind::hierarchical}) {
+        const PairList list = list_of(p, skin, grid);
+        PairSet listed;
+        for (std::size_t k = 0; k < list.size(); ++k) {
+            // Rows over the first particle, partners above it and ascending.
+            CHECK(list.first[k] < list.partner[k]);
+            if (k > 0 && list.first[k] == list.first[k - 1])
+                CHECK(list.partner[k - 1] < list.partner[k]);
+            listed.insert({list.first[k], list.partner[k]});
+        }
+        CHECK(list.size() == listed.size());
+        CHECK(listed == expected);
+    }
+}
+
+TEST_CASE("The hierarchical grid puts each particle in the level of its cutoff", "[broad_phase]") {
+    const Particles p = polydisperse_cloud(2000, 400.0, 5);
+    const double skin = 1e-6;
+    BroadPhase bp(BroadPhaseSettings{skin, 0, GridKind::hierarchical});
+    ContactColumns pair_contacts, wall_contacts;
+    bp.rebuild(p, {}, pair_contacts, wall_contacts);
+    // Level h has cells (2 r_min + skin) 2^h wide and holds the cutoffs 2r + skin
+    // above half that.
+    const double r_min = *std::min_element(p.radius.begin(), p.radius.end());
+    std::set<long> levels;
+    for (double r : p.radius)
+        levels.insert(std::lround(std::ceil(std::log2((2.0 * r + skin) / (2.0 * r_min + skin)))));
+    CHECK(levels.size() >= 6);
+    CHECK(bp.levels_used() == levels.size());
+}
+
+TEST_CASE("Both grids find the pairs of clusters far apart (cells widened to fit the keys)",
+          "[broad_phase]") {
+    Particles p = polydisperse_cloud(300, 16.0, 2);
+    const std::size_t n = p.size();
+    for (std::size_t i = 0; i < n; ++i) {
+        p.position.push_back(p.position.get(i) + Vec3{5000.0, 0.0, 3000.0});
+        p.radius.push_back(p.radius[i]);
+        p.id.push_back(n + i);
+    }
+    const PairSet expected = within_cutoff_brute_force(p, 1e-5);
+    for (GridKind grid : {GridKind::single, GridKind::hierarchical}) {
+        const PairList list = list_of(p, 1e-5, grid);
+        PairSet listed;
+        for (std::size_t k = 0; k < list.size(); ++k)
+            listed.insert({list.first[k], list.partner[k]});
+        CHECK(listed == expected);
+    }
+}
+
+TEST_CASE("Single and hierarchical grids give bit-identical trajectories",
+          "[broad_phase][determinism]") {
+    // A polydisperse packing (ratio 10) colliding in a box: many rebuilds,
+    // springs carried through collisions.
+    const std::string scene =
+        "[run]\nduration = 1.0\nseed = 4\n" + material("sand", "viscous", 0.5, 0.5) +
+        "[[random_packing]]\nmaterial = \"sand\"\ncount = 380\nradius_min = 2e-4\n"
+        "radius_max = 2e-3\nsize_distribution = \"power_law\"\nfractal_dimension = 1.0\n"
+        "region = \"box\"\nbox_min = [0.0, 0.0, 0.0]\nbox_max = [0.012, 0.012, 0.012]\n"
+        "random_speed = 3.0\n"
+        "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 0.0, 1.0]\n"
+        "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.0, 0.012]\n"
+        "normal = [0.0, 0.0, -1.0]\n";
+    auto single = simulation_from(scene, {"neighbor.grid=single"});
+    auto hierarchical = simulation_from(scene, {"neighbor.grid=hierarchical"});
+    std::size_t most_touching = 0;
+    for (int s = 0; s < 4000; ++s) {
+        single->step();
+        hierarchical->step();
+        most_touching = std::max(most_touching, hierarchical->touching_contacts());
+    }
+    CHECK(hierarchical->broad_phase().rebuilds() > 10);
+    CHECK(most_touching > 5);
+    CHECK(hierarchical->broad_phase().pairs().partner == single->broad_phase().pairs().partner);
+    CHECK(state_hash(single->particles()) == state_hash(hierarchical->particles()));
+}
+
+TEST_CASE("The power-law radii follow N(> r) ~ r^-D between their bounds", "[packing]") {
+    const double r_min = 1e-5, r_max = 4e-3, dimension = 2.5;
+    CHECK(power_law_radius(r_min, r_max, dimension, 0.0) == Approx(r_min));
+    CHECK(power_law_radius(r_min, r_max, dimension, 1.0) == Approx(r_max));
+    // The fraction above r is ((r/r_min)^-D - tail) / (1 - tail), tail = (r_max/r_min)^-D.
+    const double tail = std::pow(r_max / r_min, -dimension);
+    for (double r : {2e-5, 1e-4, 1e-3}) {
+        const double above = (std::pow(r / r_min, -dimension) - tail) / (1.0 - tail);
+        CHECK(power_law_radius(r_min, r_max, dimension, 1.0 - above) == Approx(r).epsilon(1e-9));
+    }
 }
