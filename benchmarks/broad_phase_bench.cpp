@@ -119,7 +119,7 @@ Measurement measure(const Options& o, double ratio, const std::string& grid) {
     m.contacts = sim.touching_contacts();
 
     BroadPhase bp(BroadPhaseSettings{sim.broad_phase().skin(), 0, sim.broad_phase().grid()});
-    ContactColumns pair_contacts = sim.pair_contacts(), wall_contacts;
+    ContactColumns pair_contacts, wall_contacts;
     int builds = 0;
     const auto build_start = std::chrono::steady_clock::now();
     do {

@@ -135,6 +135,15 @@ constexpr std::uint64_t cell_key(std::uint64_t level, std::int64_t x, std::int64
            (static_cast<std::uint64_t>(y) << 19) | static_cast<std::uint64_t>(z);
 }
 
+struct GridLevel {
+    double cell = 0.0; // width, m
+    double r_max = 0.0;
+    std::uint32_t count = 0;
+    bool dense = false;
+    std::int64_t dims[3] = {0, 0, 0}; // cells along each axis (hashed: the key's range)
+    std::uint32_t first_cell = 0;     // dense: number of its first cell
+};
+
 // Fibonacci hashing: the top bits of the key times 2^64 / golden ratio.
 inline std::size_t table_slot(std::uint64_t key, int shift) {
     return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ULL) >> shift);
@@ -301,66 +310,57 @@ void BroadPhase::build_pairs_hierarchical(const Particles& p) {
     // Wider cells stay correct; the coordinates must fit the key.
     while (extent / c0 >= static_cast<double>(max_cell_coord))
         c0 *= 2.0;
-    std::vector<double> level_cell{c0};
-    while (level_cell.back() < 2.0 * b.r_max + skin)
-        level_cell.push_back(2.0 * level_cell.back());
-    const std::size_t levels = level_cell.size();
-    std::vector<double> level_r_max(levels, 0.0);
-    std::vector<std::uint32_t> level_count(levels, 0);
-
-    const auto coord = [&](double v, double lo, double cell) {
-        return std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((v - lo) / cell)), 0,
-                                        max_cell_coord);
-    };
-
-    // Cells numbered in order of their first particle, found through an
-    // open-addressing table over (level, x, y, z); then a counting sort of
-    // the particles by cell, within a cell by index.
+    std::vector<GridLevel> levels{{c0}};
+    while (levels.back().cell < 2.0 * b.r_max + skin)
+        levels.push_back({2.0 * levels.back().cell});
     std::vector<std::uint8_t> level_of(n);
-    cell_of_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        std::size_t h = 0;
+        while (levels[h].cell < 2.0 * p.radius[i] + skin)
+            ++h;
+        level_of[i] = static_cast<std::uint8_t>(h);
+        levels[h].r_max = std::max(levels[h].r_max, p.radius[i]);
+        ++levels[h].count;
+    }
+
+    // A level whose cells over the whole box are not many more than its
+    // particles is a dense array of cells, as the single grid is; a finer one
+    // is hashed, so that it costs what its particles do, not what the box
+    // does. Dense levels' cells are numbered first, then hashed cells in the
+    // order of their first particle.
+    const auto coord = [](double v, double lo, double cell, std::int64_t last) {
+        return std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((v - lo) / cell)), 0,
+                                        last);
+    };
+    std::uint32_t cells = 0;
+    for (GridLevel& level : levels) {
+        for (int a = 0; a < 3; ++a) {
+            const double e = a == 0 ? b.hi.x - b.lo.x : a == 1 ? b.hi.y - b.lo.y : b.hi.z - b.lo.z;
+            level.dims[a] = static_cast<std::int64_t>(std::floor(e / level.cell)) + 1;
+        }
+        const double dense_cells = static_cast<double>(level.dims[0]) *
+                                   static_cast<double>(level.dims[1]) *
+                                   static_cast<double>(level.dims[2]);
+        level.dense = dense_cells <= 8.0 * level.count + 64.0;
+        if (level.dense) {
+            level.first_cell = cells;
+            cells += static_cast<std::uint32_t>(dense_cells);
+        } else {
+            level.dims[0] = level.dims[1] = level.dims[2] = max_cell_coord + 1;
+        }
+    }
     std::size_t table_size = 16;
     while (table_size < 2 * n)
         table_size *= 2;
     const int shift = 64 - std::countr_zero(table_size);
     cell_table_.assign(table_size, empty_cell);
     cell_table_index_.resize(table_size);
-    cell_key_.clear();
-    std::vector<std::uint32_t> count;
-    for (std::size_t i = 0; i < n; ++i) {
-        std::uint64_t h = 0;
-        while (level_cell[h] < 2.0 * p.radius[i] + skin)
-            ++h;
-        level_of[i] = static_cast<std::uint8_t>(h);
-        level_r_max[h] = std::max(level_r_max[h], p.radius[i]);
-        ++level_count[h];
-        const double c = level_cell[h];
-        const std::uint64_t key =
-            cell_key(h, coord(p.position.x[i], b.lo.x, c), coord(p.position.y[i], b.lo.y, c),
-                     coord(p.position.z[i], b.lo.z, c));
-        std::size_t s = table_slot(key, shift);
-        while (cell_table_[s] != empty_cell && cell_table_[s] != key)
-            s = (s + 1) & (table_size - 1);
-        if (cell_table_[s] == empty_cell) {
-            cell_table_[s] = key;
-            cell_table_index_[s] = static_cast<std::uint32_t>(count.size());
-            count.push_back(0);
-        }
-        cell_of_[i] = cell_table_index_[s];
-        ++count[cell_of_[i]];
-    }
-    levels_used_ = static_cast<std::size_t>(
-        std::count_if(level_count.begin(), level_count.end(), [](auto c) { return c > 0; }));
-    const std::size_t cells = count.size();
-    cell_start_.assign(cells + 1, 0);
-    for (std::size_t c = 0; c < cells; ++c)
-        cell_start_[c + 1] = cell_start_[c] + count[c];
-    cell_particles_.resize(n);
-    {
-        std::vector<std::uint32_t> cursor(cell_start_.begin(), cell_start_.end() - 1);
-        for (std::size_t i = 0; i < n; ++i)
-            cell_particles_[cursor[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
-    }
-    const auto find_cell = [&](std::uint64_t key) -> std::int64_t {
+    const auto cell_at = [&](std::size_t h, std::int64_t x, std::int64_t y,
+                             std::int64_t z) -> std::int64_t {
+        const GridLevel& level = levels[h];
+        if (level.dense)
+            return level.first_cell + (z * level.dims[1] + y) * level.dims[0] + x;
+        const std::uint64_t key = cell_key(h, x, y, z);
         for (std::size_t s = table_slot(key, shift);; s = (s + 1) & (table_size - 1)) {
             if (cell_table_[s] == key)
                 return cell_table_index_[s];
@@ -368,6 +368,41 @@ void BroadPhase::build_pairs_hierarchical(const Particles& p) {
                 return -1;
         }
     };
+
+    // Counting sort of the particles by cell, within a cell by index.
+    cell_of_.resize(n);
+    std::vector<std::uint32_t> count(cells, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::size_t h = level_of[i];
+        const GridLevel& level = levels[h];
+        const std::int64_t x = coord(p.position.x[i], b.lo.x, level.cell, level.dims[0] - 1),
+                           y = coord(p.position.y[i], b.lo.y, level.cell, level.dims[1] - 1),
+                           z = coord(p.position.z[i], b.lo.z, level.cell, level.dims[2] - 1);
+        std::int64_t c = cell_at(h, x, y, z);
+        if (c < 0) {
+            const std::uint64_t key = cell_key(h, x, y, z);
+            std::size_t s = table_slot(key, shift);
+            while (cell_table_[s] != empty_cell)
+                s = (s + 1) & (table_size - 1);
+            cell_table_[s] = key;
+            cell_table_index_[s] = static_cast<std::uint32_t>(count.size());
+            c = static_cast<std::int64_t>(count.size());
+            count.push_back(0);
+        }
+        cell_of_[i] = static_cast<std::uint32_t>(c);
+        ++count[cell_of_[i]];
+    }
+    levels_used_ = static_cast<std::size_t>(std::count_if(
+        levels.begin(), levels.end(), [](const GridLevel& l) { return l.count > 0; }));
+    cell_start_.assign(count.size() + 1, 0);
+    for (std::size_t c = 0; c < count.size(); ++c)
+        cell_start_[c + 1] = cell_start_[c] + count[c];
+    cell_particles_.resize(n);
+    {
+        std::vector<std::uint32_t> cursor(cell_start_.begin(), cell_start_.end() - 1);
+        for (std::size_t i = 0; i < n; ++i)
+            cell_particles_[cursor[cell_of_[i]]++] = static_cast<std::uint32_t>(i);
+    }
 
     // Each pair once, found by its particle in the finer level (in one
     // level, by the lower index), in blocks of fixed size.
@@ -379,19 +414,23 @@ void BroadPhase::build_pairs_hierarchical(const Particles& p) {
         for (std::size_t i = blk * block_size; i < end; ++i) {
             const double xi = p.position.x[i], yi = p.position.y[i], zi = p.position.z[i];
             const double ri = p.radius[i];
-            for (std::uint64_t h = level_of[i]; h < levels; ++h) {
-                if (level_count[h] == 0)
+            for (std::size_t h = level_of[i]; h < levels.size(); ++h) {
+                const GridLevel& level = levels[h];
+                if (level.count == 0)
                     continue;
-                const double c = level_cell[h];
-                const double reach = ri + level_r_max[h] + skin;
+                const double c = level.cell;
+                const double reach = ri + level.r_max + skin;
                 const bool own_level = h == level_of[i];
-                for (std::int64_t z = coord(zi - reach, b.lo.z, c);
-                     z <= coord(zi + reach, b.lo.z, c); ++z)
-                    for (std::int64_t y = coord(yi - reach, b.lo.y, c);
-                         y <= coord(yi + reach, b.lo.y, c); ++y)
-                        for (std::int64_t x = coord(xi - reach, b.lo.x, c);
-                             x <= coord(xi + reach, b.lo.x, c); ++x) {
-                            const std::int64_t cc = find_cell(cell_key(h, x, y, z));
+                const std::int64_t x0 = coord(xi - reach, b.lo.x, c, level.dims[0] - 1),
+                                   x1 = coord(xi + reach, b.lo.x, c, level.dims[0] - 1),
+                                   y0 = coord(yi - reach, b.lo.y, c, level.dims[1] - 1),
+                                   y1 = coord(yi + reach, b.lo.y, c, level.dims[1] - 1),
+                                   z0 = coord(zi - reach, b.lo.z, c, level.dims[2] - 1),
+                                   z1 = coord(zi + reach, b.lo.z, c, level.dims[2] - 1);
+                for (std::int64_t z = z0; z <= z1; ++z)
+                    for (std::int64_t y = y0; y <= y1; ++y)
+                        for (std::int64_t x = x0; x <= x1; ++x) {
+                            const std::int64_t cc = cell_at(h, x, y, z);
                             if (cc < 0)
                                 continue;
                             for (std::uint32_t k = cell_start_[cc]; k < cell_start_[cc + 1]; ++k) {
@@ -400,15 +439,14 @@ void BroadPhase::build_pairs_hierarchical(const Particles& p) {
                                     continue;
                                 // The distance as the single grid takes it, from the
                                 // lower index, so both grids list the same pairs.
-                                const std::size_t a = std::min<std::size_t>(i, j),
-                                                  bb = std::max<std::size_t>(i, j);
-                                const double dx = p.position.x[a] - p.position.x[bb],
-                                             dy = p.position.y[a] - p.position.y[bb],
-                                             dz = p.position.z[a] - p.position.z[bb];
-                                const double cut = p.radius[a] + p.radius[bb] + skin;
+                                const std::uint32_t lo = std::min<std::uint32_t>(i, j),
+                                                    hi = std::max<std::uint32_t>(i, j);
+                                const double dx = p.position.x[lo] - p.position.x[hi],
+                                             dy = p.position.y[lo] - p.position.y[hi],
+                                             dz = p.position.z[lo] - p.position.z[hi];
+                                const double cut = p.radius[lo] + p.radius[hi] + skin;
                                 if (dx * dx + dy * dy + dz * dz < cut * cut)
-                                    out.push_back({static_cast<std::uint32_t>(a),
-                                                   static_cast<std::uint32_t>(bb)});
+                                    out.push_back({lo, hi});
                             }
                         }
             }
