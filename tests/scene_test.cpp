@@ -7,6 +7,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -113,6 +115,24 @@ TEST_CASE("Bad input is refused with the key, the line and the reason", "[scene]
         refuses(one_grain, {"material.sand.damping", "\"viscous\", \"local\" or \"none\""},
                 {"material.sand.damping=sticky"});
     }
+    SECTION("unknown grid") {
+        refuses(one_grain, {"neighbor.grid", "\"hierarchical\" or \"single\"", "octree"},
+                {"neighbor.grid=octree"});
+    }
+    SECTION("unknown size distribution") {
+        refuses(one_grain +
+                    "[[random_packing]]\nmaterial = \"sand\"\ncount = 10\nradius_min = 1e-4\n"
+                    "radius_max = 1e-3\nsize_distribution = \"lognormal\"\nregion = \"box\"\n"
+                    "box_min = [0.1, 0.1, 0.1]\nbox_max = [0.2, 0.2, 0.2]\n",
+                {"random_packing[0].size_distribution", "\"uniform\" or \"power_law\""});
+    }
+    SECTION("fractal dimension of a uniform distribution") {
+        refuses(one_grain +
+                    "[[random_packing]]\nmaterial = \"sand\"\ncount = 10\nradius_min = 1e-4\n"
+                    "radius_max = 1e-3\nfractal_dimension = 2.0\nregion = \"box\"\n"
+                    "box_min = [0.1, 0.1, 0.1]\nbox_max = [0.2, 0.2, 0.2]\n",
+                {"random_packing[0].fractal_dimension", "needs size_distribution"});
+    }
     SECTION("no run length") {
         refuses(material("sand"), {"run.duration (or run.steps) is required"});
     }
@@ -187,4 +207,33 @@ TEST_CASE("Particles come from CSV and LAMMPS data files", "[scene][files]") {
     const auto atomic = temp_file("atomic.lmp", "t\n1 atoms\nAtoms # atomic\n\n1 1 0 0 0\n");
     CHECK_THROWS_WITH(read_lammps_particles(atomic),
                       Contains("atomic.lmp:3") && Contains("only atom style sphere"));
+}
+
+TEST_CASE("A power-law random packing spans its sizes without overlaps", "[scene][packing]") {
+    // 2,000 spheres with N(> r) ~ r^-1.5 over a size ratio of 100.
+    const double r_min = 2e-5, r_max = 2e-3, dimension = 1.5;
+    const Scene s = parse_scene("[run]\nduration = 1.0\n" + material("sand") +
+                                    "[[random_packing]]\nmaterial = \"sand\"\ncount = 2000\n"
+                                    "radius_min = 2e-5\nradius_max = 2e-3\n"
+                                    "size_distribution = \"power_law\"\n"
+                                    "fractal_dimension = 1.5\nregion = \"box\"\n"
+                                    "box_min = [0.0, 0.0, 0.0]\nbox_max = [0.01, 0.01, 0.01]\n",
+                                "power.toml", ".");
+    const auto& ps = s.world.particles;
+    REQUIRE(ps.size() == 2000);
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+        CHECK(ps[i].radius >= r_min);
+        CHECK(ps[i].radius <= r_max);
+        for (std::size_t j = 0; j < i; ++j)
+            CHECK(norm(ps[i].position - ps[j].position) >= ps[i].radius + ps[j].radius - 1e-15);
+    }
+    // The fraction above r against the law, within 4 binomial standard deviations.
+    const double tail = std::pow(r_max / r_min, -dimension);
+    for (double r : {4e-5, 1e-4, 4e-4}) {
+        const double expected = (std::pow(r / r_min, -dimension) - tail) / (1.0 - tail);
+        const double above = static_cast<double>(std::count_if(
+                                 ps.begin(), ps.end(), [&](auto& p) { return p.radius > r; })) /
+                             ps.size();
+        CHECK(std::abs(above - expected) < 4.0 * std::sqrt(expected * (1 - expected) / 2000));
+    }
 }
