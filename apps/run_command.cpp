@@ -36,8 +36,9 @@ nlohmann::json time_step_report(const Simulation& sim) {
     double mass = 0.0, unscaled = 0.0, d_min = INFINITY, d_max = 0.0;
     for (std::size_t i = 0; i < p.size(); ++i) {
         mass += p.mass[i];
-        unscaled +=
-            b.density_scaling ? p.mass[i] * std::pow(4.0, -p.generation[i] / 3.0) : p.mass[i];
+        unscaled += b.density_scaling
+                        ? p.mass[i] * std::pow(4.0, -static_cast<double>(p.generation[i]) / 3.0)
+                        : p.mass[i];
         d_min = std::min(d_min, 2.0 * p.radius[i]);
         d_max = std::max(d_max, 2.0 * p.radius[i]);
     }
