@@ -6,20 +6,25 @@
 //   - a run of `--steps` steps with the engine's defaults (automatic time
 //     step, skin 0.2 r_min, rebuilds when a particle has moved half the skin),
 //   - rebuilds of the neighbour list alone, on the moved specimen.
-// Medians of `--repeats` runs go to DIR/broad_phase.csv; the charts to
+// Times are the process's CPU time, at one thread by default: the
+// development machine is shared, and CPU time is what contention disturbs
+// least. Medians of `--repeats` runs go to DIR/broad_phase.csv; the charts to
 // DIR/broad-phase-step.svg and DIR/broad-phase-rebuild.svg (and .png through
 // rsvg-convert). Usage:
-//   crumble_broad_phase_bench [--count N] [--steps S] [--repeats R]
-//                             [--dimension D] [--ratios 1,4,16] [--out DIR]
+//   crumble_broad_phase_bench [--count N] [--steps S] [--repeats R] [--threads T]
+//                             [--dimension D] [--solid-fraction F] [--ratios 1,4,16]
+//                             [--out DIR]
 
 #include "engine/simulation.hpp"
 #include "io/scene.hpp"
 #include "io/svg_chart.hpp"
 
+#include <tbb/global_control.h>
+
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -34,15 +39,17 @@ namespace {
 
 struct Options {
     int count = 20000;
-    int steps = 1000;
+    int steps = 1500;
     int repeats = 3;
+    int threads = 1;
     double dimension = 1.5;
+    // Of the box: random sequential addition of one size jams near 0.35.
+    double solid_fraction = 0.3;
     std::vector<double> ratios{1, 4, 16, 64, 400};
     std::filesystem::path out = ".";
 };
 
 constexpr double r_max = 0.002; // m: the 4 mm grain
-constexpr double solid_fraction = 0.3;
 
 // Mean of r^3 of the power law N(> r) ~ r^-D on [r_min, r_max], to size the
 // box for the solid fraction.
@@ -60,7 +67,7 @@ double mean_cube(double r_min, double dimension) {
 std::string scene_text(const Options& o, double ratio, const std::string& grid) {
     const double r_min = r_max / ratio;
     const double volume = o.count * 4.0 / 3.0 * std::numbers::pi * mean_cube(r_min, o.dimension);
-    const double side = std::cbrt(volume / solid_fraction);
+    const double side = std::cbrt(volume / o.solid_fraction);
     std::ostringstream s;
     s.precision(17);
     s << "[run]\nsteps = " << o.steps << "\nseed = 7\n"
@@ -96,8 +103,10 @@ struct Measurement {
     double rebuild_ns = 0.0; // per particle, one rebuild
 };
 
-double seconds_since(std::chrono::steady_clock::time_point t) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+double cpu_seconds() {
+    timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 Measurement measure(const Options& o, double ratio, const std::string& grid) {
@@ -110,10 +119,10 @@ Measurement measure(const Options& o, double ratio, const std::string& grid) {
     m.drawn_ratio = *hi / *lo;
 
     const std::uint64_t rebuilds_before = sim.broad_phase().rebuilds();
-    const auto start = std::chrono::steady_clock::now();
+    const double start = cpu_seconds();
     for (int s = 0; s < o.steps; ++s)
         sim.step();
-    m.step_ns = seconds_since(start) * 1e9 / (static_cast<double>(o.steps) * m.particles);
+    m.step_ns = (cpu_seconds() - start) * 1e9 / (static_cast<double>(o.steps) * m.particles);
     m.rebuilds = sim.broad_phase().rebuilds() - rebuilds_before;
     m.pairs = sim.broad_phase().pairs().size();
     m.contacts = sim.touching_contacts();
@@ -121,12 +130,13 @@ Measurement measure(const Options& o, double ratio, const std::string& grid) {
     BroadPhase bp(BroadPhaseSettings{sim.broad_phase().skin(), 0, sim.broad_phase().grid()});
     ContactColumns pair_contacts, wall_contacts;
     int builds = 0;
-    const auto build_start = std::chrono::steady_clock::now();
+    const double build_start = cpu_seconds();
     do {
         bp.rebuild(p, {}, pair_contacts, wall_contacts);
         ++builds;
-    } while (seconds_since(build_start) < 0.3 && builds < 50);
-    m.rebuild_ns = seconds_since(build_start) * 1e9 / (builds * static_cast<double>(m.particles));
+    } while (cpu_seconds() - build_start < 0.3 && builds < 50);
+    m.rebuild_ns =
+        (cpu_seconds() - build_start) * 1e9 / (builds * static_cast<double>(m.particles));
     return m;
 }
 
@@ -155,6 +165,10 @@ Options parse(int argc, char** argv) {
             o.steps = std::stoi(value);
         else if (key == "--repeats")
             o.repeats = std::stoi(value);
+        else if (key == "--threads")
+            o.threads = std::stoi(value);
+        else if (key == "--solid-fraction")
+            o.solid_fraction = std::stod(value);
         else if (key == "--dimension")
             o.dimension = std::stod(value);
         else if (key == "--out")
@@ -176,6 +190,8 @@ Options parse(int argc, char** argv) {
 
 int main(int argc, char** argv) {
     const Options o = parse(argc, argv);
+    tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism,
+                                    static_cast<std::size_t>(o.threads));
     std::filesystem::create_directories(o.out);
     std::ofstream csv(o.out / "broad_phase.csv");
     csv << "ratio,drawn_ratio,grid,particles,candidate_pairs,touching_contacts,steps,rebuilds,"
