@@ -1,7 +1,8 @@
 #pragma once
-// Broad phase: a cell grid feeding a Verlet neighbour list with a skin. The list holds every pair
-// closer than R_i + R_j + skin and is rebuilt only when some particle has moved more than half the
-// skin since the last build (or a wall has moved enough to close the gap), so between rebuilds no
+// Broad phase: a cell grid feeding a Verlet neighbour list with a skin.
+// The list holds every pair closer than R_i + R_j + skin and is rebuilt only
+// when some particle has moved more than half the skin since the last build
+// (or a wall has moved enough to close the gap), so between rebuilds no
 // contact can appear that the list does not hold. Tangential springs are
 // carried across a rebuild by the particles' stable ids.
 //
@@ -9,13 +10,15 @@
 // - single: one uniform grid with cells as wide as the largest cutoff. Every
 //   particle scans the 27 cells around it, so a fragment 400 times smaller
 //   than a grain scans a volume of about 10^8 of its own, and the cost per
-//   particle grows with the cube of the size ratio once fragments fill the pores.
+//   particle grows with the number of spheres in a grain-sized cell (46-fold
+//   from size ratio 1 to 332 in docs/performance.md).
 // - hierarchical (Ogarko & Luding 2012, as MercuryDPM's HGrid): levels of
 //   cells doubling in width from the smallest cutoff up; each particle lives
 //   in the finest level whose cells are as wide as its own cutoff, and
 //   searches its own level and the coarser ones, a few cells each, so each
-//   pair is found once, by its smaller particle. Cells are hashed, so a level
-//   of fine cells costs what its particles do, not what the domain does.
+//   pair is found once, by its smaller particle. A level with few more cells
+//   over the box than particles is a dense array; a finer one is hashed, so
+//   it costs what its particles do, not what the box does.
 
 #include "engine/contacts.hpp"
 #include "engine/walls.hpp"
@@ -72,7 +75,7 @@ private:
 
     // Grid scratch, kept to avoid reallocating on every rebuild.
     std::vector<std::uint32_t> cell_of_, cell_start_, cell_particles_;
-    std::vector<std::uint64_t> cell_key_, cell_table_;
+    std::vector<std::uint64_t> cell_table_; // hashed cells: key, or empty_cell
     std::vector<std::uint32_t> cell_table_index_;
 };
 
