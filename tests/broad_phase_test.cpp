@@ -269,3 +269,19 @@ TEST_CASE("The power-law radii follow N(> r) ~ r^-D between their bounds", "[pac
         CHECK(power_law_radius(r_min, r_max, dimension, 1.0 - above) == Approx(r).epsilon(1e-9));
     }
 }
+
+TEST_CASE("The hierarchical grid lists the same pairs at one and two threads",
+          "[broad_phase][determinism]") {
+    // Ten levels, the finest hashed, in blocks that two threads share.
+    const Particles p = polydisperse_cloud(5000, 400.0, 9);
+    const double skin = 0.2 * 0.002 / 400.0;
+    PairList lists[2];
+    for (int t = 1; t <= 2; ++t) {
+        tbb::global_control threads(tbb::global_control::max_allowed_parallelism, t);
+        lists[t - 1] = list_of(p, skin, GridKind::hierarchical);
+    }
+    CHECK(lists[0].size() > 1000);
+    CHECK(lists[0].offset == lists[1].offset);
+    CHECK(lists[0].partner == lists[1].partner);
+    CHECK(lists[0].reverse_pair == lists[1].reverse_pair);
+}
