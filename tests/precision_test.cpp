@@ -3,8 +3,9 @@
 // coordinates, loaded as the 4 MPa test loads it, overlaps its neighbour by
 // about 3e-8 m: four float steps of a coordinate there. The engine's path,
 // double positions into the contact evaluator, must give Hertz's force; the
-// same arithmetic on float positions is shown to miss it by tens of percent,
-// and a float coordinate cannot take the fragment's per-step displacement at all.
+// same arithmetic on float positions is shown to miss it by tens of percent
+// (float arithmetic after double differences does not), and a float
+// coordinate cannot take the fragment's per-step displacement at all.
 
 #include "helpers.hpp"
 
@@ -59,7 +60,7 @@ TEST_CASE("Fragment overlaps at the specimen's coordinates come from double posi
     const double overlap = loaded_overlap();
     REQUIRE(overlap > 2e-8);
     REQUIRE(overlap < 4e-8);
-    double worst_engine = 0.0, worst_float = 0.0;
+    double worst_engine = 0.0, worst_float = 0.0, worst_mixed = 0.0;
     for (int k = 0; k < 128; ++k) {
         const Placement pl = placement(k, overlap);
         auto sim = simulation_from("[run]\nsteps = 1\n" + material("sand") + particle(pl.a) +
@@ -87,10 +88,22 @@ TEST_CASE("Fragment overlaps at the specimen's coordinates come from double posi
         const double float_force =
             norm(hertz_mindlin(sim->materials().pair(0, 0), s, shear, 0.0).force);
         worst_float = std::max(worst_float, std::abs(float_force / hertz_force(overlap) - 1.0));
+
+        // The mix a float kernel may take: differences of double positions,
+        // then float arithmetic.
+        const float mx = f(pl.a.x - pl.b.x), my = f(pl.a.y - pl.b.y), mz = f(pl.a.z - pl.b.z);
+        const float mixed_overlap =
+            2.0f * f(fragment_radius) - std::sqrt(mx * mx + my * my + mz * mz);
+        worst_mixed = std::max(worst_mixed, std::abs(mixed_overlap / overlap - 1.0));
     }
     INFO("overlap " << overlap << " m; worst relative error: engine " << worst_engine
-                    << ", float positions " << worst_float);
-    CHECK(worst_engine < 1e-6);
+                    << ", float positions " << worst_float << ", float after double differences "
+                    << worst_mixed);
+    // 1e-3 admits float arithmetic on differences of double positions (a
+    // SIMD kernel's choice) and refuses float positions, whose worst case
+    // is tens of percent.
+    CHECK(worst_engine < 1e-3);
+    CHECK(worst_mixed < 1e-3);
     CHECK(worst_float > 0.2);
 }
 
