@@ -17,6 +17,7 @@ import math
 import os
 import sys
 
+# Windows past the strain the runs reached are left out.
 WINDOWS = [(0.04, 0.06), (0.09, 0.11), (0.14, 0.16), (0.18, 0.20)]
 
 
@@ -57,7 +58,8 @@ def main():
     print("\n| εa window | quantity | " + base + " mean | scatter between seeds (sd) | "
           + " | ".join(f"{v} − {base} (mean over seeds, paired)" for v in variants) + " |")
     print("|---|---|---|---|" + "---|" * len(variants))
-    for lo, hi in WINDOWS:
+    reached = min(runs[base][s][0][-1]["axial_strain"] for s in seeds)
+    for lo, hi in [w for w in WINDOWS if w[1] <= reached + 1e-9]:
         b = [window_values(runs[base][s][0], lo, hi) for s in seeds]
         for k, label in enumerate(["q (MPa)", "εv (%)", "breakages"]):
             cells = []
