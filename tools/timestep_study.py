@@ -17,7 +17,7 @@ import math
 import os
 import sys
 
-# Windows past the strain the runs reached are left out.
+# A window past the strain the runs reached is cut there or left out.
 WINDOWS = [(0.04, 0.06), (0.09, 0.11), (0.14, 0.16), (0.18, 0.20)]
 
 
@@ -59,7 +59,7 @@ def main():
           + " | ".join(f"{v} − {base} (mean over seeds, paired)" for v in variants) + " |")
     print("|---|---|---|---|" + "---|" * len(variants))
     reached = min(runs[base][s][0][-1]["axial_strain"] for s in seeds)
-    for lo, hi in [w for w in WINDOWS if w[1] <= reached + 1e-9]:
+    for lo, hi in [(lo, min(hi, reached)) for lo, hi in WINDOWS if lo < reached]:
         b = [window_values(runs[base][s][0], lo, hi) for s in seeds]
         for k, label in enumerate(["q (MPa)", "εv (%)", "breakages"]):
             cells = []
