@@ -2,6 +2,7 @@
 // refused with a message that names what is wrong.
 
 #include "engine/errors.hpp"
+#include "engine/triaxial.hpp"
 #include "helpers.hpp"
 #include "io/particle_files.hpp"
 
@@ -236,4 +237,19 @@ TEST_CASE("A power-law random packing spans its sizes without overlaps", "[scene
                              ps.size();
         CHECK(std::abs(above - expected) < 4.0 * std::sqrt(expected * (1 - expected) / 2000));
     }
+}
+
+TEST_CASE("Every scene in scenes/ loads and its triaxial cases can run", "[scene]") {
+    std::size_t loaded = 0;
+    for (const auto& entry :
+         std::filesystem::recursive_directory_iterator(std::string(CRUMBLE_SOURCE_DIR) + "/scenes")) {
+        if (entry.path().extension() != ".toml")
+            continue;
+        INFO(entry.path().string());
+        const Scene scene = load_scene(entry.path(), {});
+        if (scene.triaxial)
+            check_triaxial(scene.world, *scene.triaxial);
+        ++loaded;
+    }
+    CHECK(loaded >= 17);
 }
