@@ -32,6 +32,8 @@ int main(int argc, char** argv) {
     run_cmd->add_option("--threads", run.threads, "worker threads (default: all cores)")
         ->check(CLI::PositiveNumber);
     run_cmd->add_flag("--force", run.force, "replace a previous run in the output directory");
+    run_cmd->add_flag("--resume", run.resume,
+                      "continue the killed run in the output directory from its checkpoint");
 
     std::filesystem::path replay_file;
     CLI::App* replay_cmd = app.add_subcommand("replay", "read a trajectory (trajectory.crumble)");

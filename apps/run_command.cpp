@@ -2,9 +2,11 @@
 
 #include "apps/build_info.hpp"
 #include "apps/progress.hpp"
+#include "engine/errors.hpp"
 #include "engine/oedometer.hpp"
 #include "engine/simulation.hpp"
 #include "engine/triaxial.hpp"
+#include "io/checkpoint.hpp"
 #include "io/run_outputs.hpp"
 #include "io/scene.hpp"
 #include "io/trajectory.hpp"
@@ -14,6 +16,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <numbers>
 #include <optional>
 
@@ -50,6 +53,8 @@ public:
     // Events go out as soon as they happen, frames when asked for.
     void record(Simulation& sim, bool frame) {
         const std::vector<BreakageEvent> events = sim.take_breakage_events();
+        if (frame || !events.empty())
+            sim.check_stability(); // nothing unstable goes into the file
         if (!writer_ && (frame || !events.empty()))
             writer_.emplace(partial_, writer_header(sim));
         if (!events.empty())
@@ -63,6 +68,22 @@ public:
     }
     // Checked before the run starts, so that bad output fields stop it early.
     void check(const Simulation& sim) { writer_header(sim); }
+
+    // For a checkpoint: where the file stands, made durable first.
+    std::optional<TrajectoryWriterState> checkpoint_state() {
+        if (!writer_)
+            return std::nullopt;
+        writer_->sync();
+        return writer_->state();
+    }
+    // A resumed run continues the file from its checkpoint (or, if it had
+    // none yet, starts it again when something is first recorded).
+    void resume(const Simulation& sim, const std::optional<TrajectoryWriterState>& state) {
+        if (state)
+            writer_.emplace(partial_, writer_header(sim), *state);
+        else
+            std::filesystem::remove(partial_);
+    }
 
     void finish(nlohmann::json& summary) {
         summary["frames"] = writer_ ? writer_->frames() : 0;
@@ -88,10 +109,24 @@ private:
     double seconds_ = 0.0; // capture, compression and write, for docs/performance.md
 };
 
-// A plain run: `total` steps, series rows and frames at their cadences.
+// Runs `body`; a run stopped unstable keeps the rows written before.
+template <class Body> double committing(CsvWriter& series, Body body) {
+    try {
+        const double work = body();
+        series.commit();
+        return work;
+    } catch (const InstabilityError&) {
+        series.commit();
+        throw;
+    }
+}
+
+// A plain run: `total` steps, series rows and frames at their cadences, a
+// checkpoint every `output.checkpoint_every`; from `resume` on when given.
 // Returns the particle-steps done.
 double run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
-                 TrajectoryOutput& trajectory) {
+                 TrajectoryOutput& trajectory, std::optional<Checkpoint> resume) {
+    // The cadences follow the scene's first step, also when resumed.
     const double dt = sim.dt();
     const std::uint64_t total =
         scene.steps ? *scene.steps
@@ -102,26 +137,54 @@ double run_plain(const Scene& scene, Simulation& sim, const std::filesystem::pat
                                            : std::max<std::uint64_t>(1, total / 200);
     const std::uint64_t frame_every =
         scene.output.every > 0 ? steps_per(scene.output.every, dt) : 0;
+    const std::uint64_t checkpoint_every =
+        scene.output.checkpoint_every > 0 ? steps_per(scene.output.checkpoint_every, dt) : 0;
 
-    CsvWriter series(dir / "series.csv", series_header(sim));
+    std::optional<CsvWriter> series;
+    std::uint64_t first = 1;
+    double work = 0.0;
+    if (resume) {
+        series.emplace(dir / "series.csv", resume->progress.series_bytes);
+        trajectory.resume(sim, resume->progress.trajectory);
+        first = resume->progress.step + 1;
+        work = resume->progress.particle_steps;
+        sim.restore(std::move(resume->state));
+    } else {
+        series.emplace(dir / "series.csv", series_header(sim));
+    }
     const auto record = [&](std::uint64_t s) {
         if (s % series_every == 0 || s == total) {
-            series.row(series_row(sim));
-            series.flush();
+            sim.check_stability();
+            series->row(series_row(sim));
+            series->flush();
         }
         trajectory.record(sim, frame_every && (s % frame_every == 0 || s == total));
     };
+    const auto checkpoint = [&](std::uint64_t s) {
+        sim.check_stability(); // a checkpoint holds a state that passed
+        series->flush();
+        sync_file(series->partial_path());
+        Checkpoint c;
+        c.scene_hash = scene_hash(scene.text);
+        c.build = build_info().dump();
+        c.progress = {s, work, series->bytes(), trajectory.checkpoint_state()};
+        c.state = sim.state();
+        write_checkpoint(dir / checkpoint_file, c);
+    };
     ProgressBar progress(total);
-    double work = 0.0;
-    record(0);
-    for (std::uint64_t s = 1; s <= total; ++s) {
-        sim.step();
-        work += static_cast<double>(sim.particles().size());
-        record(s);
-        progress.update(s, work);
-    }
-    series.commit();
-    return work;
+    return committing(*series, [&] {
+        if (first == 1)
+            record(0);
+        for (std::uint64_t s = first; s <= total; ++s) {
+            sim.step();
+            work += static_cast<double>(sim.particles().size());
+            record(s);
+            if (checkpoint_every && s % checkpoint_every == 0 && s < total)
+                checkpoint(s);
+            progress.update(s, work);
+        }
+        return work;
+    });
 }
 
 // The oedometer protocol: one series row and one frame per stress stage.
@@ -135,25 +198,27 @@ double run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::fi
     ProgressBar progress(def.stresses.size());
     std::uint64_t stage = 0;
     double work = 0.0;
-    run_oedometer(
-        sim, def,
-        [&](const OedometerStage& st) {
-            series.row({static_cast<double>(stage++), st.target_stress, st.stress, st.height,
-                        st.void_ratio, st.settled ? 1.0 : 0.0,
-                        static_cast<double>(sim.particles().size()),
-                        static_cast<double>(sim.breakages()),
-                        static_cast<double>(sim.originals_broken()), sim.broken_mass_fraction(),
-                        surface_area(sim), static_cast<double>(st.steps), st.time, sim.dt()});
-            series.flush();
-            trajectory.record(sim, true);
-            progress.update(stage, work);
-        },
-        [&] {
-            work += static_cast<double>(sim.particles().size());
-            progress.update(stage, work);
-        });
-    series.commit();
-    return work;
+    return committing(series, [&] {
+        run_oedometer(
+            sim, def,
+            [&](const OedometerStage& st) {
+                sim.check_stability();
+                series.row({static_cast<double>(stage++), st.target_stress, st.stress, st.height,
+                            st.void_ratio, st.settled ? 1.0 : 0.0,
+                            static_cast<double>(sim.particles().size()),
+                            static_cast<double>(sim.breakages()),
+                            static_cast<double>(sim.originals_broken()), sim.broken_mass_fraction(),
+                            surface_area(sim), static_cast<double>(st.steps), st.time, sim.dt()});
+                series.flush();
+                trajectory.record(sim, true);
+                progress.update(stage, work);
+            },
+            [&] {
+                work += static_cast<double>(sim.particles().size());
+                progress.update(stage, work);
+            });
+        return work;
+    });
 }
 
 // The triaxial protocol: one series row per strain increment, a frame every
@@ -175,6 +240,7 @@ double run_triaxial_protocol(const Scene& scene, const std::filesystem::path& di
     };
     cb.on_shear_start = [&](Simulation& sim) { trajectory.record(sim, true); };
     cb.on_row = [&](const TriaxialRow& row, Simulation& sim) {
+        sim.check_stability();
         series.row(triaxial_values(row));
         series.flush();
         ++done;
@@ -194,9 +260,36 @@ double run_triaxial_protocol(const Scene& scene, const std::filesystem::path& di
         work += static_cast<double>(sim.particles().size());
         progress.update(done, work);
     };
-    run_triaxial(scene.world, def, cb);
-    series.commit();
-    return work;
+    return committing(series, [&] {
+        run_triaxial(scene.world, def, cb);
+        return work;
+    });
+}
+
+// The checkpoint that `--resume` continues from; refuses (InputError) a
+// directory with nothing to resume or a checkpoint of another scene.
+Checkpoint checkpoint_to_resume(const std::filesystem::path& dir, const Scene& scene) {
+    if (scene.triaxial || scene.oedometer)
+        throw InputError("--resume: checkpoints cover plain runs; the triaxial and oedometer "
+                         "protocols cannot be resumed yet");
+    std::ifstream previous(dir / "summary.json");
+    if (previous) {
+        const auto status = nlohmann::json::parse(previous, nullptr, false).value("status", "");
+        throw InputError(dir.string() + ": the run there " +
+                         (status == "unstable" ? "stopped unstable (summary.json); resuming "
+                                                 "would meet the same instability"
+                                               : "is complete (summary.json); nothing to resume"));
+    }
+    if (!std::filesystem::exists(dir / checkpoint_file))
+        throw InputError(dir.string() + ": no checkpoint to resume from (" + checkpoint_file +
+                         " is written every output.checkpoint_every)");
+    Checkpoint c = read_checkpoint(dir / checkpoint_file);
+    if (c.scene_hash != scene_hash(scene.text))
+        throw InputError(dir.string() + ": the scene differs from the checkpoint's (" +
+                         scene.source +
+                         " with these --set options is not the scene that run was started "
+                         "with); resume with the same scene and options");
+    return c;
 }
 
 } // namespace
@@ -227,20 +320,47 @@ int run_command(const RunOptions& o) {
         summary["dt_source"] = scene.world.dt ? "fixed" : "auto";
         summary["rayleigh_time"] = sim->smallest_rayleigh_time();
     }
-    prepare_output_dir(dir, o.force);
+    std::optional<Checkpoint> resume;
+    if (o.resume) {
+        if (o.force)
+            throw InputError("--resume continues the run in the output directory; --force would "
+                             "replace it: give one of them");
+        resume = checkpoint_to_resume(dir, scene);
+        summary["resumed_from_step"] = resume->progress.step;
+        if (resume->build != build_info().dump())
+            summary["resumed_with_another_build"] = nlohmann::json::parse(resume->build);
+    } else {
+        prepare_output_dir(dir, o.force);
+    }
+    const double work_before = resume ? resume->progress.particle_steps : 0.0;
 
     const double mass_initial = sim ? total_mass(*sim) : 0.0;
     const auto start = std::chrono::steady_clock::now();
-    const double work = scene.triaxial    ? run_triaxial_protocol(scene, dir, trajectory, summary)
-                        : scene.oedometer ? run_oedometer_protocol(scene, *sim, dir, trajectory)
-                                          : run_plain(scene, *sim, dir, trajectory);
+    double work = 0.0;
+    std::optional<Instability> unstable;
+    try {
+        work = scene.triaxial    ? run_triaxial_protocol(scene, dir, trajectory, summary)
+               : scene.oedometer ? run_oedometer_protocol(scene, *sim, dir, trajectory)
+                                 : run_plain(scene, *sim, dir, trajectory, std::move(resume));
+    } catch (const InstabilityError& e) {
+        // The outputs hold the states before it, all of which passed the checks.
+        unstable = e.what_happened;
+    }
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     trajectory.finish(summary);
 
-    summary["status"] = "completed";
+    summary["status"] = unstable ? "unstable" : "completed";
+    if (unstable)
+        summary["instability"] = {{"kind", to_string(unstable->kind)},
+                                  {"particle", unstable->particle},
+                                  {"step", unstable->step},
+                                  {"time", unstable->time},
+                                  {"value", unstable->value},
+                                  {"limit", unstable->limit},
+                                  {"message", unstable->message}};
     summary["wall_seconds"] = wall;
-    summary["particle_steps_per_second"] = wall > 0 ? work / wall : 0.0;
+    summary["particle_steps_per_second"] = wall > 0 ? (work - work_before) / wall : 0.0;
     if (sim) {
         summary["steps"] = sim->steps();
         summary["simulated_time"] = sim->time();
@@ -259,6 +379,12 @@ int run_command(const RunOptions& o) {
         }
     }
     write_json(dir / "summary.json", summary);
+    if (!unstable) // an unstable run keeps its last good state
+        std::filesystem::remove(dir / checkpoint_file);
+    if (unstable) {
+        std::fprintf(stderr, "crumble: %s\n", unstable->message.c_str());
+        return 3;
+    }
     return 0;
 }
 

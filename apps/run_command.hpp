@@ -11,6 +11,7 @@ struct RunOptions {
     std::vector<std::string> overrides;
     int threads = 0; // 0: all cores
     bool force = false;
+    bool resume = false; // continue the killed run in `output` from its checkpoint
 };
 
 // `crumble run`: returns the process exit status.

@@ -7,6 +7,7 @@ add_library(crumble_engine
   oedometer.cpp
   packing.cpp
   simulation.cpp
+  stability.cpp
   stress.cpp
   triaxial.cpp
 )

@@ -19,6 +19,19 @@ struct BroadPhaseSettings {
     int rebuild_every = 0; // > 0: rebuild every that many steps whatever moved (tests)
 };
 
+// Everything a broad phase carries from step to step (the lists and what
+// decides the next rebuild): a checkpoint saves it whole, so a resumed run
+// rebuilds exactly when the uninterrupted one does.
+struct BroadPhaseState {
+    PairList pairs;
+    WallPairList wall_pairs;
+    Vec3Column position_at_build;
+    std::vector<Vec3> wall_point_at_build;
+    std::vector<double> wall_radius_at_build;
+    std::uint64_t rebuilds = 0;
+    int steps_since_build = 0;
+};
+
 class BroadPhase {
 public:
     explicit BroadPhase(BroadPhaseSettings settings) : settings_(settings) {}
@@ -34,6 +47,23 @@ public:
     const WallPairList& wall_pairs() const { return wall_pairs_; }
     std::uint64_t rebuilds() const { return rebuilds_; }
     double skin() const { return settings_.skin; }
+
+    BroadPhaseState state() const {
+        return {pairs_,
+                wall_pairs_,
+                position_at_build_,
+                wall_point_at_build_,
+                wall_radius_at_build_,
+                rebuilds_,
+                steps_since_build_};
+    }
+    void restore(BroadPhaseState s) {
+        pairs_ = std::move(s.pairs), wall_pairs_ = std::move(s.wall_pairs);
+        position_at_build_ = std::move(s.position_at_build);
+        wall_point_at_build_ = std::move(s.wall_point_at_build);
+        wall_radius_at_build_ = std::move(s.wall_radius_at_build);
+        rebuilds_ = s.rebuilds, steps_since_build_ = s.steps_since_build;
+    }
 
 private:
     void build_pairs(const Particles& p);

@@ -132,18 +132,20 @@ Simulation::Simulation(WorldDef def)
         }
     }
 
+    allow_dt_above_rayleigh_ = def.stability.allow_dt_above_rayleigh;
     if (def.dt) {
         if (!(*def.dt > 0.0))
             throw InputError("run.dt must be positive, got " + fmt(*def.dt));
-        if (n > 0 && *def.dt > rayleigh_min_)
+        if (n > 0 && *def.dt > rayleigh_min_ && !allow_dt_above_rayleigh_)
             throw InputError("run.dt = " + fmt(*def.dt) +
                              " s is unstable: it exceeds the Rayleigh time " + fmt(rayleigh_min_) +
                              " s of the smallest particle (" + def.particles[smallest].origin +
                              ", radius " + fmt(def.particles[smallest].radius) +
-                             " m); use dt = \"auto\" or a step below the Rayleigh time");
+                             " m); use dt = \"auto\" or a step below the Rayleigh time "
+                             "(or stability.allow_dt_above_rayleigh, for stability studies)");
         dt_ = *def.dt;
     } else {
-        if (!(def.dt_fraction > 0.0 && def.dt_fraction <= 1.0))
+        if (!(def.dt_fraction > 0.0 && (def.dt_fraction <= 1.0 || allow_dt_above_rayleigh_)))
             throw InputError("run.dt_fraction must be in (0, 1], got " + fmt(def.dt_fraction));
         if (n == 0)
             throw InputError(
@@ -185,6 +187,21 @@ Simulation::Simulation(WorldDef def)
 
     wall_load_.assign(walls_.size(), WallLoad{});
     evaluate_forces(0.0);
+    std::vector<Vec3> cylinder_ends;
+    for (const WallDef& w : walls_)
+        if (w.kind == WallKind::cylinder)
+            for (double along : {0.0, w.height})
+                for (Vec3 side :
+                     {Vec3{w.radius, w.radius, w.radius}, Vec3{-w.radius, -w.radius, -w.radius}})
+                    cylinder_ends.push_back(w.point + along * w.normal + side);
+    if (!def.stability.max_overlap)
+        def.stability.max_overlap = breakable() ? 0.0 : 1.0;
+    stability_ = StabilityMonitor(
+        def.stability,
+        def.stability.domain
+            ? *def.stability.domain
+            : default_domain(p.position.x, p.position.y, p.position.z, p.radius, cylinder_ends));
+    stability_.rebase(*this);
 
     // The step graph, with only the nodes this scene needs.
     graph_ = std::make_unique<Graph>();
@@ -279,8 +296,64 @@ void Simulation::evaluate_forces(double spring_dt) {
 }
 
 void Simulation::step() {
+    stability_.begin_step(*this);
     graph_->entry->try_put(continue_msg{});
     graph_->graph.wait_for_all();
+    stability_.end_step(*this);
+    if (stability_.check_due(steps_))
+        stability_.check(*this);
+}
+
+SimulationState Simulation::state() const {
+    return {particles_,
+            walls_,
+            wall_load_,
+            broad_phase_.state(),
+            pair_contacts_,
+            wall_contacts_,
+            dt_,
+            rayleigh_min_,
+            time_,
+            steps_,
+            next_id_,
+            breakages_,
+            originals_broken_,
+            automatic_breakage_,
+            stability_.budget()};
+}
+
+void Simulation::restore(SimulationState s) {
+    const Particles& p = s.particles;
+    const bool same_columns =
+        p.has_spin() == particles_.has_spin() && p.has_stress() == particles_.has_stress() &&
+        p.has_lineage() == particles_.has_lineage() && p.flags.empty() == particles_.flags.empty();
+    if (!same_columns || s.walls.size() != walls_.size() || s.wall_loads.size() != walls_.size() ||
+        s.pair_contacts.tracks_birth_overlap != pair_contacts_.tracks_birth_overlap)
+        throw InputError("checkpoint: its state does not fit the scene (columns or walls differ)");
+    for (std::uint32_t m : p.material)
+        if (m >= materials_.size())
+            throw InputError("checkpoint: a particle's material is not in the scene");
+    for (std::size_t w = 0; w < walls_.size(); ++w) {
+        if (s.walls[w].name != walls_[w].name)
+            throw InputError("checkpoint: wall " + std::to_string(w) + " is '" + s.walls[w].name +
+                             "', the scene's is '" + walls_[w].name + "'");
+        // What moves: the rest (kind, material) is the scene's.
+        WallDef& to = walls_[w];
+        const WallDef& from = s.walls[w];
+        to.point = from.point, to.normal = from.normal, to.radius = from.radius;
+        to.height = from.height, to.velocity = from.velocity;
+        to.radial_velocity = from.radial_velocity, to.servo = from.servo;
+    }
+    particles_ = std::move(s.particles);
+    wall_load_ = std::move(s.wall_loads);
+    broad_phase_.restore(std::move(s.broad_phase));
+    pair_contacts_ = std::move(s.pair_contacts);
+    wall_contacts_ = std::move(s.wall_contacts);
+    dt_ = s.dt, rayleigh_min_ = s.rayleigh_min, time_ = s.time, steps_ = s.steps;
+    next_id_ = s.next_id, breakages_ = s.breakages, originals_broken_ = s.originals_broken;
+    automatic_breakage_ = s.automatic_breakage;
+    stability_.set_budget(s.energy_budget);
+    breakage_events_.clear();
 }
 
 std::size_t Simulation::check_breakage() {
@@ -338,7 +411,7 @@ void Simulation::refresh() {
     rayleigh_min_ = current_smallest_rayleigh_time();
     if (dt_auto_) {
         dt_ = dt_fraction_ * rayleigh_min_;
-    } else if (dt_ > rayleigh_min_) {
+    } else if (dt_ > rayleigh_min_ && !allow_dt_above_rayleigh_) {
         throw std::runtime_error(
             "run.dt = " + fmt(dt_) +
             " s is now unstable: the smallest Rayleigh time "
@@ -347,6 +420,7 @@ void Simulation::refresh() {
             " s; use dt = \"auto\" or a comminution limit (breakage.min_diameter)");
     }
     evaluate_forces(0.0);
+    stability_.rebase(*this); // the sizes changed: a new energy reference
 }
 
 void Simulation::stop() {
@@ -358,6 +432,7 @@ void Simulation::stop() {
         if (p.has_spin())
             p.spin.set(i, {});
     }
+    stability_.rebase(*this);
 }
 
 void Simulation::scale_radii(double factor) {

@@ -15,6 +15,7 @@
 #include "engine/forces.hpp"
 #include "engine/materials.hpp"
 #include "engine/particles.hpp"
+#include "engine/stability.hpp"
 #include "engine/walls.hpp"
 
 #include <cstdint>
@@ -55,6 +56,7 @@ struct WorldDef {
     double max_initial_overlap = 0.01;
     std::optional<BreakageSettings> breakage; // present = breakable scene
     std::uint64_t seed = 1;                   // of the strength stream
+    StabilitySettings stability;
 };
 
 struct Energies {
@@ -65,6 +67,21 @@ struct Energies {
     double total() const { return translational + rotational + elastic + gravitational; }
 };
 
+// The whole evolving state of a simulation: what a checkpoint holds. The
+// rest of a Simulation (materials, settings, the step graph) is made again
+// from the scene.
+struct SimulationState {
+    Particles particles; // every column the scene has, in storage order
+    std::vector<WallDef> walls;
+    std::vector<WallLoad> wall_loads; // the servos read the last step's
+    BroadPhaseState broad_phase;
+    ContactColumns pair_contacts, wall_contacts; // springs, in list order
+    double dt = 0.0, rayleigh_min = 0.0, time = 0.0;
+    std::uint64_t steps = 0, next_id = 0, breakages = 0, originals_broken = 0;
+    bool automatic_breakage = true;
+    EnergyBudget energy_budget;
+};
+
 class Simulation {
 public:
     // Validates the definition; throws InputError naming what is wrong.
@@ -73,7 +90,12 @@ public:
     Simulation(const Simulation&) = delete;
     Simulation& operator=(const Simulation&) = delete;
 
+    // One step; every stability.check_every steps, the stability checks
+    // (InstabilityError).
     void step();
+    // The stability checks now: before anything is written.
+    void check_stability() const { stability_.check(*this); }
+    const StabilityMonitor& stability() const { return stability_; }
 
     const Particles& particles() const { return particles_; }
     const std::vector<WallDef>& walls() const { return walls_; }
@@ -102,10 +124,16 @@ public:
     double dt() const { return dt_; }
     double smallest_rayleigh_time() const { return rayleigh_min_; }
     std::uint64_t steps() const { return steps_; }
+    Vec3 gravity() const { return gravity_; }
 
     std::size_t touching_contacts() const;
     double max_overlap_ratio() const; // largest overlap / smaller radius
     Energies energies() const;
+
+    // For checkpoints. restore() takes a state saved from a simulation of
+    // the same scene (InputError when its shape does not fit this one).
+    SimulationState state() const;
+    void restore(SimulationState s);
 
     // Breakages since the last call, in the order they happened.
     std::vector<BreakageEvent> take_breakage_events() {
@@ -150,6 +178,7 @@ private:
     ContactColumns wall_contacts_;
     double dt_ = 0.0;
     bool dt_auto_ = true;
+    bool allow_dt_above_rayleigh_ = false;
     double dt_fraction_ = 0.2;
     double rayleigh_min_ = 0.0;
     double time_ = 0.0;
@@ -163,6 +192,7 @@ private:
     std::uint64_t breakages_ = 0;
     std::uint64_t originals_broken_ = 0;
     std::unique_ptr<Graph> graph_;
+    StabilityMonitor stability_;
 };
 
 } // namespace crumble

@@ -1,4 +1,5 @@
 add_library(crumble_io
+  checkpoint.cpp
   particle_files.cpp
   scene.cpp
   svg_chart.cpp

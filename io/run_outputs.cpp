@@ -10,8 +10,12 @@ namespace crumble {
 
 namespace {
 
-const char* const run_files[] = {"summary.json", "series.csv", "trajectory.crumble",
-                                 "trajectory.crumble.partial"};
+const char* const run_files[] = {"summary.json",
+                                 "series.csv",
+                                 "series.csv.partial",
+                                 "trajectory.crumble",
+                                 "trajectory.crumble.partial",
+                                 "checkpoint.bin"};
 
 bool moving(const WallDef& w) {
     return w.velocity.x != 0.0 || w.velocity.y != 0.0 || w.velocity.z != 0.0 || w.servo;
@@ -32,8 +36,9 @@ void prepare_output_dir(const std::filesystem::path& dir, bool force) {
         previous |= fs::exists(dir / f, ec);
     if (previous && !force)
         throw InputError(dir.string() +
-                         ": holds a previous run (summary.json, series.csv or "
-                         "trajectory.crumble); choose another -o or pass --force to replace it");
+                         ": holds a previous run (summary.json, series.csv, "
+                         "trajectory.crumble or a checkpoint); choose another -o, pass --force "
+                         "to replace it or --resume to continue a killed one");
     fs::create_directories(dir, ec);
     if (ec)
         throw InputError(dir.string() + ": cannot create output directory: " + ec.message());
@@ -49,6 +54,19 @@ CsvWriter::CsvWriter(const std::filesystem::path& path, const std::vector<std::s
     for (std::size_t k = 0; k < header.size(); ++k)
         out_ << (k ? "," : "") << header[k];
     out_ << '\n';
+}
+
+CsvWriter::CsvWriter(const std::filesystem::path& path, std::uint64_t bytes)
+    : path_(path), partial_(path.string() + ".partial") {
+    std::error_code ec;
+    if (std::filesystem::file_size(partial_, ec) < bytes || ec)
+        throw InputError(partial_.string() + ": missing or shorter than the checkpoint's " +
+                         std::to_string(bytes) + " bytes; cannot continue it");
+    std::filesystem::resize_file(partial_, bytes);
+    out_.open(partial_, std::ios::app);
+    if (!out_)
+        throw InputError(partial_.string() + ": cannot write");
+    out_.precision(17);
 }
 
 void CsvWriter::row(const std::vector<double>& values) {

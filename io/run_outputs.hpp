@@ -28,6 +28,10 @@ void prepare_output_dir(const std::filesystem::path& dir, bool force);
 class CsvWriter {
 public:
     CsvWriter(const std::filesystem::path& path, const std::vector<std::string>& header);
+    // Continues "<name>.partial" of a resumed run: cut to `bytes`, then appended to.
+    CsvWriter(const std::filesystem::path& path, std::uint64_t bytes);
+    std::uint64_t bytes() { return static_cast<std::uint64_t>(out_.tellp()); }
+    const std::filesystem::path& partial_path() const { return partial_; }
     void row(const std::vector<double>& values);
     void flush() { out_.flush(); } // so a run in progress (or killed) shows its rows
     void commit();

@@ -187,6 +187,33 @@ Scene parse_scene(const std::string& text, const std::string& source,
     TomlTable top(root, "", source);
     WorldDef& world = scene.world;
 
+    // [stability] (read first: it decides which time steps [run] may ask for)
+    if (auto st = top.table("stability")) {
+        StabilitySettings& d = world.stability;
+        const auto every =
+            st->integer("check_every").value_or(static_cast<std::int64_t>(d.check_every));
+        if (every < 0)
+            st->fail("check_every", "must not be negative");
+        d.check_every = static_cast<std::uint64_t>(every);
+        d.max_overlap = st->number("max_overlap");
+        if (d.max_overlap && !(*d.max_overlap >= 0.0))
+            st->fail("max_overlap", "must not be negative");
+        d.energy_tolerance = st->number("energy_tolerance", d.energy_tolerance);
+        if (!(d.energy_tolerance >= 0.0))
+            st->fail("energy_tolerance", "must not be negative");
+        const auto lo = st->vec3("domain_min"), hi = st->vec3("domain_max");
+        if (lo.has_value() != hi.has_value())
+            st->fail(lo ? "domain_max" : "domain_min", "give both domain_min and domain_max");
+        if (lo) {
+            if (!(lo->x < hi->x && lo->y < hi->y && lo->z < hi->z))
+                st->fail("domain_max", "must exceed domain_min on every axis");
+            d.domain = DomainBox{*lo, *hi};
+        }
+        d.allow_dt_above_rayleigh =
+            st->boolean("allow_dt_above_rayleigh").value_or(d.allow_dt_above_rayleigh);
+        st->finish();
+    }
+
     // [run]
     if (auto run = top.table("run")) {
         if (const toml::node* dt = run->node("dt")) {
@@ -201,8 +228,10 @@ Scene parse_scene(const std::string& text, const std::string& source,
             }
         }
         world.dt_fraction = run->number("dt_fraction", 0.2);
-        if (!(world.dt_fraction > 0.0 && world.dt_fraction <= 1.0))
-            run->fail("dt_fraction", "must lie in (0, 1]");
+        if (!(world.dt_fraction > 0.0 &&
+              (world.dt_fraction <= 1.0 || world.stability.allow_dt_above_rayleigh)))
+            run->fail("dt_fraction", "must lie in (0, 1] (above 1 only with "
+                                     "stability.allow_dt_above_rayleigh = true)");
         scene.duration = run->number("duration");
         if (scene.duration && !(*scene.duration > 0.0))
             run->fail("duration", "must be positive");
@@ -473,6 +502,14 @@ Scene parse_scene(const std::string& text, const std::string& source,
                           "unknown field \"" + f +
                               "\" (known: velocity, spin, stress, q, strength, contacts)");
         }
+        scene.output.checkpoint_every = out->number("checkpoint_every", 0.0);
+        if (!(scene.output.checkpoint_every >= 0.0))
+            out->fail("checkpoint_every", "must not be negative");
+        if (scene.output.checkpoint_every > 0.0 &&
+            (root.contains("triaxial") || root.contains("oedometer")))
+            out->fail("checkpoint_every",
+                      "checkpoints cover plain runs; the triaxial and oedometer protocols "
+                      "cannot be resumed yet");
         scene.output.quantize = out->number("quantize", 0.0);
         if (!(scene.output.quantize >= 0.0))
             out->fail("quantize", "must not be negative");

@@ -20,6 +20,7 @@ struct OutputSettings {
     double series_every = 0.0;       // s between series rows
     std::vector<std::string> fields; // extra per-particle frame columns
     double quantize = 0.0;           // m, grid of recorded positions; 0 = lossless
+    double checkpoint_every = 0.0;   // s between checkpoints (io/checkpoint.hpp); 0 = none
 };
 
 struct Scene {

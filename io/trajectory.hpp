@@ -107,10 +107,23 @@ private:
     int fd_;
 };
 
+// What a checkpoint keeps of a writer, to continue its file where the
+// checkpoint was taken (io/checkpoint.hpp).
+struct TrajectoryWriterState {
+    std::uint64_t bytes = 0; // the file's length then
+    std::vector<std::uint64_t>
+        frame_index; // per frame: offset, step, time bits, particles, contacts
+    std::vector<std::uint64_t> event_index;           // per event chunk: offset, count
+    std::vector<std::vector<std::uint64_t>> previous; // the last frame's columns, for deltas
+};
+
 class TrajectoryWriter {
 public:
     // Creates (truncates) `path` and writes the header.
     TrajectoryWriter(const std::filesystem::path& path, TrajectoryHeader header);
+    // Continues `path` from `state`: cuts what was written after it.
+    TrajectoryWriter(const std::filesystem::path& path, TrajectoryHeader header,
+                     const TrajectoryWriterState& state);
     TrajectoryWriter(const TrajectoryWriter&) = delete;
     TrajectoryWriter& operator=(const TrajectoryWriter&) = delete;
 
@@ -122,6 +135,10 @@ public:
 
     std::uint64_t frames() const { return index_.size(); }
     std::uint64_t bytes() const { return offset_; }
+    TrajectoryWriterState state() const;
+    // Flushes what was written to the disk (fdatasync), before a checkpoint
+    // that points at it.
+    void sync();
 
 private:
     struct FrameEntry {

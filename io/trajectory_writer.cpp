@@ -11,6 +11,7 @@
 #include <numeric>
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace crumble {
@@ -140,6 +141,47 @@ TrajectoryWriter::TrajectoryWriter(const std::filesystem::path& path, Trajectory
     const std::string json = header_json(header_).dump();
     const Bytes raw(json.begin(), json.end());
     write_chunk("HEAD", 0, {}, compress(raw), raw.size());
+}
+
+TrajectoryWriter::TrajectoryWriter(const std::filesystem::path& path, TrajectoryHeader header,
+                                   const TrajectoryWriterState& state)
+    : path_(path), header_(std::move(header)), fd_(::open(path.c_str(), O_WRONLY | O_CLOEXEC)) {
+    if (fd_.get() < 0)
+        throw InputError(path.string() +
+                         ": cannot continue the trajectory: " + std::strerror(errno));
+    struct stat st {};
+    if (::fstat(fd_.get(), &st) != 0 || static_cast<std::uint64_t>(st.st_size) < state.bytes)
+        throw InputError(path.string() + ": shorter than the checkpoint's " +
+                         std::to_string(state.bytes) + " bytes; cannot continue it");
+    if (::ftruncate(fd_.get(), static_cast<off_t>(state.bytes)) != 0 ||
+        ::lseek(fd_.get(), 0, SEEK_END) < 0)
+        throw std::runtime_error(path.string() +
+                                 ": cannot cut to the checkpoint: " + std::strerror(errno));
+    offset_ = state.bytes;
+    const auto& f = state.frame_index;
+    for (std::size_t k = 0; k + 4 < f.size(); k += 5)
+        index_.push_back({f[k], f[k + 1], real(f[k + 2]), f[k + 3], f[k + 4]});
+    const auto& e = state.event_index;
+    for (std::size_t k = 0; k + 1 < e.size(); k += 2)
+        event_index_.push_back({e[k], e[k + 1]});
+    previous_ = state.previous;
+}
+
+TrajectoryWriterState TrajectoryWriter::state() const {
+    TrajectoryWriterState s;
+    s.bytes = offset_;
+    for (const FrameEntry& e : index_)
+        s.frame_index.insert(s.frame_index.end(),
+                             {e.offset, e.step, bits(e.time), e.particles, e.contacts});
+    for (const EventEntry& e : event_index_)
+        s.event_index.insert(s.event_index.end(), {e.offset, e.count});
+    s.previous = previous_;
+    return s;
+}
+
+void TrajectoryWriter::sync() {
+    if (fd_.get() >= 0 && ::fdatasync(fd_.get()) != 0)
+        throw std::runtime_error(path_.string() + ": fdatasync failed: " + std::strerror(errno));
 }
 
 FileDescriptor::~FileDescriptor() {
