@@ -225,8 +225,10 @@ Simulation::Simulation(WorldDef def)
     });
     Node* broad = g.add([this] {
         broad_phase_.count_step();
-        if (broad_phase_.needs_rebuild(particles_, walls_))
+        if (broad_phase_.needs_rebuild(particles_, walls_)) {
+            stability_.check_positions(*this);
             broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_);
+        }
     });
     Node* pair_forces = g.add([this] {
         compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, dt_);

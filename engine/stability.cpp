@@ -254,9 +254,13 @@ void StabilityMonitor::end_step(const Simulation& sim) {
     budget_.work_magnitude += std::abs(w);
 }
 
-void StabilityMonitor::check(const Simulation& sim) const {
+void StabilityMonitor::check_positions(const Simulation& sim) const {
     check_finite(sim);
     check_escape(sim, domain_);
+}
+
+void StabilityMonitor::check(const Simulation& sim) const {
+    check_positions(sim);
     if (settings_.max_overlap.value_or(0.0) > 0.0)
         check_overlap(sim, *settings_.max_overlap);
     if (settings_.energy_tolerance <= 0.0)

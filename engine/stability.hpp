@@ -97,6 +97,9 @@ public:
     void end_step(const Simulation& sim);
     // Throws InstabilityError on the first failed check.
     void check(const Simulation& sim) const;
+    // The position checks alone (finite, inside the domain), before a
+    // neighbour-list rebuild, whose grid a runaway particle would blow up.
+    void check_positions(const Simulation& sim) const;
 
     const EnergyBudget& budget() const { return budget_; }
     void set_budget(const EnergyBudget& b) { budget_ = b; }

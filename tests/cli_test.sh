@@ -136,5 +136,48 @@ check "plot labels the runs" 'grep -q ">second<" "$work/charts/volumetric-strain
 "$crumble" plot "$work/nowhere" -o "$work/charts2" 2> "$work/err"
 check "plot of a missing run exits 2 naming it" '[ $? -eq 2 ] && grep -q "nowhere/series.csv" "$work/err" && [ ! -e "$work/charts2" ]'
 
+# Instability: 2x and 5x the critical step of a dense packing (docs/stability.md)
+# stop the run with exit 3 and one line; what was written passed the checks.
+for f in 0.8 2.0; do
+  "$crumble" run "$src/scenes/stability-dense.toml" -o "$work/unstable$f" --set run.dt_fraction=$f \
+    --set output.every=1e-6 --set 'output.fields=["velocity"]' > /dev/null 2> "$work/err"
+  rc=$?
+  check "dt_fraction $f exits 3" "[ $rc -eq 3 ]"
+  check "dt_fraction $f says so in one line" 'grep -q "^crumble: unstable at step [0-9]* (t = .* s): .*particle" "$work/err" && [ $(wc -l < "$work/err") -eq 1 ]'
+  check "dt_fraction $f: summary says unstable and why" 'python3 -c "import json,sys; s=json.load(open(sys.argv[1])); assert s[\"status\"] == \"unstable\" and s[\"instability\"][\"step\"] > 0 and s[\"instability\"][\"message\"]" "$work/unstable$f/summary.json"'
+  check "dt_fraction $f: the series holds only finite numbers" '! grep -qiE "nan|inf" "$work/unstable$f/series.csv"'
+  "$crumble" replay "$work/unstable$f/trajectory.crumble" export --frame last -o "$work/last$f.csv"
+  check "dt_fraction $f: the last frame reads back, finite" '[ $? -eq 0 ] && ! grep -qiE "nan|inf" "$work/last$f.csv"'
+  check "dt_fraction $f: no frame at or after the detection" 'python3 -c "import json,subprocess,sys; i=json.loads(subprocess.check_output([sys.argv[1],\"replay\",sys.argv[2],\"info\"])); s=json.load(open(sys.argv[3])); assert i[\"time_last\"] < s[\"instability\"][\"time\"]" "$crumble" "$work/unstable$f/trajectory.crumble" "$work/unstable$f/summary.json"'
+done
+bad_input "stability.max_overlap: must not be negative" "$impact" --set stability.max_overlap=-1
+bad_input "run.dt_fraction: must lie in (0, 1]" "$impact" --set run.dt_fraction=2
+
+# Checkpoint and restart: a run killed by SIGKILL and resumed ends with the
+# same bits as one never stopped.
+printf '[run]\nsteps = 20000\n[material.sand]\nshear_modulus = 28e9\npoisson = 0.25\ndensity = 2650\nfriction = 0.5\ndamping = "viscous"\n[[lattice]]\nmaterial = "sand"\nradius = 0.002\nspacing = 0.003996\norigin = [0.001998, 0.001998, 0.001998]\ncount = [6, 6, 6]\nrandom_speed = 0.01\n[[wall]]\nname = "floor"\nkind = "plane"\nmaterial = "sand"\nnormal = [0, 0, 1]\n[output]\nevery = 2e-5\nseries_every = 1e-5\ncheckpoint_every = 5e-5\nfields = ["velocity", "spin"]\n' > "$work/ck.toml"
+"$crumble" run "$work/ck.toml" -o "$work/whole" --threads 2 > /dev/null 2>&1
+check "the checkpointed run completes" '[ $? -eq 0 ] && [ ! -e "$work/whole/checkpoint.bin" ]'
+"$crumble" run "$work/ck.toml" -o "$work/killed" --threads 2 > /dev/null 2>&1 &
+pid=$!
+for _ in $(seq 1 200); do [ -e "$work/killed/checkpoint.bin" ] && break; sleep 0.05; done
+sleep 0.3
+kill -9 $pid 2> /dev/null; wait $pid 2> /dev/null
+check "the killed run left a checkpoint and no summary" '[ -e "$work/killed/checkpoint.bin" ] && [ ! -e "$work/killed/summary.json" ]'
+"$crumble" run "$work/ck.toml" -o "$work/killed" 2> "$work/err"
+check "a killed run's directory is not overwritten without --resume" '[ $? -eq 2 ] && grep -q "or --resume to continue" "$work/err"'
+"$crumble" run "$work/ck.toml" -o "$work/killed" --resume --set output.every=1e-5 2> "$work/err"
+check "resuming another scene is refused" '[ $? -eq 2 ] && grep -q "the scene differs from the checkpoint" "$work/err" && [ $(wc -l < "$work/err") -eq 1 ]'
+"$crumble" run "$work/ck.toml" -o "$work/killed" --resume --threads 1 > /dev/null 2> "$work/err"
+check "--resume exits 0" '[ $? -eq 0 ]'
+check "the resumed series is the same, bit for bit" 'cmp -s "$work/whole/series.csv" "$work/killed/series.csv"'
+check "the resumed trajectory is the same, bit for bit" 'cmp -s "$work/whole/trajectory.crumble" "$work/killed/trajectory.crumble"'
+check "the summary says where it resumed" 'grep -q "\"resumed_from_step\"" "$work/killed/summary.json"'
+"$crumble" run "$work/ck.toml" -o "$work/killed" --resume 2> "$work/err"
+check "resuming a complete run is refused" '[ $? -eq 2 ] && grep -q "is complete" "$work/err"'
+"$crumble" run "$work/ck.toml" -o "$work/nothing" --resume 2> "$work/err"
+check "resuming without a checkpoint is refused" '[ $? -eq 2 ] && grep -q "no checkpoint to resume from" "$work/err" && [ ! -e "$work/nothing" ]'
+bad_input "output.checkpoint_every: checkpoints cover plain runs" "$src/scenes/triaxial-quick.toml" --set output.checkpoint_every=0.01
+
 [ $fail -eq 0 ] && echo "cli: all checks passed"
 exit $fail

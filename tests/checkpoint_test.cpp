@@ -1,0 +1,139 @@
+// Checkpoints: a simulation restored from one continues with the same bits
+// as the one that was never stopped (fragments, springs, servos included),
+// and a damaged or foreign file is refused by name.
+
+#include "io/checkpoint.hpp"
+
+#include "helpers.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include <unistd.h>
+
+using namespace crumble;
+using namespace crumble::test;
+
+namespace {
+
+// A pre-stressed frictional lattice of weak grains under a servo platen,
+// with gravity: breakage, springs, spin, stress and a moving wall.
+std::string crushing_scene() {
+    const double a = 0.003996, o = 0.002 - 2e-6, top = 3 * a + 2 * o;
+    return "[run]\nduration = 1.0\nseed = 3\ngravity = [0.0, 0.0, -9.81]\n" +
+           material("sand", "local", 0.5, 0.5) +
+           "[breakage]\nq0 = 2e5\ncheck_every = 50\n"
+           "[[lattice]]\nmaterial = \"sand\"\nradius = 0.002\norigin = [" +
+           num(o) + ", " + num(o) + ", " + num(o) + "]\nspacing = " + num(a) +
+           "\ncount = [3, 3, 4]\nrandom_speed = 0.01\n"
+           "[[wall]]\nname = \"base\"\nkind = \"plane\"\nmaterial = \"sand\"\n"
+           "normal = [0.0, 0.0, 1.0]\n"
+           "[[wall]]\nname = \"platen\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, "
+           "0.0, " +
+           num(top) +
+           "]\nnormal = [0.0, 0.0, -1.0]\nservo_force = 3000.0\nservo_max_speed = 0.5\n"
+           "[[wall]]\nname = \"cell\"\nkind = \"cylinder\"\nmaterial = \"sand\"\npoint = [" +
+           num(1.5 * a) + ", " + num(1.5 * a) + ", 0.0]\nradius = 0.02\nheight = 0.05\n";
+}
+
+template <class T> bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+    return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+bool same_bits(const Vec3Column& a, const Vec3Column& b) {
+    return same_bits(a.x, b.x) && same_bits(a.y, b.y) && same_bits(a.z, b.z);
+}
+
+void require_same(const Simulation& a, const Simulation& b) {
+    const Particles &p = a.particles(), &q = b.particles();
+    REQUIRE(a.steps() == b.steps());
+    const double ta = a.time(), tb = b.time();
+    REQUIRE(std::memcmp(&ta, &tb, sizeof(double)) == 0);
+    REQUIRE(a.breakages() == b.breakages());
+    REQUIRE(same_bits(p.id, q.id));
+    REQUIRE(same_bits(p.position, q.position));
+    REQUIRE(same_bits(p.velocity, q.velocity));
+    REQUIRE(same_bits(p.spin, q.spin));
+    REQUIRE(same_bits(p.force, q.force));
+    REQUIRE(same_bits(p.radius, q.radius));
+    REQUIRE(same_bits(p.strength, q.strength));
+    REQUIRE(same_bits(a.pair_contacts().shear, b.pair_contacts().shear));
+    REQUIRE(a.broad_phase().rebuilds() == b.broad_phase().rebuilds());
+    for (std::size_t w = 0; w < a.walls().size(); ++w) {
+        REQUIRE(std::memcmp(&a.walls()[w].point, &b.walls()[w].point, sizeof(Vec3)) == 0);
+        REQUIRE(std::memcmp(&a.walls()[w].velocity, &b.walls()[w].velocity, sizeof(Vec3)) == 0);
+    }
+}
+
+std::filesystem::path temp_path(const std::string& name) {
+    return std::filesystem::temp_directory_path() /
+           ("crumble-checkpoint-test-" + std::to_string(::getpid()) + "-" + name);
+}
+
+// Through a file and back into a new simulation of the same scene.
+std::unique_ptr<Simulation> restored_copy(const Simulation& sim, const std::string& scene) {
+    const auto file = temp_path("state");
+    Checkpoint c;
+    c.scene_hash = scene_hash(scene);
+    c.build = "test";
+    c.state = sim.state();
+    c.progress.step = sim.steps();
+    write_checkpoint(file, c);
+    CHECK_FALSE(std::filesystem::exists(file.string() + ".partial"));
+    Checkpoint back = read_checkpoint(file);
+    std::filesystem::remove(file);
+    CHECK(back.scene_hash == c.scene_hash);
+    CHECK(back.progress.step == sim.steps());
+    auto copy = simulation_from(scene);
+    copy->restore(std::move(back.state));
+    return copy;
+}
+
+} // namespace
+
+TEST_CASE("Checkpoint: a restored simulation continues with the same bits", "[checkpoint]") {
+    const std::string scene = crushing_scene();
+    auto a = simulation_from(scene);
+    for (int s = 0; s < 30; ++s)
+        a->step();
+    // Before the first breakage check (step 50): the copy makes the fragments.
+    auto b = restored_copy(*a, scene);
+    require_same(*a, *b);
+    for (int s = 0; s < 30; ++s)
+        a->step(), b->step();
+    REQUIRE(a->breakages() > 0);
+    require_same(*a, *b);
+    // After it: lineage, fragment strengths and birth overlaps go through the file.
+    auto c = restored_copy(*b, scene);
+    REQUIRE(a->walls()[1].velocity.z != 0.0); // the servo is moving
+    for (int s = 0; s < 3000; ++s)
+        a->step(), b->step(), c->step();
+    require_same(*a, *b);
+    require_same(*a, *c);
+}
+
+TEST_CASE("Checkpoint: a damaged or foreign file is refused by name", "[checkpoint]") {
+    auto a = simulation_from(crushing_scene());
+    const auto file = temp_path("damaged");
+    Checkpoint c;
+    c.state = a->state();
+    write_checkpoint(file, c);
+    {
+        std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+        f.seekp(200);
+        f.put('\x5a');
+    }
+    CHECK_THROWS_WITH(read_checkpoint(file), Catch::Contains("damaged checkpoint"));
+    std::ofstream(file) << "not a checkpoint at all";
+    CHECK_THROWS_WITH(read_checkpoint(file), Catch::Contains("not a crumble checkpoint"));
+    std::filesystem::remove(file);
+    CHECK_THROWS_WITH(read_checkpoint(file), Catch::Contains("no checkpoint to resume from"));
+
+    // A state of another scene does not fit.
+    auto other = simulation_from("[run]\nduration = 1.0\n" + material("sand") +
+                                 "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\n"
+                                 "position = [0.0, 0.0, 0.0]\n");
+    CHECK_THROWS_WITH(other->restore(a->state()), Catch::Contains("does not fit the scene"));
+}
