@@ -4,3 +4,7 @@ find_package(Catch2 REQUIRED)
 add_executable(crumble_kernel_bench kernel_bench.cpp)
 target_link_libraries(crumble_kernel_bench PRIVATE crumble::io Catch2::Catch2)
 target_compile_definitions(crumble_kernel_bench PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# The time-step stability sweep behind docs/stability.md (minutes; not in ctest).
+add_executable(crumble_stability_chart stability_chart.cpp)
+target_link_libraries(crumble_stability_chart PRIVATE crumble::io)

@@ -1,0 +1,131 @@
+// The stable/unstable boundary against the time step, as a fraction of the
+// Rayleigh time, for docs/stability.md: a dense packing (frictional and
+// frictionless) and a sheared specimen (the quick triaxial test, briefly).
+// Each run goes until the stability checks stop it or it ends; the chart
+// shows the fraction of the run completed.
+//
+//   stability_chart SOURCE_DIR OUTPUT_DIR [--png]
+//
+// writes OUTPUT_DIR/boundary.csv, stability.svg (and stability.png).
+
+#include "engine/triaxial.hpp"
+#include "io/scene.hpp"
+#include "io/svg_chart.hpp"
+
+#include <tbb/global_control.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+
+using namespace crumble;
+
+namespace {
+
+struct Outcome {
+    double completed = 1.0; // fraction of the run done before a check stopped it
+    std::string what = "completed";
+};
+
+std::string fraction_text(double f) {
+    char s[32];
+    std::snprintf(s, sizeof s, "%.3g", f);
+    return s;
+}
+
+Outcome dense(const std::filesystem::path& src, double f, const std::string& friction) {
+    const Scene scene =
+        load_scene(src / "scenes/stability-dense.toml",
+                   {"run.dt_fraction=" + fraction_text(f), "material.sand.friction=" + friction});
+    Simulation sim(scene.world);
+    const std::uint64_t total = *scene.steps;
+    try {
+        for (std::uint64_t s = 0; s < total; ++s)
+            sim.step();
+        sim.check_stability();
+    } catch (const InstabilityError& e) {
+        return {static_cast<double>(e.what_happened.step) / static_cast<double>(total),
+                to_string(e.what_happened.kind)};
+    }
+    return {};
+}
+
+Outcome sheared(const std::filesystem::path& src, double f) {
+    const Scene scene =
+        load_scene(src / "scenes/triaxial-quick.toml",
+                   {"run.dt_fraction=" + fraction_text(f), "stability.allow_dt_above_rayleigh=true",
+                    "triaxial.axial_strain_max=0.01"});
+    const TriaxialDef& def = *scene.triaxial;
+    const double increments = def.axial_strain_max / def.strain_increment;
+    double rows = 0.0;
+    std::string stage = "sample";
+    TriaxialCallbacks cb;
+    cb.on_stage = [&](const std::string& s, const std::string&) { stage = s; };
+    cb.on_row = [&](const TriaxialRow&, Simulation& sim) {
+        sim.check_stability();
+        rows += 1.0;
+    };
+    cb.on_step = [](const Simulation&) {};
+    try {
+        run_triaxial(scene.world, def, cb);
+    } catch (const InstabilityError& e) {
+        return {rows / increments, std::string(to_string(e.what_happened.kind)) + " after stage " +
+                                       stage + " (step " + std::to_string(e.what_happened.step) +
+                                       ")"};
+    }
+    return {};
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 3) {
+        std::fprintf(stderr, "usage: stability_chart SOURCE_DIR OUTPUT_DIR [--png]\n");
+        return 2;
+    }
+    const std::filesystem::path src = argv[1], out = argv[2];
+    const bool png = argc > 3 && std::string(argv[3]) == "--png";
+    tbb::global_control threads(tbb::global_control::max_allowed_parallelism, 2);
+    std::filesystem::create_directories(out);
+
+    const std::vector<double> fractions = {0.1, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6,
+                                           0.8, 1.0, 1.2,  1.4, 1.6,  1.8, 2.0};
+    ChartSeries frictional{"dense packing, friction 0.5", {}, {}};
+    ChartSeries smooth{"dense packing, frictionless", {}, {}};
+    ChartSeries shear{"triaxial-quick, sheared to 1 %", {}, {}};
+    std::ofstream csv(out / "boundary.csv");
+    csv << "case,dt_fraction,completed,stopped_by\n";
+    const auto add = [&](ChartSeries& series, const char* name, double f, const Outcome& o) {
+        series.x.push_back(f);
+        series.y.push_back(o.completed);
+        csv << name << "," << f << "," << o.completed << "," << o.what << "\n";
+        std::cerr << name << " " << f << ": " << o.completed << " " << o.what << "\n";
+    };
+    for (double f : fractions) {
+        add(frictional, "dense_frictional", f, dense(src, f, "0.5"));
+        add(smooth, "dense_frictionless", f, dense(src, f, "0.0"));
+        if (f <= 1.2) // beyond, the radius expansion bursts at once
+            add(shear, "sheared", f, sheared(src, f));
+    }
+
+    Chart chart;
+    chart.title = "Where the explicit step fails: stability checks against dt / T_R";
+    chart.x_label = "time step / Rayleigh time of the smallest particle";
+    chart.y_label = "fraction of the run completed before a check stopped it";
+    chart.series = {frictional, smooth, shear};
+    const std::filesystem::path svg = out / "stability.svg";
+    std::ofstream(svg) << chart_svg(chart);
+    if (png) {
+        const std::string command = "rsvg-convert -f png -o '" + (out / "stability.png").string() +
+                                    "' '" + svg.string() + "'";
+        if (std::system(command.c_str()) != 0) {
+            std::fprintf(stderr, "rsvg-convert failed (Debian package librsvg2-bin)\n");
+            return 1;
+        }
+    }
+    return 0;
+}
