@@ -6,14 +6,21 @@
 //
 //   stability_chart SOURCE_DIR OUTPUT_DIR [--png]
 //
-// writes OUTPUT_DIR/boundary.csv, stability.svg (and stability.png).
+// writes OUTPUT_DIR/boundary.csv, stability.svg (and stability.png);
+//
+//   stability_chart --overhead SCENE
+//
+// prints what the checks cost on SCENE.
 
 #include "engine/triaxial.hpp"
+#include "io/checkpoint.hpp"
 #include "io/scene.hpp"
 #include "io/svg_chart.hpp"
 
 #include <tbb/global_control.h>
 
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -62,9 +69,11 @@ Outcome sheared(const std::filesystem::path& src, double f) {
     const TriaxialDef& def = *scene.triaxial;
     const double increments = def.axial_strain_max / def.strain_increment;
     double rows = 0.0;
-    std::string stage = "sample";
+    std::string stage = "radius expansion";
     TriaxialCallbacks cb;
-    cb.on_stage = [&](const std::string& s, const std::string&) { stage = s; };
+    cb.on_stage = [&](const std::string& done, const std::string&) {
+        stage = done == "sample" ? "isotropic compression" : "shear";
+    };
     cb.on_row = [&](const TriaxialRow&, Simulation& sim) {
         sim.check_stability();
         rows += 1.0;
@@ -73,16 +82,80 @@ Outcome sheared(const std::filesystem::path& src, double f) {
     try {
         run_triaxial(scene.world, def, cb);
     } catch (const InstabilityError& e) {
-        return {rows / increments, std::string(to_string(e.what_happened.kind)) + " after stage " +
+        return {rows / increments, std::string(to_string(e.what_happened.kind)) + " during " +
                                        stage + " (step " + std::to_string(e.what_happened.step) +
                                        ")"};
     }
     return {};
 }
 
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The cost of the checks on a scene: one step with the work accounting on
+// and off, one full check; the least of five rounds (other processes only
+// ever add time).
+int overhead(const std::filesystem::path& scene_file) {
+    const auto per_step = [&](const std::vector<std::string>& set) {
+        const Scene scene = load_scene(scene_file, set);
+        Simulation sim(scene.world);
+        for (int s = 0; s < 200; ++s)
+            sim.step();
+        double best = INFINITY, best_check = INFINITY;
+        for (int round = 0; round < 5; ++round) {
+            auto t0 = std::chrono::steady_clock::now();
+            for (int s = 0; s < 200; ++s)
+                sim.step();
+            best = std::min(best, seconds_since(t0) / 200);
+            t0 = std::chrono::steady_clock::now();
+            for (int s = 0; s < 20; ++s)
+                sim.check_stability();
+            best_check = std::min(best_check, seconds_since(t0) / 20);
+        }
+        return std::pair{best, best_check};
+    };
+    const auto [plain, unchecked] =
+        per_step({"stability.check_every=0", "stability.energy_tolerance=0"});
+    const auto [step, check] = per_step({"stability.check_every=0"});
+    std::printf("%s: step %.4g ms without the checks, %.4g ms with the boundary work "
+                "accounting (%+.2g %%); one full check %.4g ms = %.3g steps, %.3g %% of a run "
+                "at check_every = 100\n",
+                scene_file.string().c_str(), plain * 1e3, step * 1e3, (step / plain - 1) * 100,
+                check * 1e3, check / plain, check / plain);
+    // A checkpoint of the state after the warm-up: its size and the time to
+    // gather, write, fsync and rename it.
+    const Scene scene = load_scene(scene_file, {});
+    Simulation sim(scene.world);
+    for (int s = 0; s < 200; ++s)
+        sim.step();
+    const std::filesystem::path file =
+        std::filesystem::temp_directory_path() / "crumble-overhead-checkpoint.bin";
+    double best = INFINITY;
+    for (int round = 0; round < 3; ++round) {
+        const auto t0 = std::chrono::steady_clock::now();
+        Checkpoint c;
+        c.state = sim.state();
+        write_checkpoint(file, c);
+        best = std::min(best, seconds_since(t0));
+    }
+    std::printf(
+        "  checkpoint: %.4g MB (%.0f bytes per particle), written in %.3g ms = %.3g steps\n",
+        static_cast<double>(std::filesystem::file_size(file)) / 1e6,
+        static_cast<double>(std::filesystem::file_size(file)) /
+            static_cast<double>(sim.particles().size()),
+        best * 1e3, best / plain);
+    std::filesystem::remove(file);
+    return 0;
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
+    if (argc == 3 && std::string(argv[1]) == "--overhead") {
+        tbb::global_control threads(tbb::global_control::max_allowed_parallelism, 2);
+        return overhead(argv[2]);
+    }
     if (argc < 3) {
         std::fprintf(stderr, "usage: stability_chart SOURCE_DIR OUTPUT_DIR [--png]\n");
         return 2;
@@ -92,8 +165,8 @@ int main(int argc, char** argv) {
     tbb::global_control threads(tbb::global_control::max_allowed_parallelism, 2);
     std::filesystem::create_directories(out);
 
-    const std::vector<double> fractions = {0.1, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6,
-                                           0.8, 1.0, 1.2,  1.4, 1.6,  1.8, 2.0};
+    const std::vector<double> fractions = {0.1, 0.2, 0.25, 0.3, 0.35, 0.375, 0.4, 0.5, 0.6,
+                                           0.7, 0.8, 1.0,  1.2, 1.3,  1.4,   1.6, 1.8, 2.0};
     ChartSeries frictional{"dense packing, friction 0.5", {}, {}};
     ChartSeries smooth{"dense packing, frictionless", {}, {}};
     ChartSeries shear{"triaxial-quick, sheared to 1 %", {}, {}};
