@@ -274,7 +274,8 @@ Checkpoint checkpoint_to_resume(const std::filesystem::path& dir, const Scene& s
                          "protocols cannot be resumed yet");
     std::ifstream previous(dir / "summary.json");
     if (previous) {
-        const auto status = nlohmann::json::parse(previous, nullptr, false).value("status", "");
+        const auto summary = nlohmann::json::parse(previous, nullptr, false);
+        const std::string status = summary.is_object() ? summary.value("status", "") : "";
         throw InputError(dir.string() + ": the run there " +
                          (status == "unstable" ? "stopped unstable (summary.json); resuming "
                                                  "would meet the same instability"

@@ -187,20 +187,11 @@ Simulation::Simulation(WorldDef def)
 
     wall_load_.assign(walls_.size(), WallLoad{});
     evaluate_forces(0.0);
-    std::vector<Vec3> cylinder_ends;
-    for (const WallDef& w : walls_)
-        if (w.kind == WallKind::cylinder)
-            for (double along : {0.0, w.height})
-                for (Vec3 side :
-                     {Vec3{w.radius, w.radius, w.radius}, Vec3{-w.radius, -w.radius, -w.radius}})
-                    cylinder_ends.push_back(w.point + along * w.normal + side);
     if (!def.stability.max_overlap)
         def.stability.max_overlap = breakable() ? 0.0 : 1.0;
-    stability_ = StabilityMonitor(
-        def.stability,
-        def.stability.domain
-            ? *def.stability.domain
-            : default_domain(p.position.x, p.position.y, p.position.z, p.radius, cylinder_ends));
+    const DomainBox domain =
+        def.stability.domain ? *def.stability.domain : default_domain(particles_, walls_);
+    stability_ = StabilityMonitor(def.stability, domain);
     stability_.rebase(*this);
 
     // The step graph, with only the nodes this scene needs.

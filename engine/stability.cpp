@@ -192,21 +192,23 @@ const char* to_string(InstabilityKind kind) {
     return "unknown";
 }
 
-DomainBox default_domain(const std::vector<double>& x, const std::vector<double>& y,
-                         const std::vector<double>& z, const std::vector<double>& radius,
-                         const std::vector<Vec3>& cylinder_points) {
+DomainBox default_domain(const Particles& p, const std::vector<WallDef>& walls) {
     DomainBox b{{INFINITY, INFINITY, INFINITY}, {-INFINITY, -INFINITY, -INFINITY}};
     const auto take = [&b](Vec3 c, double r) {
         b.lo = {std::min(b.lo.x, c.x - r), std::min(b.lo.y, c.y - r), std::min(b.lo.z, c.z - r)};
         b.hi = {std::max(b.hi.x, c.x + r), std::max(b.hi.y, c.y + r), std::max(b.hi.z, c.z + r)};
     };
     double r_max = 0.0;
-    for (std::size_t i = 0; i < x.size(); ++i) {
-        take({x[i], y[i], z[i]}, radius[i]);
-        r_max = std::max(r_max, radius[i]);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        take(p.position.get(i), p.radius[i]);
+        r_max = std::max(r_max, p.radius[i]);
     }
-    for (Vec3 c : cylinder_points)
-        take(c, 0.0);
+    // A cylinder's ends, each within a sphere of its radius.
+    for (const WallDef& w : walls)
+        if (w.kind == WallKind::cylinder) {
+            take(w.point, w.radius);
+            take(w.point + w.height * w.normal, w.radius);
+        }
     if (!(b.lo.x <= b.hi.x))
         return {{-INFINITY, -INFINITY, -INFINITY}, {INFINITY, INFINITY, INFINITY}};
     const double extent = std::max({b.hi.x - b.lo.x, b.hi.y - b.lo.y, b.hi.z - b.lo.z});

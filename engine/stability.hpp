@@ -62,9 +62,7 @@ struct InstabilityError : std::runtime_error {
 // The box a particle centre must stay in when the scene gives none: the
 // bounds of the particles and cylinders at the start, grown on every side by
 // their largest extent plus ten largest diameters.
-DomainBox default_domain(const std::vector<double>& x, const std::vector<double>& y,
-                         const std::vector<double>& z, const std::vector<double>& radius,
-                         const std::vector<Vec3>& cylinder_points);
+DomainBox default_domain(const Particles& particles, const std::vector<WallDef>& walls);
 
 // The energy balance since the last reference state (the start, or the last
 // discontinuous change: breakage, radius scaling, a stop). Kept with the
