@@ -110,22 +110,21 @@ private:
 };
 
 // Runs `body`; a run stopped unstable keeps the rows written before.
-template <class Body> double committing(CsvWriter& series, Body body) {
+template <class Body> void committing(CsvWriter& series, Body body) {
     try {
-        const double work = body();
-        series.commit();
-        return work;
+        body();
     } catch (const InstabilityError&) {
         series.commit();
         throw;
     }
+    series.commit();
 }
 
 // A plain run: `total` steps, series rows and frames at their cadences, a
 // checkpoint every `output.checkpoint_every`; from `resume` on when given.
-// Returns the particle-steps done.
-double run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
-                 TrajectoryOutput& trajectory, std::optional<Checkpoint> resume) {
+// Counts the particle-steps done in `work`, also when a check stops it.
+void run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
+               TrajectoryOutput& trajectory, std::optional<Checkpoint> resume, double& work) {
     // The cadences follow the scene's first step, also when resumed.
     const double dt = sim.dt();
     const std::uint64_t total =
@@ -142,7 +141,6 @@ double run_plain(const Scene& scene, Simulation& sim, const std::filesystem::pat
 
     std::optional<CsvWriter> series;
     std::uint64_t first = 1;
-    double work = 0.0;
     if (resume) {
         series.emplace(dir / "series.csv", resume->progress.series_bytes);
         trajectory.resume(sim, resume->progress.trajectory);
@@ -172,7 +170,7 @@ double run_plain(const Scene& scene, Simulation& sim, const std::filesystem::pat
         write_checkpoint(dir / checkpoint_file, c);
     };
     ProgressBar progress(total);
-    return committing(*series, [&] {
+    committing(*series, [&] {
         if (first == 1)
             record(0);
         for (std::uint64_t s = first; s <= total; ++s) {
@@ -183,13 +181,12 @@ double run_plain(const Scene& scene, Simulation& sim, const std::filesystem::pat
                 checkpoint(s);
             progress.update(s, work);
         }
-        return work;
     });
 }
 
 // The oedometer protocol: one series row and one frame per stress stage.
-double run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
-                              TrajectoryOutput& trajectory) {
+void run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
+                            TrajectoryOutput& trajectory, double& work) {
     const OedometerDef& def = *scene.oedometer;
     CsvWriter series(dir / "series.csv",
                      {"stage", "target_stress", "vertical_stress", "height", "void_ratio",
@@ -197,8 +194,7 @@ double run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::fi
                       "broken_mass_fraction", "surface_area", "step", "time", "dt"});
     ProgressBar progress(def.stresses.size());
     std::uint64_t stage = 0;
-    double work = 0.0;
-    return committing(series, [&] {
+    committing(series, [&] {
         run_oedometer(
             sim, def,
             [&](const OedometerStage& st) {
@@ -217,21 +213,19 @@ double run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::fi
                 work += static_cast<double>(sim.particles().size());
                 progress.update(stage, work);
             });
-        return work;
     });
 }
 
 // The triaxial protocol: one series row per strain increment, a frame every
 // `frame_every` increments; stage reports in summary.json.
-double run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
-                             TrajectoryOutput& trajectory, nlohmann::json& summary) {
+void run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
+                           TrajectoryOutput& trajectory, nlohmann::json& summary, double& work) {
     const TriaxialDef& def = *scene.triaxial;
     CsvWriter series(dir / "series.csv", triaxial_columns());
     const auto increments =
         static_cast<std::uint64_t>(std::ceil(def.axial_strain_max / def.strain_increment - 1e-9));
     ProgressBar progress(increments);
     std::uint64_t done = 0;
-    double work = 0.0;
     TriaxialCallbacks cb;
     cb.on_stage = [&](const std::string& stage, const std::string& report) {
         summary["stages"][stage] = report;
@@ -260,10 +254,7 @@ double run_triaxial_protocol(const Scene& scene, const std::filesystem::path& di
         work += static_cast<double>(sim.particles().size());
         progress.update(done, work);
     };
-    return committing(series, [&] {
-        run_triaxial(scene.world, def, cb);
-        return work;
-    });
+    committing(series, [&] { run_triaxial(scene.world, def, cb); });
 }
 
 // The checkpoint that `--resume` continues from; refuses (InputError) a
@@ -283,7 +274,7 @@ Checkpoint checkpoint_to_resume(const std::filesystem::path& dir, const Scene& s
     }
     if (!std::filesystem::exists(dir / checkpoint_file))
         throw InputError(dir.string() + ": no checkpoint to resume from (" + checkpoint_file +
-                         " is written every output.checkpoint_every)");
+                         " is written every output.checkpoint_every); start again with --force");
     Checkpoint c = read_checkpoint(dir / checkpoint_file);
     if (c.scene_hash != scene_hash(scene.text))
         throw InputError(dir.string() + ": the scene differs from the checkpoint's (" +
@@ -340,9 +331,12 @@ int run_command(const RunOptions& o) {
     double work = 0.0;
     std::optional<Instability> unstable;
     try {
-        work = scene.triaxial    ? run_triaxial_protocol(scene, dir, trajectory, summary)
-               : scene.oedometer ? run_oedometer_protocol(scene, *sim, dir, trajectory)
-                                 : run_plain(scene, *sim, dir, trajectory, std::move(resume));
+        if (scene.triaxial)
+            run_triaxial_protocol(scene, dir, trajectory, summary, work);
+        else if (scene.oedometer)
+            run_oedometer_protocol(scene, *sim, dir, trajectory, work);
+        else
+            run_plain(scene, *sim, dir, trajectory, std::move(resume), work);
     } catch (const InstabilityError& e) {
         // The outputs hold the states before it, all of which passed the checks.
         unstable = e.what_happened;
