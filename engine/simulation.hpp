@@ -14,6 +14,7 @@
 #include "engine/broad_phase.hpp"
 #include "engine/forces.hpp"
 #include "engine/materials.hpp"
+#include "engine/membrane.hpp"
 #include "engine/particles.hpp"
 #include "engine/stability.hpp"
 #include "engine/walls.hpp"
@@ -50,10 +51,12 @@ struct WorldDef {
     double dt_fraction = 0.2;
     double skin = 0.0; // 0 = 0.1 of the smallest particle diameter
     int rebuild_every = 0;
+    GridKind grid = GridKind::hierarchical;
     bool needs_stress = false;
     bool needs_spin = false; // spin is output even without friction
     // Largest initial overlap accepted, as a fraction of the smaller radius.
     double max_initial_overlap = 0.01;
+    std::optional<MembraneDef> membrane;      // the triaxial test's flexible boundary
     std::optional<BreakageSettings> breakage; // present = breakable scene
     std::uint64_t seed = 1;                   // of the strength stream
     StabilitySettings stability;
@@ -119,6 +122,8 @@ public:
     const BroadPhase& broad_phase() const { return broad_phase_; }
     const ContactColumns& pair_contacts() const { return pair_contacts_; }
     const ContactColumns& wall_contacts() const { return wall_contacts_; }
+    const Membrane* membrane() const { return membrane_.get(); }
+    Membrane* membrane() { return membrane_.get(); }
 
     double time() const { return time_; }
     double dt() const { return dt_; }
@@ -163,6 +168,11 @@ private:
     struct Graph;
 
     void evaluate_forces(double spring_dt);
+    // The membrane's candidates are rebuilt with the particles' list (the
+    // storage may have changed) and whenever it has moved half the skin.
+    void update_membrane(double spring_dt);
+    void move_membrane_ends();
+    BoundaryContacts membrane_contacts() const;
     // After the storage or the sizes changed: lists, time step, forces, stresses.
     void refresh();
     void split(std::size_t i, Vec3 minor_direction, double q);
@@ -176,6 +186,7 @@ private:
     BroadPhase broad_phase_;
     ContactColumns pair_contacts_;
     ContactColumns wall_contacts_;
+    std::unique_ptr<Membrane> membrane_;
     double dt_ = 0.0;
     bool dt_auto_ = true;
     bool allow_dt_above_rayleigh_ = false;

@@ -122,6 +122,7 @@ template <class Io, class S> void scalars(Io& io, S& s) {
     io.value(s.automatic_breakage), io.value(s.energy_budget);
     io.value(s.pair_contacts.tracks_birth_overlap), io.value(s.wall_contacts.tracks_birth_overlap);
     io.value(s.broad_phase.rebuilds), io.value(s.broad_phase.steps_since_build);
+    io.value(s.broad_phase.levels_used);
 }
 
 void write_all(int fd, const Bytes& data, const std::string& path) {

@@ -264,6 +264,13 @@ Scene parse_scene(const std::string& text, const std::string& source,
         if (every < 0)
             nb->fail("rebuild_every", "must not be negative");
         world.rebuild_every = static_cast<int>(every);
+        const std::string grid = nb->string("grid").value_or("hierarchical");
+        if (grid == "hierarchical")
+            world.grid = GridKind::hierarchical;
+        else if (grid == "single")
+            world.grid = GridKind::single;
+        else
+            nb->fail("grid", "must be \"hierarchical\" or \"single\", got \"" + grid + "\"");
         nb->finish();
     }
 
@@ -436,6 +443,19 @@ Scene parse_scene(const std::string& text, const std::string& source,
             d.radius_max = positive(t, "radius_max", t.number("radius_max"));
             if (d.radius_max < d.radius_min)
                 t.fail("radius_max", "must not be below radius_min");
+        }
+        const std::string distribution = t.string("size_distribution").value_or("uniform");
+        if (distribution == "power_law") {
+            if (!(d.radius_max > d.radius_min))
+                t.fail("size_distribution", "\"power_law\" needs radius_min < radius_max");
+            d.distribution = SizeDistribution::power_law;
+            d.fractal_dimension =
+                positive(t, "fractal_dimension", t.number("fractal_dimension", 2.5));
+        } else if (distribution != "uniform") {
+            t.fail("size_distribution",
+                   "must be \"uniform\" or \"power_law\", got \"" + distribution + "\"");
+        } else if (t.has("fractal_dimension")) {
+            t.fail("fractal_dimension", "needs size_distribution = \"power_law\"");
         }
         const std::string region = t.required_string("region");
         if (region == "box") {
@@ -615,6 +635,25 @@ Scene parse_scene(const std::string& text, const std::string& source,
         steps("settle_steps", d.settle_steps);
         steps("max_settle_steps", d.max_settle_steps);
         steps("frame_every", d.frame_every);
+        if (auto n = tx->integer("membrane_nodes_around")) {
+            if (*n != 0 && (*n < 12 || *n > 4096))
+                tx->fail("membrane_nodes_around", "must be 0 (automatic) or an integer from 12 to 4096");
+            d.membrane_nodes_around = static_cast<int>(*n);
+        }
+        const auto non_negative = [&](const char* key, double& v) {
+            v = tx->number(key, v);
+            if (!(v >= 0.0))
+                tx->fail(key, "must not be negative");
+        };
+        non_negative("membrane_tension_stiffness", d.membrane_tension_stiffness);
+        non_negative("membrane_node_mass", d.membrane_node_mass);
+        non_negative("membrane_damping", d.membrane_damping);
+        if (d.membrane_damping >= 1.0)
+            tx->fail("membrane_damping", "must lie in [0, 1)");
+        pos("membrane_shear_modulus", d.membrane_shear_modulus);
+        d.membrane_poisson = tx->number("membrane_poisson", d.membrane_poisson);
+        if (!(d.membrane_poisson > -1.0 && d.membrane_poisson <= 0.5))
+            tx->fail("membrane_poisson", "must lie in (-1, 0.5]");
         tx->finish();
         if (world.materials.empty())
             tx->fail("material", "the scene defines no material for the grains");

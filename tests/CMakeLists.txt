@@ -12,7 +12,9 @@ add_executable(crumble_tests
   breakage_test.cpp
   servo_test.cpp
   triaxial_test.cpp
+  membrane_test.cpp
   trajectory_test.cpp
+  precision_test.cpp
   stability_test.cpp
   checkpoint_test.cpp
 )
