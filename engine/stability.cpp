@@ -102,6 +102,8 @@ void check_overlap(const Simulation& sim, double limit) {
     const ContactColumns& pc = sim.pair_contacts();
     for (std::size_t k = 0; k < pairs.size(); ++k) {
         const std::size_t i = pairs.first[k], j = pairs.partner[k];
+        if (p.inv_mass[i] == 0.0 && p.inv_mass[j] == 0.0)
+            continue; // two fixed particles (a rigid core) overlap by design
         const double ratio = pc.elastic_overlap(k) / std::min(p.radius[i], p.radius[j]);
         if (ratio > limit)
             fail(sim, InstabilityKind::overlap, p.id[i], ratio, limit,
