@@ -8,3 +8,7 @@ target_compile_definitions(crumble_kernel_bench PRIVATE CRUMBLE_SOURCE_DIR="${CM
 # Broad phase against the size ratio (docs/performance.md).
 add_executable(crumble_broad_phase_bench broad_phase_bench.cpp)
 target_link_libraries(crumble_broad_phase_bench PRIVATE crumble::io)
+
+# The time-step stability sweep behind docs/stability.md (minutes; not in ctest).
+add_executable(crumble_stability_chart stability_chart.cpp)
+target_link_libraries(crumble_stability_chart PRIVATE crumble::io)

@@ -8,6 +8,7 @@ add_library(crumble_engine
   oedometer.cpp
   packing.cpp
   simulation.cpp
+  stability.cpp
   stress.cpp
   triaxial.cpp
 )

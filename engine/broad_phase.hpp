@@ -36,6 +36,20 @@ struct BroadPhaseSettings {
     GridKind grid = GridKind::hierarchical;
 };
 
+// Everything a broad phase carries from step to step (the lists and what
+// decides the next rebuild): a checkpoint saves it whole, so a resumed run
+// rebuilds exactly when the uninterrupted one does.
+struct BroadPhaseState {
+    PairList pairs;
+    WallPairList wall_pairs;
+    Vec3Column position_at_build;
+    std::vector<Vec3> wall_point_at_build;
+    std::vector<double> wall_radius_at_build;
+    std::uint64_t rebuilds = 0;
+    int steps_since_build = 0;
+    std::size_t levels_used = 0;
+};
+
 class BroadPhase {
 public:
     explicit BroadPhase(BroadPhaseSettings settings) : settings_(settings) {}
@@ -55,6 +69,25 @@ public:
     // Levels of the hierarchical grid that held particles at the last build
     // (1 for the single grid).
     std::size_t levels_used() const { return levels_used_; }
+
+    BroadPhaseState state() const {
+        return {pairs_,
+                wall_pairs_,
+                position_at_build_,
+                wall_point_at_build_,
+                wall_radius_at_build_,
+                rebuilds_,
+                steps_since_build_,
+                levels_used_};
+    }
+    void restore(BroadPhaseState s) {
+        pairs_ = std::move(s.pairs), wall_pairs_ = std::move(s.wall_pairs);
+        position_at_build_ = std::move(s.position_at_build);
+        wall_point_at_build_ = std::move(s.wall_point_at_build);
+        wall_radius_at_build_ = std::move(s.wall_radius_at_build);
+        rebuilds_ = s.rebuilds, steps_since_build_ = s.steps_since_build;
+        levels_used_ = s.levels_used;
+    }
 
 private:
     void build_pairs(const Particles& p);
