@@ -12,3 +12,7 @@ add_library(crumble_engine
 )
 add_library(crumble::engine ALIAS crumble_engine)
 target_link_libraries(crumble_engine PUBLIC crumble::kernels TBB::tbb Eigen3::Eigen)
+# GCC 12 warns that _mm512_undefined_pd (the unused source of a masked
+# intrinsic inside xsimd's sqrt and gathers) "may be used uninitialized": a
+# false report on code that reads nothing uninitialised.
+set_source_files_properties(forces.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)

@@ -33,58 +33,134 @@ inline void clear_contact(ContactColumns& c, std::size_t k) {
     c.overlap[k] = 0.0;
     c.force.set(k, {});
     c.shear.set(k, {});
+    c.normal.set(k, {});
+}
+
+// The material constants of each lane's pair: one broadcast in a
+// single-material scene, else looked up lane by lane.
+template <class T>
+ContactConstantsT<T> pair_constants(const MaterialTable& materials, const Particles& p,
+                                    const typename Lanes<T>::Index& i,
+                                    const typename Lanes<T>::Index& j) {
+    using L = Lanes<T>;
+    if (materials.size() == 1 || L::width == 1) {
+        const ContactConstants& c =
+            materials.pair(p.material[L::lane(i, 0)], p.material[L::lane(j, 0)]);
+        return {T(c.e_star), T(c.g_star), T(c.friction), T(c.viscous)};
+    }
+    alignas(64) double e[L::width], g[L::width], mu[L::width], visc[L::width];
+    for (std::size_t l = 0; l < L::width; ++l) {
+        const ContactConstants& c =
+            materials.pair(p.material[L::lane(i, l)], p.material[L::lane(j, l)]);
+        e[l] = c.e_star, g[l] = c.g_star, mu[l] = c.friction, visc[l] = c.viscous;
+    }
+    return {L::load(e), L::load(g), L::load(mu), L::load(visc)};
+}
+
+// Pairs k ... k + width - 1 of the list: geometry, Hertz–Mindlin, and the
+// contact's columns. Written once for a scalar (the reference) and a batch
+// (the SIMD kernel); the lanes gather their particles' columns.
+template <class T>
+void pair_lanes(const Particles& p, const MaterialTable& materials, const PairList& pairs,
+                ContactColumns& c, double dt, std::size_t k) {
+    using L = Lanes<T>;
+    using V = Vec3T<T>;
+    const auto i = L::index(&pairs.first[k]);
+    const auto j = L::index(&pairs.partner[k]);
+    const auto at = [](const std::vector<double>& column, const auto& index) {
+        return L::gather(column.data(), index);
+    };
+    const auto at3 = [&](const Vec3Column& column, const auto& index) {
+        return V{at(column.x, index), at(column.y, index), at(column.z, index)};
+    };
+    const auto store3 = [k](Vec3Column& column, const V& v) {
+        L::store(&column.x[k], v.x), L::store(&column.y[k], v.y), L::store(&column.z[k], v.z);
+    };
+
+    const V d = at3(p.position, i) - at3(p.position, j);
+    const T ri = at(p.radius, i), rj = at(p.radius, j);
+    const T reach = ri + rj;
+    const T dist2 = dot(d, d);
+    const auto touching = (dist2 < reach * reach) && (dist2 != T(0.0));
+    const T zero(0.0);
+    if (!L::any(touching)) {
+        store3(c.force, {}), store3(c.shear, {}), store3(c.normal, {});
+        L::store(&c.overlap[k], zero);
+        if (c.tracks_birth_overlap)
+            L::store(&c.birth_overlap[k], zero);
+        return;
+    }
+    using std::sqrt;
+    const T dist = sqrt(dist2);
+    const V n = (T(1.0) / dist) * d;
+    const T overlap = reach - dist;
+    // Fragments born overlapping push only against approach beyond the
+    // closest they have been since birth; the rest of the overlap is inert.
+    T elastic_overlap = overlap;
+    if (c.tracks_birth_overlap) {
+        const T born = L::load(&c.birth_overlap[k]);
+        const auto relaxed = born > zero;
+        const T closest = select(relaxed, select(overlap < born, overlap, born), born);
+        elastic_overlap = select(relaxed, overlap - closest, overlap);
+        L::store(&c.birth_overlap[k], select(touching, closest, zero));
+    }
+    const auto pushing = touching && (elastic_overlap > zero);
+
+    V shear{L::load(&c.shear.x[k]), L::load(&c.shear.y[k]), L::load(&c.shear.z[k])};
+    V force{};
+    if (L::any(pushing)) {
+        const T half_dt(0.5 * dt);
+        const T inv_mi = at(p.inv_mass, i), inv_mj = at(p.inv_mass, j);
+        V vi = at3(p.velocity, i), vj = at3(p.velocity, j);
+        V vi_end = vi + (half_dt * inv_mi) * at3(p.force, i);
+        V vj_end = vj + (half_dt * inv_mj) * at3(p.force, j);
+        if (p.has_spin()) {
+            // The contact point lies (R - overlap/2) from each centre.
+            const V arm_i = -(ri - T(0.5) * overlap) * n;
+            const V arm_j = (rj - T(0.5) * overlap) * n;
+            const V wi = at3(p.spin, i), wj = at3(p.spin, j);
+            const V wi_end = wi + (half_dt * at(p.inv_inertia, i)) * at3(p.torque, i);
+            const V wj_end = wj + (half_dt * at(p.inv_inertia, j)) * at3(p.torque, j);
+            vi_end = vi_end + cross(wi_end, arm_i), vj_end = vj_end + cross(wj_end, arm_j);
+            vi = vi + cross(wi, arm_i), vj = vj + cross(wj, arm_j);
+        }
+        const ContactStateT<T> s{n,
+                                 select(pushing, elastic_overlap, zero),
+                                 ri * rj / reach,
+                                 T(1.0) / (inv_mi + inv_mj),
+                                 vi - vj,
+                                 vi_end - vj_end};
+        V advanced = shear;
+        const ContactForceT<T> f =
+            hertz_mindlin(pair_constants<T>(materials, p, i, j), s, advanced, dt);
+        force = select(pushing, f.force, V{});
+        shear = select(pushing, advanced, shear);
+    }
+    // A pair that no longer touches forgets its spring.
+    store3(c.shear, select(touching, shear, V{}));
+    store3(c.force, force);
+    store3(c.normal, select(touching, n, V{}));
+    L::store(&c.overlap[k], select(touching, overlap, zero));
 }
 
 } // namespace
 
 void compute_pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
-                         ContactColumns& c, double dt) {
-    tbb::parallel_for(
-        tbb::blocked_range<std::size_t>(0, pairs.size(), grain),
-        [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                const std::size_t i = pairs.first[k], j = pairs.partner[k];
-                const Vec3 d = p.position.get(i) - p.position.get(j);
-                const double ri = p.radius[i], rj = p.radius[j];
-                const double reach = ri + rj;
-                const double dist2 = dot(d, d);
-                if (dist2 >= reach * reach || dist2 == 0.0) {
-                    clear_contact(c, k);
-                    if (c.tracks_birth_overlap)
-                        c.birth_overlap[k] = 0.0;
-                    continue;
-                }
-                const double dist = std::sqrt(dist2);
-                const Vec3 n = (1.0 / dist) * d;
-                const double overlap = reach - dist;
-                // Fragments born overlapping push only against approach beyond the
-                // closest they have been since birth; the rest of the overlap is inert.
-                double elastic_overlap = overlap;
-                if (c.tracks_birth_overlap && c.birth_overlap[k] > 0.0) {
-                    c.birth_overlap[k] = std::min(c.birth_overlap[k], overlap);
-                    elastic_overlap = overlap - c.birth_overlap[k];
-                }
-                const PointVelocity vi = point_velocity(p, i, -(ri - 0.5 * overlap) * n, 0.5 * dt);
-                const PointVelocity vj = point_velocity(p, j, (rj - 0.5 * overlap) * n, 0.5 * dt);
-                Vec3 force{};
-                if (elastic_overlap > 0.0) {
-                    const ContactState s{n,
-                                         elastic_overlap,
-                                         ri * rj / reach,
-                                         1.0 / (p.inv_mass[i] + p.inv_mass[j]),
-                                         vi.mid - vj.mid,
-                                         vi.end - vj.end};
-                    Vec3 shear = c.shear.get(k);
-                    force =
-                        hertz_mindlin(materials.pair(p.material[i], p.material[j]), s, shear, dt)
-                            .force;
-                    c.shear.set(k, shear);
-                }
-                c.force.set(k, force);
-                c.normal.set(k, n);
-                c.overlap[k] = overlap;
-            }
-        });
+                         ContactColumns& c, double dt, ForceKernel kernel) {
+    const std::size_t width = kernel == ForceKernel::simd ? Lanes<SimdDouble>::width : 1;
+    const std::size_t batches = pairs.size() / width;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, batches, grain / width),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t b = r.begin(); b != r.end(); ++b) {
+                              if (kernel == ForceKernel::simd)
+                                  pair_lanes<SimdDouble>(p, materials, pairs, c, dt, b * width);
+                              else
+                                  pair_lanes<double>(p, materials, pairs, c, dt, b);
+                          }
+                      });
+    // The last pairs that fill no batch take the scalar lane.
+    for (std::size_t k = batches * width; k < pairs.size(); ++k)
+        pair_lanes<double>(p, materials, pairs, c, dt, k);
 }
 
 void compute_wall_forces(const Particles& p, const MaterialTable& materials,

@@ -10,10 +10,16 @@
 
 namespace crumble {
 
+// How the pair stage runs: the xsimd kernel over batches of pairs, or the
+// scalar reference loop (the same code, one pair a lane), kept selectable so
+// that tests and `crumble bench` can compare the two in one process.
+enum class ForceKernel { simd, scalar };
+
 // Hertz–Mindlin on every candidate sphere pair; `dt` advances the springs
 // (0 evaluates forces without advancing them, as for the initial state).
 void compute_pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
-                         ContactColumns& contacts, double dt);
+                         ContactColumns& contacts, double dt,
+                         ForceKernel kernel = ForceKernel::simd);
 
 // What the particles do to each wall: the total force it receives, and the
 // summed normal tangent stiffness of its contacts (what a servo needs).

@@ -50,8 +50,8 @@ struct Simulation::Graph {
 Simulation::Simulation(WorldDef def)
     : materials_(def.materials, def.pairs), walls_(std::move(def.walls)), gravity_(def.gravity),
       broad_phase_(BroadPhaseSettings{}), dt_auto_(!def.dt), dt_fraction_(def.dt_fraction),
-      needs_stress_(def.needs_stress || def.breakage.has_value()), breakage_(def.breakage),
-      seed_(def.seed), next_id_(def.particles.size()) {
+      needs_stress_(def.needs_stress || def.breakage.has_value()), force_kernel_(def.force_kernel),
+      breakage_(def.breakage), seed_(def.seed), next_id_(def.particles.size()) {
     const std::size_t n = def.particles.size();
     Particles& p = particles_;
 
@@ -212,7 +212,8 @@ Simulation::Simulation(WorldDef def)
             broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_);
     });
     Node* pair_forces = g.add([this] {
-        compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, dt_);
+        compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, dt_,
+                            force_kernel_);
     });
     Node* sum = g.add([this] {
         sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
@@ -268,7 +269,8 @@ std::size_t Simulation::wall_index(const std::string& name) const {
 }
 
 void Simulation::evaluate_forces(double spring_dt) {
-    compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, spring_dt);
+    compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, spring_dt,
+                        force_kernel_);
     compute_wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(), wall_contacts_,
                         spring_dt, wall_load_);
     sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,

@@ -49,6 +49,7 @@ struct WorldDef {
     double dt_fraction = 0.2;
     double skin = 0.0; // 0 = 0.1 of the smallest particle diameter
     int rebuild_every = 0;
+    ForceKernel force_kernel = ForceKernel::simd;
     bool needs_stress = false;
     bool needs_spin = false; // spin is output even without friction
     // Largest initial overlap accepted, as a fraction of the smaller radius.
@@ -100,6 +101,7 @@ public:
 
     double time() const { return time_; }
     double dt() const { return dt_; }
+    ForceKernel force_kernel() const { return force_kernel_; }
     double smallest_rayleigh_time() const { return rayleigh_min_; }
     std::uint64_t steps() const { return steps_; }
 
@@ -155,6 +157,7 @@ private:
     double time_ = 0.0;
     std::uint64_t steps_ = 0;
     bool needs_stress_ = false;
+    ForceKernel force_kernel_ = ForceKernel::simd;
     std::vector<BreakageEvent> breakage_events_;
     std::optional<BreakageSettings> breakage_;
     std::uint64_t seed_ = 1;

@@ -220,6 +220,14 @@ Scene parse_scene(const std::string& text, const std::string& source,
         world.seed = scene.seed;
         world.gravity = run->vec3("gravity").value_or(Vec3{});
         world.max_initial_overlap = run->number("max_initial_overlap", 0.01);
+        if (auto kernel = run->string("kernel")) {
+            if (*kernel == "simd")
+                world.force_kernel = ForceKernel::simd;
+            else if (*kernel == "scalar")
+                world.force_kernel = ForceKernel::scalar;
+            else
+                run->fail("kernel", "must be \"simd\" or \"scalar\", got \"" + *kernel + "\"");
+        }
         if (!(world.max_initial_overlap >= 0.0))
             run->fail("max_initial_overlap", "must not be negative");
         run->finish();
