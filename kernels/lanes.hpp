@@ -43,21 +43,45 @@ template <> struct Lanes<double> {
 
 template <class A> struct Lanes<xsimd::batch<double, A>> {
     using Batch = xsimd::batch<double, A>;
-    using Index = xsimd::batch<std::int64_t, A>;
     static constexpr std::size_t width = Batch::size;
-    // Lists hold 32-bit indices; the gathers of doubles take 64-bit ones.
-    static Index index(const std::uint32_t* at) {
-        alignas(A::alignment()) std::int64_t wide[width];
+    // The lanes' particle indices, as the list holds them.
+    struct Index {
+        const std::uint32_t* at;
+    };
+    static Index index(const std::uint32_t* at) { return {at}; }
+    // The hardware gather by 32-bit index where there is one (measured on
+    // dense-30: 1.4x the step rate of lane-by-lane loads). xsimd 8's own
+    // gather of doubles takes 64-bit indices and, for AVX-512, is an
+    // out-of-line element-wise call (it was 42 % of the step).
+    static Batch gather(const double* column, Index i) {
+#if defined(__AVX512F__)
+        if constexpr (width == 8)
+            return _mm512_mask_i32gather_pd(
+                _mm512_setzero_pd(), 0xff,
+                _mm256_loadu_si256(reinterpret_cast<const __m256i*>(i.at)), column, 8);
+#endif
+#if defined(__AVX2__)
+        if constexpr (width == 4)
+            return _mm256_mask_i32gather_pd(_mm256_setzero_pd(), column,
+                                            _mm_loadu_si128(reinterpret_cast<const __m128i*>(i.at)),
+                                            _mm256_castsi256_pd(_mm256_set1_epi64x(-1)), 8);
+#endif
+        alignas(A::alignment()) double lanes[width];
         for (std::size_t l = 0; l < width; ++l)
-            wide[l] = at[l];
-        return Index::load_aligned(wide);
+            lanes[l] = column[i.at[l]];
+        return Batch::load_aligned(lanes);
     }
-    static Batch gather(const double* column, const Index& i) { return Batch::gather(column, i); }
-    static Batch load(const double* at) { return Batch::load_unaligned(at); }
-    static void store(double* at, const Batch& v) { v.store_unaligned(at); }
-    static bool any(const typename Batch::batch_bool_type& b) { return xsimd::any(b); }
-    static std::size_t lane(const Index& i, std::size_t l) {
-        return static_cast<std::size_t>(i.get(l));
+    static Batch load(const double* at) {
+        return Batch::load_unaligned(at);
+    }
+    static void store(double* at, const Batch& v) {
+        v.store_unaligned(at);
+    }
+    static bool any(const typename Batch::batch_bool_type& b) {
+        return xsimd::any(b);
+    }
+    static std::size_t lane(Index i, std::size_t l) {
+        return i.at[l];
     }
 };
 
