@@ -4,6 +4,7 @@ add_library(crumble_engine
   forces.cpp
   integrator.cpp
   materials.cpp
+  morton.cpp
   oedometer.cpp
   packing.cpp
   simulation.cpp
@@ -15,4 +16,4 @@ target_link_libraries(crumble_engine PUBLIC crumble::kernels TBB::tbb Eigen3::Ei
 # GCC 12 warns that _mm512_undefined_pd (the unused source of a masked
 # intrinsic inside xsimd's sqrt and gathers) "may be used uninitialized": a
 # false report on code that reads nothing uninitialised.
-set_source_files_properties(forces.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+set_source_files_properties(forces.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized;-ffp-contract=off")

@@ -125,18 +125,21 @@ bool BroadPhase::needs_rebuild(const Particles& p, const std::vector<WallDef>& w
 }
 
 void BroadPhase::rebuild(const Particles& p, const std::vector<WallDef>& walls,
-                         ContactColumns& pair_contacts, ContactColumns& wall_contacts) {
+                         ContactColumns& pair_contacts, ContactColumns& wall_contacts,
+                         const std::vector<std::uint64_t>* ids_of_old_lists) {
+    const std::vector<std::uint64_t>* ids = ids_of_old_lists ? ids_of_old_lists : &p.id;
     const auto pair_key = [&](std::size_t k) {
-        const std::uint64_t a = p.id[pairs_.first[k]], b = p.id[pairs_.partner[k]];
+        const std::uint64_t a = (*ids)[pairs_.first[k]], b = (*ids)[pairs_.partner[k]];
         return IdPairKey{std::min(a, b), std::max(a, b)};
     };
     const auto wall_key = [&](std::size_t k) {
-        return IdPairKey{p.id[wall_pairs_.particle[k]], wall_pairs_.wall[k]};
+        return IdPairKey{(*ids)[wall_pairs_.particle[k]], wall_pairs_.wall[k]};
     };
-    // The keys read whichever lists are current: the old ones to save, the
-    // new ones to restore.
+    // The keys read whichever lists are current: the old ones to save (by
+    // the ids of the old storage order), the new ones to restore.
     const auto saved_pairs = save_history(pair_contacts, pair_key);
     const auto saved_walls = save_history(wall_contacts, wall_key);
+    ids = &p.id;
 
     build_pairs(p);
     build_wall_pairs(p, walls);

@@ -30,6 +30,18 @@ struct Vec3Column {
     }
 };
 
+// Reorders a column: entry k becomes the old entry from[k].
+template <class T>
+void permute_column(std::vector<T>& column, const std::vector<std::uint32_t>& from,
+                    std::vector<T>& scratch) {
+    if (column.empty())
+        return;
+    scratch.resize(column.size());
+    for (std::size_t k = 0; k < from.size(); ++k)
+        scratch[k] = column[from[k]];
+    column.swap(scratch);
+}
+
 // Symmetric 3x3 tensors as six columns.
 struct SymTensorColumn {
     std::vector<double> xx, yy, zz, xy, xz, yz;
@@ -97,6 +109,24 @@ struct Particles {
         copy(id), copy(flags), copy(parent), copy(generation), copy(strength);
         copy(octahedral_shear);
         stress.push_copy(i);
+    }
+    // Reorders the storage (every column): particle k becomes the old
+    // particle from[k]. Ids go with their particles.
+    void permute(const std::vector<std::uint32_t>& from) {
+        std::vector<double> d;
+        for (Vec3Column* c : {&position, &velocity, &force, &spin, &torque})
+            permute_column(c->x, from, d), permute_column(c->y, from, d),
+                permute_column(c->z, from, d);
+        for (auto* c : {&radius, &inv_mass, &inv_inertia, &mass, &strength, &octahedral_shear})
+            permute_column(*c, from, d);
+        for (auto* c : {&stress.xx, &stress.yy, &stress.zz, &stress.xy, &stress.xz, &stress.yz})
+            permute_column(*c, from, d);
+        std::vector<std::uint64_t> u64;
+        permute_column(id, from, u64), permute_column(parent, from, u64);
+        std::vector<std::uint32_t> u32;
+        permute_column(material, from, u32), permute_column(generation, from, u32);
+        std::vector<std::uint8_t> u8;
+        permute_column(flags, from, u8);
     }
     bool has_spin() const { return !spin.empty(); }
     bool has_stress() const { return !stress.empty(); }

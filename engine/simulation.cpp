@@ -3,6 +3,7 @@
 #include "engine/errors.hpp"
 #include "engine/forces.hpp"
 #include "engine/integrator.hpp"
+#include "engine/morton.hpp"
 #include "engine/stress.hpp"
 
 #include <tbb/blocked_range.h>
@@ -51,7 +52,8 @@ Simulation::Simulation(WorldDef def)
     : materials_(def.materials, def.pairs), walls_(std::move(def.walls)), gravity_(def.gravity),
       broad_phase_(BroadPhaseSettings{}), dt_auto_(!def.dt), dt_fraction_(def.dt_fraction),
       needs_stress_(def.needs_stress || def.breakage.has_value()), force_kernel_(def.force_kernel),
-      breakage_(def.breakage), seed_(def.seed), next_id_(def.particles.size()) {
+      spatial_sort_(def.spatial_sort), breakage_(def.breakage), seed_(def.seed),
+      next_id_(def.particles.size()) {
     const std::size_t n = def.particles.size();
     Particles& p = particles_;
 
@@ -209,7 +211,7 @@ Simulation::Simulation(WorldDef def)
     Node* broad = g.add([this] {
         broad_phase_.count_step();
         if (broad_phase_.needs_rebuild(particles_, walls_))
-            broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_);
+            rebuild_neighbours();
     });
     Node* pair_forces = g.add([this] {
         compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, dt_,
@@ -266,6 +268,17 @@ std::size_t Simulation::wall_index(const std::string& name) const {
         if (walls_[w].name == name)
             return w;
     throw InputError("no wall is named '" + name + "'");
+}
+
+void Simulation::rebuild_neighbours() {
+    if (!spatial_sort_) {
+        broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_);
+        return;
+    }
+    const std::vector<std::uint64_t> ids_before = particles_.id;
+    particles_.permute(morton_order(particles_));
+    broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_, &ids_before);
+    ++spatial_sorts_;
 }
 
 void Simulation::evaluate_forces(double spring_dt) {

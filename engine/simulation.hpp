@@ -50,6 +50,9 @@ struct WorldDef {
     double skin = 0.0; // 0 = 0.1 of the smallest particle diameter
     int rebuild_every = 0;
     ForceKernel force_kernel = ForceKernel::simd;
+    // Reorder the particle storage along a Morton curve at each neighbour
+    // rebuild of the step (engine/morton.hpp).
+    bool spatial_sort = true;
     bool needs_stress = false;
     bool needs_spin = false; // spin is output even without friction
     // Largest initial overlap accepted, as a fraction of the smaller radius.
@@ -102,6 +105,7 @@ public:
     double time() const { return time_; }
     double dt() const { return dt_; }
     ForceKernel force_kernel() const { return force_kernel_; }
+    std::uint64_t spatial_sorts() const { return spatial_sorts_; }
     double smallest_rayleigh_time() const { return rayleigh_min_; }
     std::uint64_t steps() const { return steps_; }
 
@@ -137,6 +141,9 @@ private:
     struct Graph;
 
     void evaluate_forces(double spring_dt);
+    // The step's neighbour rebuild, with the storage re-sorted first when
+    // the scene asks for it.
+    void rebuild_neighbours();
     // After the storage or the sizes changed: lists, time step, forces, stresses.
     void refresh();
     void split(std::size_t i, Vec3 minor_direction, double q);
@@ -158,6 +165,8 @@ private:
     std::uint64_t steps_ = 0;
     bool needs_stress_ = false;
     ForceKernel force_kernel_ = ForceKernel::simd;
+    bool spatial_sort_ = true;
+    std::uint64_t spatial_sorts_ = 0;
     std::vector<BreakageEvent> breakage_events_;
     std::optional<BreakageSettings> breakage_;
     std::uint64_t seed_ = 1;

@@ -243,6 +243,11 @@ Scene parse_scene(const std::string& text, const std::string& source,
         if (every < 0)
             nb->fail("rebuild_every", "must not be negative");
         world.rebuild_every = static_cast<int>(every);
+        if (auto sort = nb->string("sort")) {
+            if (*sort != "morton" && *sort != "none")
+                nb->fail("sort", "must be \"morton\" or \"none\", got \"" + *sort + "\"");
+            world.spatial_sort = *sort == "morton";
+        }
         nb->finish();
     }
 

@@ -13,6 +13,7 @@ add_executable(crumble_tests
   servo_test.cpp
   triaxial_test.cpp
   trajectory_test.cpp
+  kernel_test.cpp
 )
 target_link_libraries(crumble_tests PRIVATE crumble::io Catch2::Catch2)
 target_compile_definitions(crumble_tests PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

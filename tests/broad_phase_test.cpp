@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cstring>
 #include <set>
 
@@ -72,8 +73,11 @@ TEST_CASE("The neighbour list holds exactly the pairs within the cutoff", "[broa
 
 TEST_CASE("Tangential springs survive neighbour rebuilds", "[broad_phase]") {
     // Same scene, rebuilt only when needed and rebuilt every step: the same bits.
-    auto normal = simulation_from(sheared_block());
-    auto forced = simulation_from(sheared_block(), {"neighbor.rebuild_every=1"});
+    // The storage stays in one order: re-sorting at different rebuilds would
+    // sum each particle's forces in another order (same physics, other bits).
+    auto normal = simulation_from(sheared_block(), {"neighbor.sort=none"});
+    auto forced =
+        simulation_from(sheared_block(), {"neighbor.rebuild_every=1", "neighbor.sort=none"});
     for (int s = 0; s < 2000; ++s) {
         normal->step();
         forced->step();
@@ -99,4 +103,36 @@ TEST_CASE("One and two threads give bit-identical trajectories", "[broad_phase][
         hashes[t - 1] = state_hash(sim->particles());
     }
     CHECK(hashes[0] == hashes[1]);
+}
+
+TEST_CASE("Morton re-sorting moves storage, not particles", "[broad_phase][morton]") {
+    auto sorted = simulation_from(sheared_block());
+    auto plain = simulation_from(sheared_block(), {"neighbor.sort=none"});
+    for (int s = 0; s < 600; ++s) {
+        sorted->step();
+        plain->step();
+    }
+    REQUIRE(sorted->spatial_sorts() > 0);
+    REQUIRE(plain->spatial_sorts() == 0);
+    const Particles& a = sorted->particles();
+    const Particles& b = plain->particles();
+    CHECK(!std::is_sorted(a.id.begin(), a.id.end())); // the storage was reordered
+    // Each particle, found by id, is where it is without sorting: only the
+    // order of each force sum differs (last-bit rounding, grown over 600 steps).
+    std::vector<std::size_t> where(b.size());
+    for (std::size_t i = 0; i < a.size(); ++i)
+        where[a.id[i]] = i;
+    for (std::size_t i = 0; i < b.size(); ++i) {
+        const std::size_t k = where[b.id[i]];
+        CHECK(norm(a.position.get(k) - b.position.get(i)) < 1e-12);
+        CHECK(a.radius[k] == b.radius[i]);
+    }
+    // Springs were carried across the reordering: the same total stored.
+    double springs_sorted = 0.0, springs_plain = 0.0;
+    for (std::size_t k = 0; k < sorted->pair_contacts().size(); ++k)
+        springs_sorted += norm(sorted->pair_contacts().shear.get(k));
+    for (std::size_t k = 0; k < plain->pair_contacts().size(); ++k)
+        springs_plain += norm(plain->pair_contacts().shear.get(k));
+    CHECK(springs_sorted > 0.0);
+    CHECK(std::abs(springs_sorted - springs_plain) < 1e-9 * springs_plain);
 }

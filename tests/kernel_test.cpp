@@ -1,0 +1,203 @@
+// The SIMD pair kernel against its scalar reference (the same template run
+// one pair at a time) on random pairs and on the edge cases of the law.
+//
+// Tolerance: none, the same bits. Both paths round every operation alike:
+// IEEE sqrt and division in both, and engine/forces.cpp is compiled with
+// -ffp-contract=off so that the compiler fuses no multiply-add in one path
+// and not in the other. (With contraction on, they differ in the last bits,
+// and a contact right on the Coulomb limit can then slide in one and stick
+// in the other.)
+
+#include "engine/forces.hpp"
+#include "engine/materials.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <random>
+
+using namespace crumble;
+
+namespace {
+
+MaterialTable table(int materials) {
+    std::vector<MaterialDef> defs;
+    for (int m = 0; m < materials; ++m) {
+        MaterialDef d;
+        d.name = "m" + std::to_string(m);
+        d.shear_modulus = 28e9 / (1 + m);
+        d.poisson = 0.25 + 0.05 * m;
+        d.density = 2650.0;
+        d.friction = 0.5 - 0.1 * m;
+        d.damping = Damping::viscous;
+        d.restitution = 0.5 + 0.1 * m;
+        defs.push_back(d);
+    }
+    return MaterialTable(defs, {});
+}
+
+// Particles in pairs (2k, 2k+1) plus random extra pairs, with every column
+// the pair kernel reads.
+struct Case {
+    Particles p;
+    PairList pairs;
+    ContactColumns contacts;
+};
+
+void add_particle(Particles& p, Vec3 x, double r, std::mt19937_64& rng, std::uint32_t material) {
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const double mass = 2650.0 * 4.0 / 3.0 * 3.14159265358979 * r * r * r;
+    p.position.push_back(x);
+    p.velocity.push_back({0.1 * u(rng), 0.1 * u(rng), 0.1 * u(rng)});
+    p.force.push_back({1e-2 * u(rng), 1e-2 * u(rng), 1e-2 * u(rng)});
+    p.spin.push_back({50 * u(rng), 50 * u(rng), 50 * u(rng)});
+    p.torque.push_back({1e-5 * u(rng), 1e-5 * u(rng), 1e-5 * u(rng)});
+    p.radius.push_back(r);
+    p.mass.push_back(mass);
+    p.inv_mass.push_back(1.0 / mass);
+    p.inv_inertia.push_back(1.0 / (0.4 * mass * r * r));
+    p.material.push_back(material);
+    p.id.push_back(p.id.size());
+}
+
+// Pair kinds, each a distance and a spring that exercise one part of the law.
+enum class Kind { random, exactly_touching, zero_overlap_gap, coincident, sliding, opened, born };
+
+Case make_case(std::uint64_t seed, int materials, bool birth_overlap) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
+    Case c;
+    std::vector<Kind> kinds;
+    const Kind all[] = {Kind::random,     Kind::exactly_touching, Kind::zero_overlap_gap,
+                        Kind::coincident, Kind::sliding,          Kind::opened,
+                        Kind::born};
+    for (int k = 0; k < 203; ++k) // not a multiple of any batch width: the tail runs too
+        kinds.push_back(k < 7 ? all[k] : (u01(rng) < 0.6 ? Kind::random : all[k % 7]));
+    std::shuffle(kinds.begin() + 7, kinds.end(), rng);
+
+    std::vector<Vec3> springs;
+    std::vector<double> births;
+    for (Kind kind : kinds) {
+        const double ri = 0.002 * (0.25 + u01(rng)), rj = 0.002 * (0.25 + u01(rng));
+        Vec3 dir{u(rng), u(rng), u(rng)};
+        dir = (1.0 / norm(dir)) * dir;
+        const double reach = ri + rj;
+        double dist = reach * (1.0 - 2e-3 * u(rng)); // touching or just apart
+        Vec3 spring{1e-7 * u(rng), 1e-7 * u(rng), 1e-7 * u(rng)};
+        double birth = 0.0;
+        switch (kind) {
+        case Kind::random:
+            break;
+        case Kind::exactly_touching:
+            dist = reach, spring = {};
+            break;
+        case Kind::zero_overlap_gap:
+            dist = reach * (1.0 + 1e-3);
+            break;
+        case Kind::coincident:
+            dist = 0.0;
+            break;
+        // A spring far past the Coulomb limit of a light overlap: gross sliding.
+        case Kind::sliding:
+            dist = reach * (1.0 - 1e-5), spring = {1e-4, -2e-4, 1e-4};
+            break;
+        // A contact that carried a spring and opened during the step: forgotten.
+        case Kind::opened:
+            dist = reach * (1.0 + 1e-6);
+            break;
+        // Fragments born overlapping: part of the overlap is inert.
+        case Kind::born:
+            dist = reach * (1.0 - 1e-3), birth = birth_overlap ? reach * 5e-4 : 0.0;
+            break;
+        }
+        Vec3 xi{0.05 * u(rng), 0.05 * u(rng), 0.05 * u(rng)};
+        if (kind == Kind::exactly_touching)
+            xi = {}, dir = {1.0, 0.0, 0.0}; // the centre distance is R_i + R_j to the bit
+        const std::uint32_t mi = static_cast<std::uint32_t>(rng() % materials);
+        const std::uint32_t mj = static_cast<std::uint32_t>(rng() % materials);
+        add_particle(c.p, xi, ri, rng, mi);
+        add_particle(c.p, xi - dist * dir, rj, rng, mj);
+        springs.push_back(spring);
+        births.push_back(birth);
+    }
+    const std::size_t n = c.p.size();
+    c.pairs.offset.assign(n + 1, 0);
+    for (std::uint32_t i = 0; i < n; i += 2) {
+        c.pairs.first.push_back(i);
+        c.pairs.partner.push_back(i + 1);
+        c.pairs.offset[i + 1] = c.pairs.offset[i] + 1;
+        c.pairs.offset[i + 2] = c.pairs.offset[i + 1];
+    }
+    c.contacts.tracks_birth_overlap = birth_overlap;
+    c.contacts.resize(c.pairs.size());
+    for (std::size_t k = 0; k < springs.size(); ++k) {
+        c.contacts.shear.set(k, springs[k]);
+        if (birth_overlap)
+            c.contacts.birth_overlap[k] = births[k];
+    }
+    return c;
+}
+
+void check_column(const std::vector<double>& simd, const std::vector<double>& scalar,
+                  const char* what) {
+    INFO(what);
+    for (std::size_t k = 0; k < simd.size(); ++k) {
+        INFO("pair " << k);
+        REQUIRE(std::isfinite(simd[k]));
+        CHECK(simd[k] == scalar[k]);
+    }
+}
+
+void compare(const Case& c, const MaterialTable& m, double dt, double& sliding_seen) {
+    ContactColumns simd = c.contacts, scalar = c.contacts;
+    compute_pair_forces(c.p, m, c.pairs, simd, dt, ForceKernel::simd);
+    compute_pair_forces(c.p, m, c.pairs, scalar, dt, ForceKernel::scalar);
+    check_column(simd.force.x, scalar.force.x, "force x");
+    check_column(simd.force.y, scalar.force.y, "force y");
+    check_column(simd.force.z, scalar.force.z, "force z");
+    check_column(simd.shear.x, scalar.shear.x, "shear x");
+    check_column(simd.shear.y, scalar.shear.y, "shear y");
+    check_column(simd.shear.z, scalar.shear.z, "shear z");
+    check_column(simd.normal.x, scalar.normal.x, "normal x");
+    check_column(simd.normal.y, scalar.normal.y, "normal y");
+    check_column(simd.normal.z, scalar.normal.z, "normal z");
+    check_column(simd.overlap, scalar.overlap, "overlap");
+    if (c.contacts.tracks_birth_overlap)
+        check_column(simd.birth_overlap, scalar.birth_overlap, "birth overlap");
+    // The edge cases did what they are for (pair k is case k for k < 7).
+    CHECK(scalar.overlap[1] == 0.0); // exactly touching: no contact
+    CHECK(scalar.overlap[2] == 0.0);
+    CHECK(scalar.overlap[3] == 0.0); // coincident centres: no normal, no force
+    CHECK(norm(scalar.force.get(3)) == 0.0);
+    CHECK(norm(scalar.shear.get(5)) == 0.0); // opened: spring forgotten
+    CHECK(scalar.overlap[4] > 0.0);
+    // The spring of the sliding case, for the caller to see it truncated.
+    sliding_seen = norm(scalar.shear.get(4));
+}
+
+} // namespace
+
+TEST_CASE("SIMD pair kernel equals the scalar reference on random and edge-case pairs",
+          "[kernel]") {
+    for (int materials : {1, 3})
+        for (bool birth : {false, true})
+            for (std::uint64_t seed : {1u, 2u, 3u}) {
+                INFO("materials " << materials << ", birth overlap " << birth << ", seed " << seed);
+                const Case c = make_case(seed, materials, birth);
+                const MaterialTable m = table(materials);
+                double sliding_spring = 0.0;
+                compare(c, m, 2e-7, sliding_spring);
+                // The sliding case was truncated to the Coulomb limit.
+                CHECK(sliding_spring < norm(Vec3{1e-4, -2e-4, 1e-4}));
+                CHECK(sliding_spring > 0.0);
+                double unused = 0.0;
+                compare(c, m, 0.0, unused); // forces only, springs not advanced
+            }
+}
+
+TEST_CASE("SIMD pair kernel equals the scalar reference without spin", "[kernel]") {
+    Case c = make_case(7, 1, false);
+    c.p.spin.clear(), c.p.torque.clear(), c.p.inv_inertia.clear();
+    double unused = 0.0;
+    compare(c, table(1), 2e-7, unused);
+}
