@@ -1,5 +1,6 @@
 // crumble: the command-line front end. Each subcommand lives in its own file.
 
+#include "apps/bench_command.hpp"
 #include "apps/build_info.hpp"
 #include "apps/plot_command.hpp"
 #include "apps/replay.hpp"
@@ -100,6 +101,34 @@ int main(int argc, char** argv) {
     plot_cmd->add_flag("--png", plot.png,
                        "also write PNG (needs rsvg-convert, Debian librsvg2-bin)");
 
+    crumble::BenchOptions bench;
+    CLI::App* bench_cmd = app.add_subcommand(
+        "bench", "the benchmark scenes (SPEC §5): a table, and JSON records with --json");
+    bench_cmd->add_option("--scene", bench.scenes,
+                          "scene name under scenes/bench/ or a scene file (default: dense-15, "
+                          "dense-30, bed-27000, polybed-27000)");
+    bench_cmd->add_option("--threads", bench.threads, "thread counts to time (default: 1 2)")
+        ->check(CLI::PositiveNumber);
+    bench_cmd->add_option("--json", bench.json, "write the records to this file");
+    bench_cmd->add_option("--steps", bench.steps, "timed steps per repeat (default 20000)")
+        ->check(CLI::PositiveNumber);
+    bench_cmd->add_option("--warmup", bench.warmup, "steps before timing (default 2000)");
+    bench_cmd->add_option("--repeats", bench.repeats, "timed repeats, median taken (default 3)")
+        ->check(CLI::PositiveNumber);
+    bench_cmd->add_option("--set", bench.overrides, "override a scene key in every scene")
+        ->type_name("KEY=VALUE");
+    bench_cmd
+        ->add_option("--variant", bench.variants,
+                     "a configuration timed in turn with the others on each scene, "
+                     "e.g. scalar:run.kernel=scalar")
+        ->type_name("NAME:KEY=VALUE[;KEY=VALUE]");
+    bench_cmd->add_flag("--accuracy", bench.accuracy,
+                        "instead: sweep dt, damping, skin and kernel on scenes with known "
+                        "answers and chart error against speed (SVG, PNG)");
+    bench_cmd->add_option("-o,--output", bench.output,
+                          "directory for the accuracy charts (default bench-accuracy)");
+    bench_cmd->add_flag("--quick", bench.quick, "accuracy sweep: five time steps only");
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -108,6 +137,8 @@ int main(int argc, char** argv) {
     try {
         if (*run_cmd)
             return crumble::run_command(run);
+        if (*bench_cmd)
+            return crumble::bench_command(bench);
         if (*plot_cmd)
             return crumble::plot_command(plot);
         if (*info_cmd)

@@ -113,6 +113,11 @@ std::string chart_svg(const Chart& c) {
             if (shown(s.x[i], s.y[i]))
                 o << px(s.x[i]) << ',' << py(s.y[i]) << ' ';
         o << "\"/>\n";
+        if (s.markers)
+            for (std::size_t i = 0; i < s.x.size(); ++i)
+                if (shown(s.x[i], s.y[i]))
+                    o << "<circle cx=\"" << px(s.x[i]) << "\" cy=\"" << py(s.y[i])
+                      << "\" r=\"3.5\" fill=\"" << colour << "\"/>\n";
         const double ly = top + 16 + 18 * static_cast<double>(k);
         o << "<line x1=\"" << left + 12 << "\" y1=\"" << ly << "\" x2=\"" << left + 36 << "\" y2=\""
           << ly << "\" stroke=\"" << colour << "\" stroke-width=\"2\"/>\n<text x=\"" << left + 42

@@ -10,6 +10,7 @@ namespace crumble {
 struct ChartSeries {
     std::string label;
     std::vector<double> x, y;
+    bool markers = false; // a dot at each point too (a one-point series shows)
 };
 
 struct Chart {
