@@ -186,7 +186,9 @@ int accuracy_command(const BenchOptions& o) {
                                 static_cast<std::size_t>(o.threads.empty() ? 1 : o.threads[0]));
     std::filesystem::create_directories(o.output);
     const bool png = std::system("command -v rsvg-convert > /dev/null 2>&1") == 0;
-    std::vector<double> fractions = {0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8};
+    // Up to the largest step the engine accepts (1 T_R), to find where it fails.
+    std::vector<double> fractions = {0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4,
+                                     0.5,  0.6,  0.7, 0.8,  0.9, 1.0};
     if (o.quick)
         fractions = {0.02, 0.1, 0.2, 0.4, 0.8};
     nlohmann::json records = {{"build", build_info()},
@@ -202,7 +204,6 @@ int accuracy_command(const BenchOptions& o) {
                        760,
                        480};
     ChartSeries overlap_none{"largest overlap, no damping", {}, {}, true};
-    ChartSeries overlap_viscous{"largest overlap, viscous e = 0.5", {}, {}, true};
     ChartSeries rebound_none{"rebound speed, no damping (e = 1)", {}, {}, true};
     ChartSeries rebound_viscous{"restitution, viscous e = 0.5", {}, {}, true};
     for (double f : fractions) {
@@ -217,11 +218,11 @@ int accuracy_command(const BenchOptions& o) {
                     viscous.restitution_error);
         const auto lg = [](double e) { return std::log10(std::max(e, 1e-12)); };
         overlap_none.x.push_back(f), overlap_none.y.push_back(lg(none.overlap_error));
-        overlap_viscous.x.push_back(f), overlap_viscous.y.push_back(lg(viscous.overlap_error));
         rebound_none.x.push_back(f), rebound_none.y.push_back(lg(none.restitution_error));
         rebound_viscous.x.push_back(f), rebound_viscous.y.push_back(lg(viscous.restitution_error));
     }
-    impact_chart.series = {overlap_none, overlap_viscous, rebound_none, rebound_viscous};
+    // (The damped impact's overlap has no closed form to compare with.)
+    impact_chart.series = {overlap_none, rebound_none, rebound_viscous};
 
     // Dense-bed compression against a fine-step reference, per damping kind.
     Chart bed_chart{"Dense bed (1,000 grains) squeezed by a wall: error against dt = 0.02 T_R",
@@ -230,8 +231,8 @@ int accuracy_command(const BenchOptions& o) {
                     {},
                     760,
                     520};
-    double stability_limit = 0.0;
-    double default_speed = 0.0, default_error = 0.0;
+    double stability_limit = 0.0, first_unstable = 0.0;
+    double default_speed = 0.0, lowest = INFINITY, highest = -INFINITY;
     for (const std::string damping : {"viscous", "local", "none"}) {
         const BedRun reference = bed(0.02, damping, {});
         ChartSeries line{"dt sweep, " + damping + " damping", {}, {}, true};
@@ -251,14 +252,18 @@ int accuracy_command(const BenchOptions& o) {
                         damping.c_str(), f, run.stable ? "stable  " : "UNSTABLE", error, run.speed,
                         run.psteps);
             std::fflush(stdout);
-            if (!run.stable)
+            if (!run.stable) {
+                if (first_unstable == 0.0 || f < first_unstable)
+                    first_unstable = f;
                 continue;
+            }
             if (damping == "viscous")
                 stability_limit = std::max(stability_limit, f);
             const double y = std::log10(std::max(error, 1e-12));
+            lowest = std::min(lowest, y), highest = std::max(highest, y);
             line.x.push_back(run.speed), line.y.push_back(y);
             if (damping == "viscous" && f == default_fraction)
-                default_speed = run.speed, default_error = y;
+                default_speed = run.speed;
         }
         bed_chart.series.push_back(line);
         if (damping != "viscous")
@@ -294,9 +299,13 @@ int accuracy_command(const BenchOptions& o) {
                                     true});
     }
     bed_chart.series.push_back(
-        {"default: dt = 0.2 T_R, viscous, SIMD", {default_speed}, {default_error}, true});
+        marker("default: dt = 0.2 T_R, viscous, SIMD", default_speed, lowest, highest));
+    bed_chart.title += first_unstable > 0.0 ? " (unstable from " + num(first_unstable) + " T_R)"
+                                            : " (stable at every step up to 1 T_R)";
     records["stability_limit_dt_fraction"] = stability_limit;
-    std::printf("largest stable dt fraction (viscous bed): %.2f\n", stability_limit);
+    records["first_unstable_dt_fraction"] = first_unstable;
+    std::printf("largest stable dt fraction (viscous bed): %.2f; first unstable: %.2f\n",
+                stability_limit, first_unstable);
 
     double iy_lo = INFINITY, iy_hi = -INFINITY;
     for (const ChartSeries& s : impact_chart.series)
@@ -304,7 +313,7 @@ int accuracy_command(const BenchOptions& o) {
             iy_lo = std::min(iy_lo, y), iy_hi = std::max(iy_hi, y);
     impact_chart.series.push_back(marker("default 0.2 T_R", default_fraction, iy_lo, iy_hi));
     impact_chart.series.push_back(
-        marker("stability limit of the bed (largest stable)", stability_limit, iy_lo, iy_hi));
+        marker("largest stable step of the viscous bed", stability_limit, iy_lo, iy_hi));
     write_chart(impact_chart, o.output, "accuracy-impact", png);
     write_chart(bed_chart, o.output, "accuracy-bed", png);
     std::ofstream(o.output / "accuracy.json") << records.dump(2) << "\n";

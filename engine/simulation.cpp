@@ -185,6 +185,11 @@ Simulation::Simulation(WorldDef def)
                              fmt(def.max_initial_overlap * 100.0) + " %)");
     }
 
+    // Files from other codes list their grains in any order; sort them once
+    // now (after the checks above, which name particles by definition index).
+    if (spatial_sort_)
+        rebuild_neighbours();
+
     wall_load_.assign(walls_.size(), WallLoad{});
     evaluate_forces(0.0);
 
