@@ -1,7 +1,8 @@
 // Microbenchmarks of the step stages on the dense-15 lattice (SPEC §5):
-// 3,375 spheres, about 3 touching contacts each. Run with
+// 3,375 spheres, about 3 touching contacts each, and on bed-27000 (a
+// settled bed read from the shared LAMMPS file). Run with
 //   ./build/benchmarks/crumble_kernel_bench
-// and divide by the contact or particle count printed for ns per item.
+// and divide by the pair, contact or particle count printed for ns per item.
 
 #define CATCH_CONFIG_MAIN
 #define CATCH_CONFIG_ENABLE_BENCHMARKING
@@ -34,8 +35,11 @@ TEST_CASE("dense-15 stages") {
     BENCHMARK("one step (flow graph)") {
         sim.step();
     };
-    BENCHMARK("pair forces") {
-        compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7);
+    BENCHMARK("pair forces (SIMD kernel)") {
+        compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::simd);
+    };
+    BENCHMARK("pair forces (scalar reference)") {
+        compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::scalar);
     };
     BENCHMARK("wall forces") {
         compute_wall_forces(p, sim.materials(), sim.walls(), bp.wall_pairs(), walls, 2e-7,
@@ -54,5 +58,22 @@ TEST_CASE("dense-15 stages") {
     BroadPhase rebuild_copy = bp;
     BENCHMARK("neighbour rebuild") {
         rebuild_copy.rebuild(p, sim.walls(), pairs, walls);
+    };
+}
+
+TEST_CASE("bed-27000 pair forces") {
+    Scene scene = load_scene(CRUMBLE_SOURCE_DIR "/scenes/bench/bed-27000.toml");
+    Simulation sim(scene.world);
+    sim.step();
+    Particles p = sim.particles();
+    ContactColumns pairs = sim.pair_contacts();
+    const BroadPhase& bp = sim.broad_phase();
+    std::cout << p.size() << " particles, " << bp.pairs().size() << " candidate pairs, "
+              << sim.touching_contacts() << " touching contacts (walls included)\n";
+    BENCHMARK("pair forces (SIMD kernel)") {
+        compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::simd);
+    };
+    BENCHMARK("pair forces (scalar reference)") {
+        compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::scalar);
     };
 }
