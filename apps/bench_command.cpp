@@ -112,6 +112,9 @@ int bench_command(const BenchOptions& o) {
         variants.push_back({"default", {}});
     if (o.repeats < 1 || o.steps < 1)
         throw InputError("bench: --repeats and --steps must be at least 1");
+    std::vector<std::filesystem::path> paths;
+    for (const std::string& name : names)
+        paths.push_back(scene_path(name));
 
     const nlohmann::json build = build_info();
     nlohmann::json records = nlohmann::json::array();
@@ -120,8 +123,9 @@ int bench_command(const BenchOptions& o) {
                 o.repeats);
     std::printf("%-16s %8s %3s %-10s %12s %21s %9s %9s %8s %6s\n", "scene", "N", "thr", "variant",
                 "psteps/s", "(min - max)", "ns/cont", "cont/part", "rebuilds", "load");
-    for (const std::string& name : names) {
-        const std::filesystem::path path = scene_path(name);
+    for (std::size_t s = 0; s < names.size(); ++s) {
+        const std::string& name = names[s];
+        const std::filesystem::path& path = paths[s];
         for (int t : threads) {
             tbb::global_control control(tbb::global_control::max_allowed_parallelism,
                                         static_cast<std::size_t>(t));

@@ -136,5 +136,24 @@ check "plot labels the runs" 'grep -q ">second<" "$work/charts/volumetric-strain
 "$crumble" plot "$work/nowhere" -o "$work/charts2" 2> "$work/err"
 check "plot of a missing run exits 2 naming it" '[ $? -eq 2 ] && grep -q "nowhere/series.csv" "$work/err" && [ ! -e "$work/charts2" ]'
 
+# crumble bench: records with the SPEC §5 fields, one per scene, thread count and variant.
+"$crumble" bench --scene dense-15 --threads 1 --steps 3 --warmup 1 --repeats 1 \
+  --variant simd: --variant scalar:run.kernel=scalar --json "$work/bench.json" > "$work/out" 2> "$work/err"
+check "bench exits 0" '[ $? -eq 0 ]'
+check "bench prints a row per variant" '[ $(grep -c "^dense-15 " "$work/out") -eq 2 ]'
+check "bench records carry the SPEC fields and the build" 'python3 - "$work/bench.json" <<PY
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert [x["variant"] for x in r] == ["simd", "scalar"] and [x["force_kernel"] for x in r] == ["simd", "scalar"]
+for x in r:
+    for k in ("scene", "particles", "threads", "steps", "wall_seconds", "particle_steps_per_second",
+              "contacts_per_particle", "ns_per_touching_contact", "neighbour_rebuilds",
+              "peak_memory_mb", "instruction_set", "build_type", "commit"):
+        assert k in x, k
+    assert x["particles"] == 3375 and 2.5 < x["contacts_per_particle"] < 3.5
+PY'
+"$crumble" bench --scene no-such-scene 2> "$work/err"
+check "bench of an unknown scene exits 2 naming it" '[ $? -eq 2 ] && grep -q "no-such-scene" "$work/err"'
+
 [ $fail -eq 0 ] && echo "cli: all checks passed"
 exit $fail

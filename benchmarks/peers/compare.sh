@@ -11,7 +11,9 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for n in 1 2; do
-  (cd "$work" && mpirun --allow-run-as-root -np "$n" liggghts \
+  # Ranks yield while they wait: on a shared machine a spinning rank takes
+  # the core its partner needs.
+  (cd "$work" && mpirun --allow-run-as-root --mca mpi_yield_when_idle 1 -np "$n" liggghts \
      -in "$OLDPWD/benchmarks/peers/bed-27000.liggghts" -var data "$OLDPWD/$data" \
      -var steps "$steps" > "liggghts-$n.log")
   loop=$(grep "Loop time" "$work/liggghts-$n.log" | tail -1 | awk '{print $4}')
