@@ -225,7 +225,7 @@ int accuracy_command(const BenchOptions& o) {
     impact_chart.series = {overlap_none, rebound_none, rebound_viscous};
 
     // Dense-bed compression against a fine-step reference, per damping kind.
-    Chart bed_chart{"Dense bed (1,000 grains) squeezed by a wall: error against dt = 0.02 T_R",
+    Chart bed_chart{"Squeezed dense bed, 1,000 grains: error against dt = 0.02 T_R",
                     "speed: simulated particle-seconds per wall second",
                     "log10 relative error of the wall load",
                     {},
@@ -300,8 +300,13 @@ int accuracy_command(const BenchOptions& o) {
     }
     bed_chart.series.push_back(
         marker("default: dt = 0.2 T_R, viscous, SIMD", default_speed, lowest, highest));
-    bed_chart.title += first_unstable > 0.0 ? " (unstable from " + num(first_unstable) + " T_R)"
-                                            : " (stable at every step up to 1 T_R)";
+    // The stability limit as a legend entry: unstable runs have no point to draw.
+    bed_chart.series.push_back({first_unstable > 0.0
+                                    ? "unstable from dt = " + num(first_unstable) + " T_R"
+                                    : "no run unstable up to dt = 1 T_R (the largest accepted)",
+                                {},
+                                {},
+                                false});
     records["stability_limit_dt_fraction"] = stability_limit;
     records["first_unstable_dt_fraction"] = first_unstable;
     std::printf("largest stable dt fraction (viscous bed): %.2f; first unstable: %.2f\n",
