@@ -61,19 +61,33 @@ void add_particle(Particles& p, Vec3 x, double r, std::mt19937_64& rng, std::uin
 }
 
 // Pair kinds, each a distance and a spring that exercise one part of the law.
-enum class Kind { random, exactly_touching, zero_overlap_gap, coincident, sliding, opened, born };
+enum class Kind {
+    random,
+    exactly_touching,
+    zero_overlap_gap,
+    coincident,
+    sliding,
+    opened,
+    born,
+    closed
+};
 
 Case make_case(std::uint64_t seed, int materials, bool birth_overlap) {
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
     Case c;
     std::vector<Kind> kinds;
-    const Kind all[] = {Kind::random,     Kind::exactly_touching, Kind::zero_overlap_gap,
-                        Kind::coincident, Kind::sliding,          Kind::opened,
-                        Kind::born};
+    const Kind all[] = {Kind::random,
+                        Kind::exactly_touching,
+                        Kind::zero_overlap_gap,
+                        Kind::coincident,
+                        Kind::sliding,
+                        Kind::opened,
+                        Kind::born,
+                        Kind::closed};
     for (int k = 0; k < 203; ++k) // not a multiple of any batch width: the tail runs too
-        kinds.push_back(k < 7 ? all[k] : (u01(rng) < 0.6 ? Kind::random : all[k % 7]));
-    std::shuffle(kinds.begin() + 7, kinds.end(), rng);
+        kinds.push_back(k < 8 ? all[k] : (u01(rng) < 0.6 ? Kind::random : all[k % 8]));
+    std::shuffle(kinds.begin() + 8, kinds.end(), rng);
 
     std::vector<Vec3> springs;
     std::vector<double> births;
@@ -108,6 +122,10 @@ Case make_case(std::uint64_t seed, int materials, bool birth_overlap) {
         // Fragments born overlapping: part of the overlap is inert.
         case Kind::born:
             dist = reach * (1.0 - 1e-3), birth = birth_overlap ? reach * 5e-4 : 0.0;
+            break;
+        // A contact that closed during the step: no spring yet, a first force.
+        case Kind::closed:
+            dist = reach * (1.0 - 1e-6), spring = {};
             break;
         }
         Vec3 xi{0.05 * u(rng), 0.05 * u(rng), 0.05 * u(rng)};
@@ -164,13 +182,15 @@ void compare(const Case& c, const MaterialTable& m, double dt, double& sliding_s
     check_column(simd.overlap, scalar.overlap, "overlap");
     if (c.contacts.tracks_birth_overlap)
         check_column(simd.birth_overlap, scalar.birth_overlap, "birth overlap");
-    // The edge cases did what they are for (pair k is case k for k < 7).
+    // The edge cases did what they are for (pair k is case k for k < 8).
     CHECK(scalar.overlap[1] == 0.0); // exactly touching: no contact
     CHECK(scalar.overlap[2] == 0.0);
     CHECK(scalar.overlap[3] == 0.0); // coincident centres: no normal, no force
     CHECK(norm(scalar.force.get(3)) == 0.0);
     CHECK(norm(scalar.shear.get(5)) == 0.0); // opened: spring forgotten
     CHECK(scalar.overlap[4] > 0.0);
+    CHECK(scalar.overlap[7] > 0.0); // closed: pushes, and its spring starts
+    CHECK(scalar.force.get(7).x != 0.0);
     // The spring of the sliding case, for the caller to see it truncated.
     sliding_seen = norm(scalar.shear.get(4));
 }
