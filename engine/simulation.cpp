@@ -3,6 +3,7 @@
 #include "engine/errors.hpp"
 #include "engine/forces.hpp"
 #include "engine/integrator.hpp"
+#include "engine/morton.hpp"
 #include "engine/stress.hpp"
 
 #include <tbb/blocked_range.h>
@@ -50,8 +51,9 @@ struct Simulation::Graph {
 Simulation::Simulation(WorldDef def)
     : materials_(def.materials, def.pairs), walls_(std::move(def.walls)), gravity_(def.gravity),
       broad_phase_(BroadPhaseSettings{}), dt_auto_(!def.dt), dt_fraction_(def.dt_fraction),
-      needs_stress_(def.needs_stress || def.breakage.has_value()), breakage_(def.breakage),
-      seed_(def.seed), next_id_(def.particles.size()) {
+      needs_stress_(def.needs_stress || def.breakage.has_value()), force_kernel_(def.force_kernel),
+      spatial_sort_(def.spatial_sort), breakage_(def.breakage), seed_(def.seed),
+      next_id_(def.particles.size()) {
     const std::size_t n = def.particles.size();
     Particles& p = particles_;
 
@@ -185,6 +187,10 @@ Simulation::Simulation(WorldDef def)
                              fmt(def.max_initial_overlap * 100.0) + " %)");
     }
 
+    // Files from other codes list their grains in any order; sort them once
+    // now (after the checks above, which name particles by definition index).
+    if (spatial_sort_)
+        rebuild_neighbours();
     if (def.membrane) {
         const MembraneDef& m = *def.membrane;
         if (m.material >= materials_.size())
@@ -236,11 +242,12 @@ Simulation::Simulation(WorldDef def)
         broad_phase_.count_step();
         if (broad_phase_.needs_rebuild(particles_, walls_)) {
             stability_.check_positions(*this);
-            broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_);
+            rebuild_neighbours();
         }
     });
     Node* pair_forces = g.add([this] {
-        compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, dt_);
+        compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, dt_,
+                            force_kernel_);
     });
     Node* sum = g.add([this] {
         sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
@@ -306,8 +313,20 @@ std::size_t Simulation::wall_index(const std::string& name) const {
     throw InputError("no wall is named '" + name + "'");
 }
 
+void Simulation::rebuild_neighbours() {
+    if (!spatial_sort_) {
+        broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_);
+        return;
+    }
+    const std::vector<std::uint64_t> ids_before = particles_.id;
+    particles_.permute(morton_order(particles_));
+    broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_, &ids_before);
+    ++spatial_sorts_;
+}
+
 void Simulation::evaluate_forces(double spring_dt) {
-    compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, spring_dt);
+    compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, spring_dt,
+                        force_kernel_);
     compute_wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(), wall_contacts_,
                         spring_dt, wall_load_);
     if (membrane_)

@@ -52,6 +52,10 @@ struct WorldDef {
     double skin = 0.0; // 0 = 0.1 of the smallest particle diameter
     int rebuild_every = 0;
     GridKind grid = GridKind::hierarchical;
+    ForceKernel force_kernel = ForceKernel::simd;
+    // Reorder the particle storage along a Morton curve at each neighbour
+    // rebuild of the step (engine/morton.hpp).
+    bool spatial_sort = true;
     bool needs_stress = false;
     bool needs_spin = false; // spin is output even without friction
     // Largest initial overlap accepted, as a fraction of the smaller radius.
@@ -127,6 +131,8 @@ public:
 
     double time() const { return time_; }
     double dt() const { return dt_; }
+    ForceKernel force_kernel() const { return force_kernel_; }
+    std::uint64_t spatial_sorts() const { return spatial_sorts_; }
     double smallest_rayleigh_time() const { return rayleigh_min_; }
     std::uint64_t steps() const { return steps_; }
     Vec3 gravity() const { return gravity_; }
@@ -173,6 +179,9 @@ private:
     void update_membrane(double spring_dt);
     void move_membrane_ends();
     BoundaryContacts membrane_contacts() const;
+    // The step's neighbour rebuild, with the storage re-sorted first when
+    // the scene asks for it.
+    void rebuild_neighbours();
     // After the storage or the sizes changed: lists, time step, forces, stresses.
     void refresh();
     void split(std::size_t i, Vec3 minor_direction, double q);
@@ -195,6 +204,9 @@ private:
     double time_ = 0.0;
     std::uint64_t steps_ = 0;
     bool needs_stress_ = false;
+    ForceKernel force_kernel_ = ForceKernel::simd;
+    bool spatial_sort_ = true;
+    std::uint64_t spatial_sorts_ = 0;
     std::vector<BreakageEvent> breakage_events_;
     std::optional<BreakageSettings> breakage_;
     std::uint64_t seed_ = 1;

@@ -249,6 +249,14 @@ Scene parse_scene(const std::string& text, const std::string& source,
         world.seed = scene.seed;
         world.gravity = run->vec3("gravity").value_or(Vec3{});
         world.max_initial_overlap = run->number("max_initial_overlap", 0.01);
+        if (auto kernel = run->string("kernel")) {
+            if (*kernel == "simd")
+                world.force_kernel = ForceKernel::simd;
+            else if (*kernel == "scalar")
+                world.force_kernel = ForceKernel::scalar;
+            else
+                run->fail("kernel", "must be \"simd\" or \"scalar\", got \"" + *kernel + "\"");
+        }
         if (!(world.max_initial_overlap >= 0.0))
             run->fail("max_initial_overlap", "must not be negative");
         run->finish();
@@ -271,6 +279,11 @@ Scene parse_scene(const std::string& text, const std::string& source,
             world.grid = GridKind::single;
         else
             nb->fail("grid", "must be \"hierarchical\" or \"single\", got \"" + grid + "\"");
+        if (auto sort = nb->string("sort")) {
+            if (*sort != "morton" && *sort != "none")
+                nb->fail("sort", "must be \"morton\" or \"none\", got \"" + *sort + "\"");
+            world.spatial_sort = *sort == "morton";
+        }
         nb->finish();
     }
 

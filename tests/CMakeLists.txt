@@ -17,6 +17,7 @@ add_executable(crumble_tests
   precision_test.cpp
   stability_test.cpp
   checkpoint_test.cpp
+  kernel_test.cpp
 )
 target_link_libraries(crumble_tests PRIVATE crumble::io Catch2::Catch2)
 target_compile_definitions(crumble_tests PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
