@@ -112,15 +112,17 @@ TEST_CASE("Stability: a NaN velocity is named with its particle", "[stability]")
     auto sim = simulation_from(dense(0.2));
     SimulationState s = sim->state();
     s.particles.velocity.y[17] = NAN;
+    // Named by its id: the storage is in Morton order, not in id order.
+    const std::uint64_t id = s.particles.id[17];
     sim->restore(std::move(s));
     try {
         sim->check_stability();
         FAIL("no instability");
     } catch (const InstabilityError& e) {
         CHECK(e.what_happened.kind == InstabilityKind::not_finite);
-        CHECK(e.what_happened.particle == 17);
-        CHECK_THAT(std::string(e.what()),
-                   Catch::Contains("particle 17 has a non-finite velocity (nan)"));
+        CHECK(e.what_happened.particle == id);
+        CHECK_THAT(std::string(e.what()), Catch::Contains("particle " + std::to_string(id) +
+                                                          " has a non-finite velocity (nan)"));
     }
 }
 
