@@ -1,12 +1,13 @@
 // The SIMD pair kernel against its scalar reference (the same template run
 // one pair at a time) on random pairs and on the edge cases of the law.
 //
-// Tolerance: none, the same bits. Both paths round every operation alike:
-// IEEE sqrt and division in both, and engine/forces.cpp is compiled with
-// -ffp-contract=off so that the compiler fuses no multiply-add in one path
-// and not in the other. (With contraction on, they differ in the last bits,
-// and a contact right on the Coulomb limit can then slide in one and stick
-// in the other.)
+// Tolerance: each value within 1e-12 of the largest magnitude of its column.
+// engine/forces.cpp is compiled with -ffp-contract=off so that no multiply-
+// add is fused in one path and not in the other; the Release build then
+// gives the same bits in both (checked when this test was written), the
+// sanitizer build (RelWithDebInfo) differs in the last bits. (With
+// contraction on, a contact right on the Coulomb limit slid in one path
+// and stuck in the other: differences of 1e-6 N, far outside this bound.)
 
 #include "engine/forces.hpp"
 #include "engine/materials.hpp"
@@ -14,6 +15,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 using namespace crumble;
@@ -158,11 +160,14 @@ Case make_case(std::uint64_t seed, int materials, bool birth_overlap) {
 
 void check_column(const std::vector<double>& simd, const std::vector<double>& scalar,
                   const char* what) {
+    double scale = 0.0;
+    for (double v : scalar)
+        scale = std::max(scale, std::abs(v));
     INFO(what);
     for (std::size_t k = 0; k < simd.size(); ++k) {
-        INFO("pair " << k);
+        INFO("pair " << k << ": " << simd[k] << " against " << scalar[k]);
         REQUIRE(std::isfinite(simd[k]));
-        CHECK(simd[k] == scalar[k]);
+        CHECK(std::abs(simd[k] - scalar[k]) <= 1e-12 * scale);
     }
 }
 
