@@ -58,7 +58,8 @@ public:
         if (n > (bytes_.size() - at_) / sizeof(T))
             damaged();
         c.resize(n);
-        std::memcpy(c.data(), bytes_.data() + at_, n * sizeof(T));
+        if (n > 0) // an empty column has no storage to copy into
+            std::memcpy(c.data(), bytes_.data() + at_, n * sizeof(T));
         at_ += n * sizeof(T);
     }
     void column(Vec3Column& c) { column(c.x), column(c.y), column(c.z); }
