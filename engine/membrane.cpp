@@ -188,17 +188,10 @@ void Membrane::follow_platens(double bottom_z, double top_z, double bottom_vz, d
     }
 }
 
-bool Membrane::needs_rebuild(const Particles& p, double skin) const {
-    if (position_at_build_.x.size() != p.size())
-        return true;
+bool Membrane::needs_rebuild(double skin) const {
     const double limit2 = 0.25 * skin * skin;
     for (std::size_t k = 0; k < node_count(); ++k) {
         const Vec3 d = node(k) - node_at_build_.get(k);
-        if (dot(d, d) > limit2)
-            return true;
-    }
-    for (std::size_t i = 0; i < p.size(); ++i) {
-        const Vec3 d = p.position.get(i) - position_at_build_.get(i);
         if (dot(d, d) > limit2)
             return true;
     }
@@ -283,7 +276,6 @@ void Membrane::rebuild(const Particles& p, double skin) {
     candidates_.offset[p.size()] = static_cast<std::uint32_t>(candidates_.particle.size());
     contacts_.resize(candidates_.size());
     weight_.resize(candidates_.size());
-    position_at_build_ = p.position;
     node_at_build_ = node_position_;
 }
 
@@ -500,13 +492,6 @@ double Membrane::transmitted_pressure() const {
         if (free(t))
             area += norm(outward_area(t));
     return force / area;
-}
-
-double Membrane::mean_radius() const {
-    double r = 0.0;
-    for (std::size_t k = 0; k < node_count(); ++k)
-        r += std::hypot(node_position_.x[k], node_position_.y[k]);
-    return r / static_cast<double>(node_count());
 }
 
 double Membrane::signed_distance(Vec3 x) const {

@@ -62,7 +62,10 @@ public:
     void kick(double dt);
     void follow_platens(double bottom_z, double top_z, double bottom_vz, double top_vz);
 
-    bool needs_rebuild(const Particles& p, double skin) const;
+    // A node has moved half the skin since the last build. The particles'
+    // half-skin moves are the broad phase's to detect: the simulation
+    // rebuilds this list with every rebuild of the particles' list.
+    bool needs_rebuild(double skin) const;
     // Candidate (particle, triangle) pairs: every triangle within reach of
     // the radius plus the skin of each particle, in particle order.
     void rebuild(const Particles& p, double skin);
@@ -84,8 +87,6 @@ public:
     // rings, over their area: the confining stress the specimen receives
     // away from the platens' rims (which hold the end rows).
     double transmitted_pressure() const;
-    // Largest distance of a node from the axis, and its mean (bulging).
-    double mean_radius() const;
 
     std::size_t node_count() const { return node_position_.x.size(); }
     std::size_t triangle_count() const { return triangles_.size(); }
@@ -122,7 +123,6 @@ private:
     ContactColumns contacts_;
     Vec3Column weight_; // barycentric weights of each contact on its triangle's nodes
     std::size_t built_with_ = ~std::size_t{0};
-    Vec3Column position_at_build_;
     Vec3Column node_at_build_;
 
     // Triangle grid scratch.

@@ -340,8 +340,7 @@ void Simulation::evaluate_forces(double spring_dt) {
 
 void Simulation::update_membrane(double spring_dt) {
     Membrane& m = *membrane_;
-    if (m.built_with() != broad_phase_.rebuilds() ||
-        m.needs_rebuild(particles_, broad_phase_.skin())) {
+    if (m.built_with() != broad_phase_.rebuilds() || m.needs_rebuild(broad_phase_.skin())) {
         m.rebuild(particles_, broad_phase_.skin());
         m.set_built_with(broad_phase_.rebuilds());
     }
