@@ -34,19 +34,21 @@ std::uint64_t steps_per(double interval, double dt) {
 nlohmann::json time_step_report(const Simulation& sim) {
     const Particles& p = sim.particles();
     const BreakageSettings& b = sim.breakage_settings();
-    // Density scaling multiplies each generation's mass by 2^(2/3); dividing it
-    // out gives the mass the fragments would have had.
+    // The mass the particles would have at their material's density.
     double mass = 0.0, unscaled = 0.0, d_min = INFINITY, d_max = 0.0;
     for (std::size_t i = 0; i < p.size(); ++i) {
+        const double r = p.radius[i];
         mass += p.mass[i];
-        unscaled += b.density_scaling
-                        ? p.mass[i] * std::pow(4.0, -static_cast<double>(p.generation[i]) / 3.0)
-                        : p.mass[i];
+        unscaled += p.generation[i] == 0 ? p.mass[i]
+                                         : sim.materials().material(p.material[i]).density * 4.0 /
+                                               3.0 * std::numbers::pi * r * r * r;
         d_min = std::min(d_min, 2.0 * p.radius[i]);
         d_max = std::max(d_max, 2.0 * p.radius[i]);
     }
     return {{"density_scaling",
-             {{"on", b.density_scaling}, {"mass_added_fraction", mass / unscaled - 1.0}}},
+             {{"on", b.density_scaling},
+              {"below_diameter", b.density_scaling_below},
+              {"mass_added_fraction", mass / unscaled - 1.0}}},
             {"min_diameter", b.min_diameter},
             {"size_ratio_final", d_max / d_min},
             {"dt_final", sim.dt()},
@@ -323,6 +325,7 @@ int run_command(const RunOptions& o) {
         check_triaxial(scene.world, *scene.triaxial);
         summary["protocol"] = "triaxial";
         summary["particles_initial"] = scene.triaxial->grains;
+        summary["pacing"] = scene.triaxial->pacing == TriaxialPacing::time ? "time" : "steps";
     } else {
         sim.emplace(scene.world);
         trajectory.check(*sim);

@@ -31,6 +31,10 @@ struct BreakageSettings {
     std::uint64_t relax_steps = 0; // steps without breakage after a round (the protocol's N)
     SiblingContact sibling_contact = SiblingContact::relaxed;
     bool density_scaling = false; // fragments keep the critical step of their original grain
+    // Fragments smaller than this keep the critical step of a sphere of this
+    // diameter: density rho (d_s / d)^2 (0 = off). Only the finest carry mass
+    // not their own, and the step stays above 0.2 T_R(d_s).
+    double density_scaling_below = 0.0;
 };
 
 // q0 of the size effect: the 37 % strength of grains of diameter d.

@@ -540,8 +540,16 @@ void Simulation::split(std::size_t i, Vec3 minor_direction, double q) {
         ++originals_broken_;
 
     // Halves of the parent's mass (density scaling: heavier by 2^(2/3), which
-    // keeps r sqrt(rho), and so the Rayleigh time, of the parent).
-    const double mass = 0.5 * p.mass[i] * (b.density_scaling ? std::cbrt(4.0) : 1.0);
+    // keeps r sqrt(rho), and so the Rayleigh time, of the parent). Below
+    // density_scaling_below, the density that gives a sphere of that
+    // diameter's Rayleigh time.
+    double mass = 0.5 * p.mass[i] * (b.density_scaling ? std::cbrt(4.0) : 1.0);
+    if (b.density_scaling_below > 0.0 && 2.0 * s.radius < b.density_scaling_below) {
+        const double grain_density = materials_.material(p.material[i]).density;
+        const double ratio = b.density_scaling_below / (2.0 * s.radius);
+        mass = std::max(mass, grain_density * 4.0 / 3.0 * std::numbers::pi * s.radius * s.radius *
+                                  s.radius * ratio * ratio);
+    }
     const Vec3 centre = p.position.get(i), v = p.velocity.get(i);
     const Vec3 w = p.has_spin() ? p.spin.get(i) : Vec3{};
     const std::size_t halves[2] = {i, j};

@@ -225,14 +225,26 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
     const auto lateral_within = [&] {
         return membrane || std::abs(radial_stress() - s3) <= def.tolerance * s3;
     };
+    // A step count of the scene, at the intact grains' step `dt0`, paced
+    // (TriaxialPacing). Rounded up to a multiple of `multiple`.
+    const double dt0 = sim.dt();
+    const auto paced = [&](std::uint64_t n, std::uint64_t multiple) {
+        if (def.pacing == TriaxialPacing::steps)
+            return n;
+        const double scaled = std::ceil(
+            static_cast<double>(n) * dt0 / sim.dt() / static_cast<double>(multiple) - 1e-9);
+        return multiple * std::max<std::uint64_t>(1, static_cast<std::uint64_t>(scaled));
+    };
     // Steps until every servo has been within tolerance for settle_steps.
     const auto settle = [&](bool platens) {
         std::uint64_t good = 0;
-        for (std::uint64_t s = 0; s < def.max_settle_steps; ++s) {
+        const std::uint64_t enough = paced(def.settle_steps, 1);
+        const std::uint64_t most = paced(def.max_settle_steps, 1);
+        for (std::uint64_t s = 0; s < most; ++s) {
             step(platens);
             const bool ok = lateral_within() && (!platens || (within(bottom) && within(top)));
             good = ok ? good + 1 : 0;
-            if (good >= def.settle_steps)
+            if (good >= enough)
                 return true;
         }
         return false;
@@ -242,7 +254,8 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         if (!sim.breakable())
             return 0;
         return sim.break_and_relax([&] {
-            for (std::uint64_t s = 0; s < sim.breakage_settings().relax_steps; ++s)
+            const std::uint64_t relax = paced(sim.breakage_settings().relax_steps, 1);
+            for (std::uint64_t s = 0; s < relax; ++s)
                 step(platens);
             settle(platens);
         });
@@ -280,7 +293,7 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
     for (std::uint64_t inc = 1; inc <= increments; ++inc) {
         // Triangular speed profile: accelerate, decelerate, stop after exactly
         // one increment of axial strain (for an even number of steps).
-        const std::uint64_t n = def.increment_steps;
+        const std::uint64_t n = paced(def.increment_steps, 2);
         const double travel = def.strain_increment * h0;
         const double duration = static_cast<double>(n) * sim.dt();
         const double peak = 2.0 * travel / duration;

@@ -16,6 +16,15 @@ namespace crumble {
 
 enum class TriaxialBoundary { rigid, membrane };
 
+// How the protocol's step counts (a platen move, a relaxation, a settling)
+// follow the time step as fragments shrink it. `time`: each count is taken
+// at the intact grains' step and scaled by dt0/dt, so a move lasts the same
+// physical time and the strain rate stays what the scene asked (the paper's
+// "number of timesteps inversely proportional to the timestep"). `steps`:
+// the counts stay, so a shorter step shears faster (cheaper, and the
+// inertial number grows with the size ratio).
+enum class TriaxialPacing { time, steps };
+
 struct TriaxialDef {
     std::int64_t grains = 3350;
     double grain_diameter = 0.004; // m, after expansion
@@ -27,7 +36,8 @@ struct TriaxialDef {
     double axial_strain_max = 0.2;
     std::uint32_t material = 0;          // the grains'
     std::uint64_t increment_steps = 200; // steps of the platen's accelerate-decelerate move
-    double expansion_start = 0.8;        // radius of the random packing over the final radius
+    TriaxialPacing pacing = TriaxialPacing::time;
+    double expansion_start = 0.8; // radius of the random packing over the final radius
     std::uint64_t expansion_steps =
         50000;               // over which the radii grow (and, at most, to relax after)
     double tolerance = 0.01; // relative stress error counted as settled

@@ -319,6 +319,9 @@ Scene parse_scene(const std::string& text, const std::string& source,
         else
             br->fail("sibling_contact", "must be \"relaxed\" or \"full\", got \"" + sibling + "\"");
         b.density_scaling = br->boolean("density_scaling").value_or(false);
+        b.density_scaling_below = br->number("density_scaling_below", 0.0);
+        if (!(b.density_scaling_below >= 0.0))
+            br->fail("density_scaling_below", "must not be negative");
         br->finish();
         if (enabled)
             world.breakage = b;
@@ -644,13 +647,21 @@ Scene parse_scene(const std::string& text, const std::string& source,
         steps("increment_steps", d.increment_steps);
         if (d.increment_steps % 2)
             tx->fail("increment_steps", "must be even (the platen accelerates, then decelerates)");
+        const std::string pacing = tx->string("pacing").value_or("time");
+        if (pacing == "time")
+            d.pacing = TriaxialPacing::time;
+        else if (pacing == "steps")
+            d.pacing = TriaxialPacing::steps;
+        else
+            tx->fail("pacing", "must be \"time\" or \"steps\", got \"" + pacing + "\"");
         steps("expansion_steps", d.expansion_steps);
         steps("settle_steps", d.settle_steps);
         steps("max_settle_steps", d.max_settle_steps);
         steps("frame_every", d.frame_every);
         if (auto n = tx->integer("membrane_nodes_around")) {
             if (*n != 0 && (*n < 12 || *n > 4096))
-                tx->fail("membrane_nodes_around", "must be 0 (automatic) or an integer from 12 to 4096");
+                tx->fail("membrane_nodes_around",
+                         "must be 0 (automatic) or an integer from 12 to 4096");
             d.membrane_nodes_around = static_cast<int>(*n);
         }
         const auto non_negative = [&](const char* key, double& v) {

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <map>
+#include <numbers>
 
 using namespace crumble;
 using namespace crumble::test;
@@ -291,6 +292,32 @@ TEST_CASE("The time step follows the smallest fragment, unless density is scaled
         else
             CHECK(sim->dt() == Approx(dt0 / std::pow(2.0, generation / 3.0)).epsilon(1e-12));
     }
+}
+
+TEST_CASE("Scaling below a diameter keeps the step of that diameter and the coarse masses true",
+          "[breakage]") {
+    // Grains of 4 mm; halves of 3.17 mm fall below d_s = 3.5 mm, quarters of 2.52 mm too.
+    const double d_s = 0.0035, density = 2650.0;
+    auto sim = simulation_from(crushing_block("density_scaling_below = 0.0035\n"));
+    const double dt0 = sim->dt();
+    while (sim->breakages() < 5)
+        sim->step();
+    const Particles& p = sim->particles();
+    std::size_t scaled = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const double d = 2.0 * p.radius[i];
+        const double true_mass = density * std::numbers::pi / 6.0 * d * d * d;
+        INFO("particle " << i << ", diameter " << d << ", generation " << p.generation[i]);
+        if (d < d_s) {
+            CHECK(p.mass[i] == Approx(true_mass * (d_s / d) * (d_s / d)).epsilon(1e-12));
+            ++scaled;
+        } else {
+            CHECK(p.mass[i] == Approx(true_mass).epsilon(1e-12));
+        }
+    }
+    REQUIRE(scaled >= 10);
+    // T_R is proportional to r sqrt(rho): every scaled fragment has d_s's.
+    CHECK(sim->dt() == Approx(dt0 * d_s / 0.004).epsilon(1e-12));
 }
 
 TEST_CASE("Relaxed sibling contacts release none of the birth overlap's energy", "[breakage]") {

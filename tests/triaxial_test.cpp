@@ -8,6 +8,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 
 using namespace crumble;
@@ -90,12 +91,28 @@ TEST_CASE(
                                                  << weak.rows.back().breakages << " breakages");
     CHECK(weak.rows.back().breakages > 10);
     CHECK(weak.rows.back().volumetric_strain > strong.rows.back().volumetric_strain + 0.01);
+
+    // Paced in time: fragments shorten the step, and each move takes more
+    // steps for the same duration. I = (travel / duration / h) d sqrt(rho / p'),
+    // so I h sqrt(p') is the inverse duration, which stays within the
+    // rounding of the step count up to an even number (2 in 100).
+    REQUIRE(weak.rows.back().dt < 0.9 * weak.rows.front().dt);
+    const auto inverse_duration = [](const TriaxialRow& r) {
+        return r.inertial_number * r.height * std::sqrt(r.mean_stress);
+    };
+    for (const TriaxialRow& r : weak.rows) {
+        INFO("at axial strain " << r.axial_strain << ", dt " << r.dt);
+        CHECK(inverse_duration(r) == Approx(inverse_duration(weak.rows.front())).epsilon(0.02));
+    }
 }
 
 TEST_CASE("Triaxial definitions that cannot run are refused", "[triaxial][scene]") {
     const std::string base = "[run]\n" + material("sand");
     CHECK_THROWS_WITH(parse_scene(base + "[triaxial]\nboundary = \"paper\"\n", "t.toml", "."),
                       Catch::Contains("triaxial.boundary"));
+    CHECK_THROWS_WITH(parse_scene(base + "[triaxial]\npacing = \"real\"\n", "t.toml", "."),
+                      Catch::Contains("triaxial.pacing") &&
+                          Catch::Contains("\"time\" or \"steps\""));
     CHECK_THROWS_WITH(parse_scene(base + "[triaxial]\nincrement_steps = 99\n", "t.toml", "."),
                       Catch::Contains("triaxial.increment_steps") && Catch::Contains("even"));
     const Scene wrong = parse_scene(base + "[triaxial]\ngrains = 1000\n", "t.toml", ".");
