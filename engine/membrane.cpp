@@ -494,6 +494,51 @@ double Membrane::transmitted_pressure() const {
     return force / area;
 }
 
+std::optional<Membrane::Escape> Membrane::find_escape(const Particles& p) const {
+    double furthest_node = 0.0;
+    for (std::size_t k = 0; k < node_count(); ++k) {
+        const Vec3 x = node(k);
+        furthest_node = std::max(furthest_node, std::hypot(x.x, x.y));
+    }
+    // Candidates of another particle count (before the first build after a
+    // split) are not read: every centre then gets the node-cylinder test.
+    const bool listed = candidates_.offset.size() == p.size() + 1;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const Vec3 x = p.position.get(i);
+        const std::uint32_t first = listed ? candidates_.offset[i] : 0;
+        const std::uint32_t last = listed ? candidates_.offset[i + 1] : 0;
+        if (first == last) {
+            // The surface lies within the cylinder of its furthest node, so
+            // a centre outside it is outside the membrane.
+            const double out = std::hypot(x.x, x.y) - furthest_node;
+            if (out > 0.0)
+                return Escape{i, out};
+            continue;
+        }
+        bool held = false;
+        for (std::uint32_t k = first; k < last && !held; ++k)
+            held = dot(contacts_.force.get(k), contacts_.force.get(k)) > 0.0;
+        if (held)
+            continue;
+        // Which side of its nearest candidate triangle the centre is on.
+        double best = INFINITY, signed_best = 0.0;
+        for (std::uint32_t k = first; k < last; ++k) {
+            const std::size_t t = candidates_.wall[k];
+            const auto& tri = triangles_[t];
+            const TrianglePoint at =
+                closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2]));
+            const double dist = norm(x - at.point);
+            if (dist < best) {
+                best = dist;
+                signed_best = dot(x - at.point, outward_area(t)) > 0.0 ? -dist : dist;
+            }
+        }
+        if (signed_best < -p.radius[i])
+            return Escape{i, -signed_best};
+    }
+    return std::nullopt;
+}
+
 double Membrane::signed_distance(Vec3 x) const {
     double best = INFINITY, signed_best = 0.0;
     for (std::size_t t = 0; t < triangles_.size(); ++t) {

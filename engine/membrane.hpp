@@ -99,6 +99,15 @@ public:
     // inside (the nearest triangle's plane where the nearest point is on a
     // face). For tests and for escape detection.
     double signed_distance(Vec3 x) const;
+    // A particle that has got out: its centre beyond the sheet by more than
+    // its radius with no contact holding it, or, with no triangle in reach,
+    // further from the axis than every node. The first one, and how far its
+    // centre is beyond the sheet (or beyond the furthest node's radius).
+    struct Escape {
+        std::size_t particle;
+        double beyond; // m
+    };
+    std::optional<Escape> find_escape(const Particles& p) const;
 
 private:
     std::size_t index(int ring, int around) const {

@@ -94,6 +94,12 @@ void check_escape(const Simulation& sim, const DomainBox& box) {
                          "': its centre is " + fmt(beyond) + " m beyond it");
         }
     }
+    if (const Membrane* m = sim.membrane())
+        if (const auto e = m->find_escape(p))
+            fail(sim, InstabilityKind::out_of_membrane, p.id[e->particle], e->beyond, 0.0,
+                 "particle " + std::to_string(p.id[e->particle]) +
+                     " got out of the membrane: its centre is " + fmt(e->beyond) +
+                     " m beyond the sheet and no contact holds it");
 }
 
 void check_overlap(const Simulation& sim, double limit) {
@@ -186,6 +192,8 @@ const char* to_string(InstabilityKind kind) {
         return "left_domain";
     case InstabilityKind::through_wall:
         return "through_wall";
+    case InstabilityKind::out_of_membrane:
+        return "out_of_membrane";
     case InstabilityKind::overlap:
         return "overlap";
     case InstabilityKind::energy:

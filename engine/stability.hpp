@@ -4,6 +4,7 @@
 //   - a position, velocity, force (spin, torque) that is not finite;
 //   - a particle centre outside the domain box, behind a plane wall, or
 //     outside a cylinder (through the lateral boundary);
+//   - a particle out of the flexible membrane and not held by it;
 //   - a contact overlap above `max_overlap` of the smaller radius;
 //   - mechanical energy grown beyond what the walls and gravity put in.
 // The checks are O(N + contacts) and run every `check_every` steps and
@@ -40,7 +41,14 @@ struct StabilitySettings {
     bool allow_dt_above_rayleigh = false;
 };
 
-enum class InstabilityKind { not_finite, left_domain, through_wall, overlap, energy };
+enum class InstabilityKind {
+    not_finite,
+    left_domain,
+    through_wall,
+    out_of_membrane,
+    overlap,
+    energy
+};
 
 struct Instability {
     InstabilityKind kind;

@@ -208,3 +208,32 @@ TEST_CASE("fragments pressed against the membrane do not pass it", "[membrane]")
         outermost = std::min(outermost, m.signed_distance(sim.particles().position.get(i)));
     CHECK(outermost > 0.0);
 }
+
+TEST_CASE("a grain outside the membrane, held by nothing, stops the run", "[membrane][stability]") {
+    WorldDef w = cored_membrane(0.02, 0.025, 1e6);
+    ParticleDef stray;
+    stray.radius = 0.001;
+    stray.position = {0.035, 0.0, 0.05};
+    stray.velocity = {0.5, 0.0, 0.0};
+    stray.origin = "the stray grain";
+    w.particles.push_back(stray);
+    w.stability.domain = DomainBox{{-1, -1, -1}, {1, 1, 1}};
+    Simulation sim(w);
+    try {
+        for (int s = 0; s < 1000; ++s)
+            sim.step();
+        FAIL("no instability reported");
+    } catch (const InstabilityError& e) {
+        const Instability& i = e.what_happened;
+        CHECK(i.kind == InstabilityKind::out_of_membrane);
+        const Particles& p = sim.particles();
+        std::size_t outermost = 0;
+        for (std::size_t k = 0; k < p.size(); ++k)
+            if (p.position.x[k] > p.position.x[outermost])
+                outermost = k;
+        CHECK(i.particle == p.id[outermost]);
+        CHECK(i.value > 0.035 - 0.0251);
+        CHECK(i.step <= w.stability.check_every);
+        CHECK_THAT(i.message, Catch::Contains("got out of the membrane"));
+    }
+}
