@@ -257,7 +257,11 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
             const std::uint64_t relax = paced(sim.breakage_settings().relax_steps, 1);
             for (std::uint64_t s = 0; s < relax; ++s)
                 step(platens);
-            settle(platens);
+            // In shear the membrane has no servo to settle: a settle would
+            // only relax settle_steps more (it tripled the steps of each
+            // round of splits at 4 MPa).
+            if (platens || !membrane)
+                settle(platens);
         });
     };
 
