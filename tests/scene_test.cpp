@@ -241,8 +241,8 @@ TEST_CASE("A power-law random packing spans its sizes without overlaps", "[scene
 
 TEST_CASE("Every scene in scenes/ loads and its triaxial cases can run", "[scene]") {
     std::size_t loaded = 0;
-    for (const auto& entry :
-         std::filesystem::recursive_directory_iterator(std::string(CRUMBLE_SOURCE_DIR) + "/scenes")) {
+    for (const auto& entry : std::filesystem::recursive_directory_iterator(
+             std::string(CRUMBLE_SOURCE_DIR) + "/scenes")) {
         if (entry.path().extension() != ".toml")
             continue;
         INFO(entry.path().string());
