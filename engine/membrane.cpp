@@ -521,38 +521,32 @@ std::optional<Membrane::Escape> Membrane::find_escape(const Particles& p) const 
         if (held)
             continue;
         // Which side of its nearest candidate triangle the centre is on.
-        double best = INFINITY, signed_best = 0.0;
-        for (std::uint32_t k = first; k < last; ++k) {
-            const std::size_t t = candidates_.wall[k];
-            const auto& tri = triangles_[t];
-            const TrianglePoint at =
-                closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2]));
-            const double dist = norm(x - at.point);
-            if (dist < best) {
-                best = dist;
-                signed_best = dot(x - at.point, outward_area(t)) > 0.0 ? -dist : dist;
-            }
-        }
-        if (signed_best < -p.radius[i])
-            return Escape{i, -signed_best};
+        Nearest nearest;
+        for (std::uint32_t k = first; k < last; ++k)
+            nearest.consider(*this, x, candidates_.wall[k]);
+        if (nearest.signed_distance < -p.radius[i])
+            return Escape{i, -nearest.signed_distance};
     }
     return std::nullopt;
 }
 
-double Membrane::signed_distance(Vec3 x) const {
-    double best = INFINITY, signed_best = 0.0;
-    for (std::size_t t = 0; t < triangles_.size(); ++t) {
-        const auto& tri = triangles_[t];
-        const TrianglePoint at =
-            closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2]));
-        const Vec3 d = x - at.point;
-        const double dist = norm(d);
-        if (dist < best) {
-            best = dist;
-            signed_best = dot(d, outward_area(t)) > 0.0 ? -dist : dist;
-        }
+void Membrane::Nearest::consider(const Membrane& m, Vec3 x, std::size_t t) {
+    const auto& tri = m.triangles_[t];
+    const TrianglePoint at =
+        closest_point_on_triangle(x, m.node(tri[0]), m.node(tri[1]), m.node(tri[2]));
+    const Vec3 d = x - at.point;
+    const double dist = norm(d);
+    if (dist < distance) {
+        distance = dist;
+        signed_distance = dot(d, m.outward_area(t)) > 0.0 ? -dist : dist;
     }
-    return signed_best;
+}
+
+double Membrane::signed_distance(Vec3 x) const {
+    Nearest nearest;
+    for (std::size_t t = 0; t < triangles_.size(); ++t)
+        nearest.consider(*this, x, t);
+    return nearest.signed_distance;
 }
 
 } // namespace crumble

@@ -12,6 +12,7 @@
 #include "engine/materials.hpp"
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -119,7 +120,13 @@ private:
                node >= node_count() - static_cast<std::size_t>(around_);
     }
     Vec3 outward_area(std::size_t t) const; // area x outward normal
-    bool free(std::size_t t) const;         // no node of it on an end ring
+    // The nearest of the triangles considered to a point, and the point's
+    // distance from it, positive inside (signed_distance, find_escape).
+    struct Nearest {
+        double distance = INFINITY, signed_distance = 0.0;
+        void consider(const Membrane& m, Vec3 x, std::size_t t);
+    };
+    bool free(std::size_t t) const; // no node of it on an end ring
 
     MembraneDef def_;
     int around_ = 0, rings_ = 0;
