@@ -26,7 +26,7 @@ std::string series(TrajectoryReader& reader) {
         for (std::size_t i = 0; i < f.size(); ++i) {
             const double r = f.radius[i];
             area += 4.0 * std::numbers::pi * r * r;
-            volume += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+            volume += sphere_volume(r);
             fragments += f.generation_of(i) > 0;
         }
         put_number(s, std::uint64_t{k});

@@ -37,11 +37,10 @@ nlohmann::json time_step_report(const Simulation& sim) {
     // The mass the particles would have at their material's density.
     double mass = 0.0, unscaled = 0.0, d_min = INFINITY, d_max = 0.0;
     for (std::size_t i = 0; i < p.size(); ++i) {
-        const double r = p.radius[i];
         mass += p.mass[i];
         unscaled += p.generation[i] == 0 ? p.mass[i]
-                                         : sim.materials().material(p.material[i]).density * 4.0 /
-                                               3.0 * std::numbers::pi * r * r * r;
+                                         : sim.materials().material(p.material[i]).density *
+                                               sphere_volume(p.radius[i]);
         d_min = std::min(d_min, 2.0 * p.radius[i]);
         d_max = std::max(d_max, 2.0 * p.radius[i]);
     }

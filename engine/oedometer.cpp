@@ -3,7 +3,6 @@
 #include "engine/errors.hpp"
 
 #include <cmath>
-#include <numbers>
 
 namespace crumble {
 
@@ -46,7 +45,7 @@ void run_oedometer(Simulation& sim, const OedometerDef& def,
             });
         double solid = 0.0;
         for (double r : sim.particles().radius)
-            solid += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+            solid += sphere_volume(r);
         OedometerStage st;
         st.target_stress = stress;
         st.stress = load() / def.area;

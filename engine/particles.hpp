@@ -8,9 +8,14 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <numbers>
 #include <vector>
 
 namespace crumble {
+
+inline double sphere_volume(double r) {
+    return 4.0 / 3.0 * std::numbers::pi * r * r * r;
+}
 
 struct Vec3Column {
     std::vector<double> x, y, z;

@@ -547,8 +547,7 @@ void Simulation::split(std::size_t i, Vec3 minor_direction, double q) {
     if (b.density_scaling_below > 0.0 && 2.0 * s.radius < b.density_scaling_below) {
         const double grain_density = materials_.material(p.material[i]).density;
         const double ratio = b.density_scaling_below / (2.0 * s.radius);
-        mass = std::max(mass, grain_density * 4.0 / 3.0 * std::numbers::pi * s.radius * s.radius *
-                                  s.radius * ratio * ratio);
+        mass = std::max(mass, grain_density * sphere_volume(s.radius) * ratio * ratio);
     }
     const Vec3 centre = p.position.get(i), v = p.velocity.get(i);
     const Vec3 w = p.has_spin() ? p.spin.get(i) : Vec3{};
