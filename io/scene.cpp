@@ -56,15 +56,10 @@ MaterialDef read_material(TomlTable& t, const std::string& name) {
     m.friction = t.number("friction", 0.0);
     if (m.friction < 0.0)
         t.fail("friction", "must not be negative");
-    const std::string damping = t.string("damping").value_or("none");
-    if (damping == "viscous")
-        m.damping = Damping::viscous;
-    else if (damping == "local")
-        m.damping = Damping::local;
-    else if (damping == "none")
-        m.damping = Damping::none;
-    else
-        t.fail("damping", "must be \"viscous\", \"local\" or \"none\", got \"" + damping + "\"");
+    m.damping = t.choice(
+        "damping",
+        {{"viscous", Damping::viscous}, {"local", Damping::local}, {"none", Damping::none}},
+        Damping::none);
     m.restitution = t.number("restitution", 0.5);
     if (!(m.restitution > 0.0 && m.restitution <= 1.0))
         t.fail("restitution", "must lie in (0, 1]");
@@ -249,14 +244,9 @@ Scene parse_scene(const std::string& text, const std::string& source,
         world.seed = scene.seed;
         world.gravity = run->vec3("gravity").value_or(Vec3{});
         world.max_initial_overlap = run->number("max_initial_overlap", 0.01);
-        if (auto kernel = run->string("kernel")) {
-            if (*kernel == "simd")
-                world.force_kernel = ForceKernel::simd;
-            else if (*kernel == "scalar")
-                world.force_kernel = ForceKernel::scalar;
-            else
-                run->fail("kernel", "must be \"simd\" or \"scalar\", got \"" + *kernel + "\"");
-        }
+        world.force_kernel =
+            run->choice("kernel", {{"simd", ForceKernel::simd}, {"scalar", ForceKernel::scalar}},
+                        world.force_kernel);
         if (!(world.max_initial_overlap >= 0.0))
             run->fail("max_initial_overlap", "must not be negative");
         run->finish();
@@ -272,18 +262,11 @@ Scene parse_scene(const std::string& text, const std::string& source,
         if (every < 0)
             nb->fail("rebuild_every", "must not be negative");
         world.rebuild_every = static_cast<int>(every);
-        const std::string grid = nb->string("grid").value_or("hierarchical");
-        if (grid == "hierarchical")
-            world.grid = GridKind::hierarchical;
-        else if (grid == "single")
-            world.grid = GridKind::single;
-        else
-            nb->fail("grid", "must be \"hierarchical\" or \"single\", got \"" + grid + "\"");
-        if (auto sort = nb->string("sort")) {
-            if (*sort != "morton" && *sort != "none")
-                nb->fail("sort", "must be \"morton\" or \"none\", got \"" + *sort + "\"");
-            world.spatial_sort = *sort == "morton";
-        }
+        world.grid = nb->choice(
+            "grid", {{"hierarchical", GridKind::hierarchical}, {"single", GridKind::single}},
+            GridKind::hierarchical);
+        world.spatial_sort =
+            nb->choice("sort", {{"morton", true}, {"none", false}}, world.spatial_sort);
         nb->finish();
     }
 
@@ -311,13 +294,10 @@ Scene parse_scene(const std::string& text, const std::string& source,
         if (relax < 0)
             br->fail("relax_steps", "must not be negative");
         b.relax_steps = static_cast<std::uint64_t>(relax);
-        const std::string sibling = br->string("sibling_contact").value_or("relaxed");
-        if (sibling == "relaxed")
-            b.sibling_contact = SiblingContact::relaxed;
-        else if (sibling == "full")
-            b.sibling_contact = SiblingContact::full;
-        else
-            br->fail("sibling_contact", "must be \"relaxed\" or \"full\", got \"" + sibling + "\"");
+        b.sibling_contact =
+            br->choice("sibling_contact",
+                       {{"relaxed", SiblingContact::relaxed}, {"full", SiblingContact::full}},
+                       SiblingContact::relaxed);
         b.density_scaling = br->boolean("density_scaling").value_or(false);
         b.density_scaling_below = br->number("density_scaling_below", 0.0);
         if (!(b.density_scaling_below >= 0.0))
@@ -624,13 +604,10 @@ Scene parse_scene(const std::string& text, const std::string& source,
         if (d.expansion_start >= 1.0)
             tx->fail("expansion_start",
                      "must lie in (0, 1): the grains grow from it to their size");
-        const std::string boundary = tx->string("boundary").value_or("rigid");
-        if (boundary == "rigid")
-            d.boundary = TriaxialBoundary::rigid;
-        else if (boundary == "membrane")
-            d.boundary = TriaxialBoundary::membrane;
-        else
-            tx->fail("boundary", "must be \"membrane\" or \"rigid\", got \"" + boundary + "\"");
+        d.boundary = tx->choice(
+            "boundary",
+            {{"membrane", TriaxialBoundary::membrane}, {"rigid", TriaxialBoundary::rigid}},
+            TriaxialBoundary::rigid);
         if (tx->has("material"))
             d.material = material_of(*tx, materials);
         else if (world.materials.size() == 1)
@@ -647,13 +624,9 @@ Scene parse_scene(const std::string& text, const std::string& source,
         steps("increment_steps", d.increment_steps);
         if (d.increment_steps % 2)
             tx->fail("increment_steps", "must be even (the platen accelerates, then decelerates)");
-        const std::string pacing = tx->string("pacing").value_or("time");
-        if (pacing == "time")
-            d.pacing = TriaxialPacing::time;
-        else if (pacing == "steps")
-            d.pacing = TriaxialPacing::steps;
-        else
-            tx->fail("pacing", "must be \"time\" or \"steps\", got \"" + pacing + "\"");
+        d.pacing =
+            tx->choice("pacing", {{"time", TriaxialPacing::time}, {"steps", TriaxialPacing::steps}},
+                       TriaxialPacing::time);
         steps("expansion_steps", d.expansion_steps);
         steps("settle_steps", d.settle_steps);
         steps("max_settle_steps", d.max_settle_steps);

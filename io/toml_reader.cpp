@@ -106,6 +106,16 @@ std::optional<std::string> TomlTable::string(const std::string& key) {
     return v;
 }
 
+std::string TomlTable::quoted_list(const std::vector<std::string>& texts) {
+    std::string list;
+    for (std::size_t k = 0; k < texts.size(); ++k) {
+        if (k > 0)
+            list += k + 1 == texts.size() ? " or " : ", ";
+        list += "\"" + texts[k] + "\"";
+    }
+    return list;
+}
+
 std::string TomlTable::required_string(const std::string& key) {
     if (!has(key))
         fail(key, "is required");

@@ -8,9 +8,11 @@
 #include <toml++/toml.h>
 
 #include <cstdint>
+#include <initializer_list>
 #include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace crumble {
@@ -30,6 +32,23 @@ public:
     std::optional<std::string> string(const std::string& key);
     std::string required_string(const std::string& key);
     std::optional<bool> boolean(const std::string& key);
+    // A string naming one of `options` (in the order the error lists them):
+    // its value, or `fallback` when the key is absent. Anything else fails
+    // with `must be "a", "b" or "c", got "x"`.
+    template <class E>
+    E choice(const std::string& key, std::initializer_list<std::pair<const char*, E>> options,
+             E fallback) {
+        const auto name = string(key);
+        if (!name)
+            return fallback;
+        for (const auto& [text, value] : options)
+            if (*name == text)
+                return value;
+        std::vector<std::string> texts;
+        for (const auto& option : options)
+            texts.emplace_back(option.first);
+        fail(key, "must be " + quoted_list(texts) + ", got \"" + *name + "\"");
+    }
     std::optional<Vec3> vec3(const std::string& key);
     std::optional<std::vector<std::string>> strings(const std::string& key);
     std::optional<std::vector<std::int64_t>> integers(const std::string& key, std::size_t count);
@@ -51,6 +70,7 @@ public:
 
 private:
     const toml::node& at(const std::string& key);
+    static std::string quoted_list(const std::vector<std::string>& texts); // "a", "b" or "c"
 
     const toml::table& table_;
     std::string path_;
