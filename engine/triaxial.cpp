@@ -237,6 +237,11 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
     };
     // Steps until every servo has been within tolerance for settle_steps.
     const auto settle = [&](bool platens) {
+        // Without the platens' servos the membrane leaves nothing to settle;
+        // waiting anyway would only relax settle_steps more (it tripled the
+        // steps of each round of splits in shear at 4 MPa).
+        if (membrane && !platens)
+            return true;
         std::uint64_t good = 0;
         const std::uint64_t enough = paced(def.settle_steps, 1);
         const std::uint64_t most = paced(def.max_settle_steps, 1);
@@ -257,11 +262,7 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
             const std::uint64_t relax = paced(sim.breakage_settings().relax_steps, 1);
             for (std::uint64_t s = 0; s < relax; ++s)
                 step(platens);
-            // In shear the membrane has no servo to settle: a settle would
-            // only relax settle_steps more (it tripled the steps of each
-            // round of splits at 4 MPa).
-            if (platens || !membrane)
-                settle(platens);
+            settle(platens);
         });
     };
 
