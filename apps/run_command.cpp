@@ -74,8 +74,12 @@ public:
         const std::vector<BreakageEvent> events = sim.take_breakage_events();
         if (frame || !events.empty())
             sim.check_stability(); // nothing unstable goes into the file
-        if (!writer_ && (frame || !events.empty()))
-            writer_.emplace(partial_, writer_header(sim));
+        if (!writer_ && (frame || !events.empty())) {
+            if (continued_)
+                writer_.emplace(partial_, writer_header(sim), *std::exchange(continued_, {}));
+            else
+                writer_.emplace(partial_, writer_header(sim));
+        }
         if (!events.empty())
             writer_->append_events(events);
         if (frame) {
@@ -91,21 +95,28 @@ public:
     // For a checkpoint: where the file stands, made durable first.
     std::optional<TrajectoryWriterState> checkpoint_state() {
         if (!writer_)
-            return std::nullopt;
+            return continued_;
         writer_->sync();
         return writer_->state();
     }
-    // A resumed run continues the file from its checkpoint (or, if it had
-    // none yet, starts it again when something is first recorded).
-    void resume(const Simulation& sim, const std::optional<TrajectoryWriterState>& state) {
-        if (state)
-            writer_.emplace(partial_, writer_header(sim), *state);
-        else
+    // A resumed run continues the file from its checkpoint, or, if it had
+    // none yet, starts it again when something is first recorded. Without
+    // `sim` (the triaxial test makes its simulation later), the file is
+    // continued when the run next records something.
+    void resume(const std::optional<TrajectoryWriterState>& state,
+                const Simulation* sim = nullptr) {
+        continued_ = state;
+        if (!state)
             std::filesystem::remove(partial_);
+        else if (sim)
+            writer_.emplace(partial_, writer_header(*sim), *std::exchange(continued_, {}));
     }
 
     void finish(nlohmann::json& summary) {
         summary["frames"] = writer_ ? writer_->frames() : 0;
+        if (!writer_ && continued_) // a triaxial test always records its last row
+            throw std::logic_error(partial_.string() +
+                                   ": the resumed run ended before it recorded anything");
         if (!writer_)
             return;
         writer_->finish();
@@ -125,6 +136,7 @@ private:
     const Scene& scene_;
     std::optional<TrajectoryHeader> header_;
     std::optional<TrajectoryWriter> writer_;
+    std::optional<TrajectoryWriterState> continued_; // of a resumed run, until it records
     double seconds_ = 0.0; // capture, compression and write, for docs/performance.md
 };
 
@@ -138,6 +150,43 @@ template <class Body> void committing(CsvWriter& series, Body body) {
     }
     series.commit();
 }
+
+// Writes DIR/checkpoint.bin of a state that passed the checks, after the
+// series and the trajectory it points into are on disk.
+void write_run_checkpoint(const std::filesystem::path& dir, const Scene& scene,
+                          const Simulation& sim, CsvWriter& series, TrajectoryOutput& trajectory,
+                          RunProgress progress) {
+    sim.check_stability();
+    series.flush();
+    sync_file(series.partial_path());
+    Checkpoint c;
+    c.scene_hash = scene_hash(scene.text);
+    c.build = build_info().dump();
+    progress.step = sim.steps();
+    progress.series_bytes = series.bytes();
+    progress.trajectory = trajectory.checkpoint_state();
+    c.progress = std::move(progress);
+    c.state = sim.state();
+    write_checkpoint(dir / checkpoint_file, c);
+}
+
+// When a protocol, which can stop only between its stages or increments,
+// takes a checkpoint: at the first such point output.checkpoint_every
+// simulated seconds after the last one (or after the start).
+class ProtocolCheckpoints {
+public:
+    ProtocolCheckpoints(const Scene& scene, double since)
+        : every_(scene.output.checkpoint_every), last_(since) {}
+    bool due(double time) {
+        if (every_ <= 0.0 || time - last_ < every_)
+            return false;
+        last_ = time;
+        return true;
+    }
+
+private:
+    double every_, last_;
+};
 
 // A plain run: `total` steps, series rows and frames at their cadences, a
 // checkpoint every `output.checkpoint_every`; from `resume` on when given.
@@ -162,7 +211,7 @@ void run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path&
     std::uint64_t first = 1;
     if (resume) {
         series.emplace(dir / "series.csv", resume->progress.series_bytes);
-        trajectory.resume(sim, resume->progress.trajectory);
+        trajectory.resume(resume->progress.trajectory, &sim);
         first = resume->progress.step + 1;
         work = resume->progress.particle_steps;
         sim.restore(std::move(resume->state));
@@ -177,16 +226,10 @@ void run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path&
         }
         trajectory.record(sim, frame_every && (s % frame_every == 0 || s == total));
     };
-    const auto checkpoint = [&](std::uint64_t s) {
-        sim.check_stability(); // a checkpoint holds a state that passed
-        series->flush();
-        sync_file(series->partial_path());
-        Checkpoint c;
-        c.scene_hash = scene_hash(scene.text);
-        c.build = build_info().dump();
-        c.progress = {s, work, series->bytes(), trajectory.checkpoint_state()};
-        c.state = sim.state();
-        write_checkpoint(dir / checkpoint_file, c);
+    const auto checkpoint = [&] {
+        RunProgress progress;
+        progress.particle_steps = work;
+        write_run_checkpoint(dir, scene, sim, *series, trajectory, std::move(progress));
     };
     ProgressBar progress(total);
     committing(*series, [&] {
@@ -197,54 +240,90 @@ void run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path&
             work += static_cast<double>(sim.particles().size());
             record(s);
             if (checkpoint_every && s % checkpoint_every == 0 && s < total)
-                checkpoint(s);
+                checkpoint();
             progress.update(s, work);
         }
     });
 }
 
-// The oedometer protocol: one series row and one frame per stress stage.
+// The oedometer protocol: one series row and one frame per stress stage; a
+// checkpoint, when due, after a stage.
 void run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
-                            TrajectoryOutput& trajectory, double& work) {
+                            TrajectoryOutput& trajectory, const nlohmann::json& summary,
+                            std::optional<Checkpoint> resume, double& work) {
     const OedometerDef& def = *scene.oedometer;
-    CsvWriter series(dir / "series.csv",
-                     {"stage", "target_stress", "vertical_stress", "height", "void_ratio",
-                      "settled", "particles", "breakages", "originals_broken",
-                      "broken_mass_fraction", "surface_area", "step", "time", "dt"});
-    ProgressBar progress(def.stresses.size());
+    std::optional<CsvWriter> series;
     std::uint64_t stage = 0;
-    committing(series, [&] {
+    if (resume) {
+        series.emplace(dir / "series.csv", resume->progress.series_bytes);
+        trajectory.resume(resume->progress.trajectory, &sim);
+        stage = resume->progress.stages_done;
+        work = resume->progress.particle_steps;
+        sim.restore(std::move(resume->state));
+    } else {
+        series.emplace(dir / "series.csv",
+                       std::vector<std::string>{
+                           "stage", "target_stress", "vertical_stress", "height", "void_ratio",
+                           "settled", "particles", "breakages", "originals_broken",
+                           "broken_mass_fraction", "surface_area", "step", "time", "dt"});
+    }
+    ProtocolCheckpoints checkpoints(scene, sim.time());
+    ProgressBar progress(def.stresses.size());
+    committing(*series, [&] {
         run_oedometer(
             sim, def,
             [&](const OedometerStage& st) {
                 sim.check_stability();
-                series.row({static_cast<double>(stage++), st.target_stress, st.stress, st.height,
-                            st.void_ratio, st.settled ? 1.0 : 0.0,
-                            static_cast<double>(sim.particles().size()),
-                            static_cast<double>(sim.breakages()),
-                            static_cast<double>(sim.originals_broken()), sim.broken_mass_fraction(),
-                            surface_area(sim), static_cast<double>(st.steps), st.time, sim.dt()});
-                series.flush();
+                series->row({static_cast<double>(stage++), st.target_stress, st.stress, st.height,
+                             st.void_ratio, st.settled ? 1.0 : 0.0,
+                             static_cast<double>(sim.particles().size()),
+                             static_cast<double>(sim.breakages()),
+                             static_cast<double>(sim.originals_broken()),
+                             sim.broken_mass_fraction(), surface_area(sim),
+                             static_cast<double>(st.steps), st.time, sim.dt()});
+                series->flush();
                 trajectory.record(sim, true);
                 progress.update(stage, work);
+                if (stage < def.stresses.size() && checkpoints.due(sim.time())) {
+                    RunProgress at;
+                    at.particle_steps = work;
+                    at.summary = summary.dump();
+                    at.stages_done = stage;
+                    write_run_checkpoint(dir, scene, sim, *series, trajectory, std::move(at));
+                }
             },
             [&] {
                 work += static_cast<double>(sim.particles().size());
                 progress.update(stage, work);
-            });
+            },
+            stage);
     });
 }
 
 // The triaxial protocol: one series row per strain increment, a frame every
-// `frame_every` increments; stage reports in summary.json.
+// `frame_every` increments, stage reports in summary.json; a checkpoint, when
+// due, at the start of shear or after an increment.
 void run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
-                           TrajectoryOutput& trajectory, nlohmann::json& summary, double& work) {
+                           TrajectoryOutput& trajectory, nlohmann::json& summary,
+                           std::optional<Checkpoint> resume, double& work) {
     const TriaxialDef& def = *scene.triaxial;
-    CsvWriter series(dir / "series.csv", triaxial_columns());
+    std::optional<CsvWriter> series;
+    std::optional<TriaxialResume> continued;
+    std::uint64_t done = 0;
+    if (resume) {
+        series.emplace(dir / "series.csv", resume->progress.series_bytes);
+        trajectory.resume(resume->progress.trajectory);
+        work = resume->progress.particle_steps;
+        done = resume->progress.triaxial->increments;
+        continued = TriaxialResume{std::move(resume->state), std::move(*resume->progress.triaxial)};
+    } else {
+        series.emplace(dir / "series.csv", triaxial_columns());
+    }
+    // The test's simulation starts at t = 0; a resumed one where it stopped.
+    ProtocolCheckpoints checkpoints(scene, continued ? continued->state.time : 0.0);
     const auto increments =
         static_cast<std::uint64_t>(std::ceil(def.axial_strain_max / def.strain_increment - 1e-9));
     ProgressBar progress(increments);
-    std::uint64_t done = 0;
     TriaxialCallbacks cb;
     cb.on_stage = [&](const std::string& stage, const std::string& report) {
         summary["stages"][stage] = report;
@@ -254,8 +333,8 @@ void run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
     cb.on_shear_start = [&](Simulation& sim) { trajectory.record(sim, true); };
     cb.on_row = [&](const TriaxialRow& row, Simulation& sim) {
         sim.check_stability();
-        series.row(triaxial_values(row));
-        series.flush();
+        series->row(triaxial_values(row));
+        series->flush();
         ++done;
         trajectory.record(sim, done % def.frame_every == 0 || done == increments);
         progress.update(done, work);
@@ -275,15 +354,21 @@ void run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
         work += static_cast<double>(sim.particles().size());
         progress.update(done, work);
     };
-    committing(series, [&] { run_triaxial(scene.world, def, cb); });
+    cb.on_resumable = [&](const Simulation& sim, const TriaxialProgress& at) {
+        if (at.increments >= increments || !checkpoints.due(sim.time()))
+            return;
+        RunProgress p;
+        p.particle_steps = work;
+        p.summary = summary.dump();
+        p.triaxial = at;
+        write_run_checkpoint(dir, scene, sim, *series, trajectory, std::move(p));
+    };
+    committing(*series, [&] { run_triaxial(scene.world, def, cb, std::move(continued)); });
 }
 
 // The checkpoint that `--resume` continues from; refuses (InputError) a
 // directory with nothing to resume or a checkpoint of another scene.
 Checkpoint checkpoint_to_resume(const std::filesystem::path& dir, const Scene& scene) {
-    if (scene.triaxial || scene.oedometer)
-        throw InputError("--resume: checkpoints cover plain runs; the triaxial and oedometer "
-                         "protocols cannot be resumed yet");
     std::ifstream previous(dir / "summary.json");
     if (previous) {
         const auto summary = nlohmann::json::parse(previous, nullptr, false);
@@ -340,6 +425,13 @@ int run_command(const RunOptions& o) {
             throw InputError("--resume continues the run in the output directory; --force would "
                              "replace it: give one of them");
         resume = checkpoint_to_resume(dir, scene);
+        // A protocol's reports so far (its stages, the last row's figures).
+        if (!resume->progress.summary.empty()) {
+            const auto reported = nlohmann::json::parse(resume->progress.summary);
+            for (const auto& [key, value] : reported.items())
+                if (!summary.contains(key))
+                    summary[key] = value;
+        }
         summary["resumed_from_step"] = resume->progress.step;
         if (resume->build != build_info().dump())
             summary["resumed_with_another_build"] = nlohmann::json::parse(resume->build);
@@ -353,9 +445,9 @@ int run_command(const RunOptions& o) {
     std::optional<Instability> unstable;
     try {
         if (scene.triaxial)
-            run_triaxial_protocol(scene, dir, trajectory, summary, work);
+            run_triaxial_protocol(scene, dir, trajectory, summary, std::move(resume), work);
         else if (scene.oedometer)
-            run_oedometer_protocol(scene, *sim, dir, trajectory, work);
+            run_oedometer_protocol(scene, *sim, dir, trajectory, summary, std::move(resume), work);
         else
             run_plain(scene, *sim, dir, trajectory, std::move(resume), work);
     } catch (const InstabilityError& e) {

@@ -188,6 +188,27 @@ void Membrane::follow_platens(double bottom_z, double top_z, double bottom_vz, d
     }
 }
 
+MembraneState Membrane::state() const {
+    return {node_position_, node_velocity_, node_force_, candidates_,
+            contacts_,      weight_,        built_with_, node_at_build_};
+}
+
+void Membrane::restore(MembraneState s) {
+    if (s.node_position.x.size() != node_count() || s.node_velocity.x.size() != node_count() ||
+        s.node_force.x.size() != node_count())
+        throw InputError("checkpoint: its membrane has " +
+                         std::to_string(s.node_position.x.size()) + " nodes, the scene's " +
+                         std::to_string(node_count()));
+    node_position_ = std::move(s.node_position);
+    node_velocity_ = std::move(s.node_velocity);
+    node_force_ = std::move(s.node_force);
+    candidates_ = std::move(s.candidates);
+    contacts_ = std::move(s.contacts);
+    weight_ = std::move(s.weight);
+    built_with_ = s.built_with;
+    node_at_build_ = std::move(s.node_at_build);
+}
+
 bool Membrane::needs_rebuild(double skin) const {
     const double limit2 = 0.25 * skin * skin;
     for (std::size_t k = 0; k < node_count(); ++k) {

@@ -53,6 +53,18 @@ struct TrianglePoint {
 };
 TrianglePoint closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c);
 
+// What changes in a membrane as it runs, for checkpoints: the nodes, the
+// grains' candidate triangles and contacts, and where the nodes stood at the
+// last build (the mesh's connectivity is remade from the definition).
+struct MembraneState {
+    Vec3Column node_position, node_velocity, node_force;
+    WallPairList candidates;
+    ContactColumns contacts;
+    Vec3Column weight;
+    std::size_t built_with = 0;
+    Vec3Column node_at_build;
+};
+
 class Membrane {
 public:
     explicit Membrane(const MembraneDef& def); // throws InputError naming the bad parameter
@@ -78,6 +90,10 @@ public:
     const ContactColumns& contacts() const { return contacts_; }
     std::size_t built_with() const { return built_with_; }
     void set_built_with(std::size_t rebuilds) { built_with_ = rebuilds; }
+
+    MembraneState state() const;
+    // Throws InputError when the state is of a mesh of another size.
+    void restore(MembraneState s);
 
     void set_pressure(double pressure) { def_.pressure = pressure; }
     double pressure() const { return def_.pressure; }

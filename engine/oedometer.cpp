@@ -8,7 +8,7 @@ namespace crumble {
 
 void run_oedometer(Simulation& sim, const OedometerDef& def,
                    const std::function<void(const OedometerStage&)>& on_stage,
-                   const std::function<void()>& on_step) {
+                   const std::function<void()>& on_step, std::size_t first_stage) {
     const std::size_t platen = sim.wall_index(def.platen);
     const std::size_t base = sim.wall_index(def.base);
     if (!sim.walls()[platen].servo)
@@ -31,7 +31,8 @@ void run_oedometer(Simulation& sim, const OedometerDef& def,
         return false;
     };
 
-    for (double stress : def.stresses) {
+    for (std::size_t k = first_stage; k < def.stresses.size(); ++k) {
+        const double stress = def.stresses[k];
         const double target = stress * def.area;
         sim.set_servo_target(platen, target);
         bool settled = settle(target);

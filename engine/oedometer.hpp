@@ -32,9 +32,11 @@ struct OedometerStage {
     double time = 0.0;
 };
 
-// Runs every stage; `on_stage` is called after each, `on_step` after every step.
+// Runs the stages from `first_stage` on (a resumed run restores `sim` to a
+// checkpoint taken after stage first_stage - 1); `on_stage` is called after
+// each, a point a checkpoint can continue from, `on_step` after every step.
 void run_oedometer(Simulation& sim, const OedometerDef& def,
                    const std::function<void(const OedometerStage&)>& on_stage,
-                   const std::function<void()>& on_step);
+                   const std::function<void()>& on_step, std::size_t first_stage = 0);
 
 } // namespace crumble

@@ -374,8 +374,6 @@ void Simulation::step() {
 }
 
 SimulationState Simulation::state() const {
-    if (membrane_)
-        throw InputError("checkpoints do not cover the membrane yet (its nodes' state)");
     return {particles_,
             walls_,
             wall_load_,
@@ -390,7 +388,8 @@ SimulationState Simulation::state() const {
             breakages_,
             originals_broken_,
             automatic_breakage_,
-            stability_.budget()};
+            stability_.budget(),
+            membrane_ ? std::optional(membrane_->state()) : std::nullopt};
 }
 
 void Simulation::restore(SimulationState s) {
@@ -399,11 +398,15 @@ void Simulation::restore(SimulationState s) {
         p.has_spin() == particles_.has_spin() && p.has_stress() == particles_.has_stress() &&
         p.has_lineage() == particles_.has_lineage() && p.flags.empty() == particles_.flags.empty();
     if (!same_columns || s.walls.size() != walls_.size() || s.wall_loads.size() != walls_.size() ||
-        s.pair_contacts.tracks_birth_overlap != pair_contacts_.tracks_birth_overlap)
-        throw InputError("checkpoint: its state does not fit the scene (columns or walls differ)");
+        s.pair_contacts.tracks_birth_overlap != pair_contacts_.tracks_birth_overlap ||
+        s.membrane.has_value() != (membrane_ != nullptr))
+        throw InputError(
+            "checkpoint: its state does not fit the scene (columns, walls or membrane differ)");
     for (std::uint32_t m : p.material)
         if (m >= materials_.size())
             throw InputError("checkpoint: a particle's material is not in the scene");
+    if (membrane_)
+        membrane_->restore(std::move(*s.membrane));
     for (std::size_t w = 0; w < walls_.size(); ++w) {
         if (s.walls[w].name != walls_[w].name)
             throw InputError("checkpoint: wall " + std::to_string(w) + " is '" + s.walls[w].name +

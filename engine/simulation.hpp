@@ -87,6 +87,7 @@ struct SimulationState {
     std::uint64_t steps = 0, next_id = 0, breakages = 0, originals_broken = 0;
     bool automatic_breakage = true;
     EnergyBudget energy_budget;
+    std::optional<MembraneState> membrane; // in a scene with one
 };
 
 class Simulation {

@@ -79,25 +79,30 @@ void check_triaxial(const WorldDef& world, const TriaxialDef& def) {
                          " m; change one of them");
 }
 
-void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialCallbacks& cb) {
-    check_triaxial(world, def);
-    const double radius = 0.5 * def.diameter;
-    const double cell_volume = pi * radius * radius * def.height;
-    const double grain_radius = final_grain_radius(def);
+namespace {
 
-    // A frictionless copy of the grains' material for the platens and cell
-    // (Table 1: wall friction 0), and for the grains while they expand.
-    WorldDef prep = world;
-    prep.breakage.reset();
-    MaterialDef smooth = world.materials.at(def.material);
+// Table 1: the platens and the cell are frictionless. The grains' material,
+// without friction, for them (and for the grains while they expand).
+MaterialDef frictionless(const MaterialDef& grains) {
+    MaterialDef smooth = grains;
     smooth.name += " (frictionless)";
     smooth.friction = 0.0;
-    prep.materials.push_back(smooth);
+    return smooth;
+}
+
+// 1. A random packing at a fraction of the final size in the rigid cell,
+// then radius expansion, frictionless.
+TriaxialSpecimen expand_specimen(const WorldDef& world, const TriaxialDef& def,
+                                 const TriaxialCallbacks& cb) {
+    const double radius = 0.5 * def.diameter;
+    const double grain_radius = final_grain_radius(def);
+    WorldDef prep = world;
+    prep.breakage.reset();
+    prep.materials.push_back(frictionless(world.materials.at(def.material)));
     const auto smooth_index = static_cast<std::uint32_t>(prep.materials.size() - 1);
     prep.materials[def.material].friction = 0.0;
     prep.walls = cell_walls(def, smooth_index);
 
-    // 1. Random packing at a fraction of the final size, then radius expansion.
     RandomPackingDef pack;
     pack.name = "triaxial specimen";
     pack.material = def.material;
@@ -125,20 +130,28 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         cb.on_step(expand);
     }
     expand.stop();
-    const double e_reached = cell_volume / solid_volume(expand.particles()) - 1.0;
-    cb.on_stage("sample", "radius expansion of " + std::to_string(def.grains) + " grains to d = " +
-                              fmt(2.0 * expand.particles().radius[0]) + " m: void ratio " +
-                              fmt(e_reached) + " (target " + fmt(def.void_ratio) +
-                              "), largest overlap " + fmt(expand.max_overlap_ratio() * 100.0, 3) +
-                              " % of the radius, " + std::to_string(expand.steps()) + " steps");
+    const Particles& p = expand.particles();
+    const double cell_volume = pi * radius * radius * def.height;
+    cb.on_stage("sample", "radius expansion of " + std::to_string(def.grains) +
+                              " grains to d = " + fmt(2.0 * p.radius[0]) + " m: void ratio " +
+                              fmt(cell_volume / solid_volume(p) - 1.0) + " (target " +
+                              fmt(def.void_ratio) + "), largest overlap " +
+                              fmt(expand.max_overlap_ratio() * 100.0, 3) + " % of the radius, " +
+                              std::to_string(expand.steps()) + " steps");
+    return {p.position, p.radius, p.material, expand.max_overlap_ratio()};
+}
 
-    // 2. The test itself, frictional, breakable, from the expanded packing,
-    // in the rigid cell or in the membrane that replaces it.
-    const bool membrane = def.boundary == TriaxialBoundary::membrane;
+// 2. The test's world: frictional, breakable, the specimen in the rigid cell
+// or in the membrane that replaces it.
+WorldDef test_world(const WorldDef& world, const TriaxialDef& def, const TriaxialSpecimen& sp) {
+    const double radius = 0.5 * def.diameter;
+    const double grain_radius = final_grain_radius(def);
     WorldDef test = world;
+    const MaterialDef smooth = frictionless(world.materials.at(def.material));
     test.materials.push_back(smooth);
+    const auto smooth_index = static_cast<std::uint32_t>(test.materials.size() - 1);
     test.walls = cell_walls(def, smooth_index);
-    if (membrane) {
+    if (def.boundary == TriaxialBoundary::membrane) {
         test.walls.pop_back();
         MaterialDef rubber = smooth;
         rubber.name = "membrane";
@@ -166,21 +179,34 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         m.top_wall = top;
         test.membrane = m;
     }
-    const Particles& ep = expand.particles();
-    for (std::size_t i = 0; i < ep.size(); ++i) {
+    for (std::size_t i = 0; i < sp.radius.size(); ++i) {
         ParticleDef d;
-        d.material = ep.material[i];
-        d.radius = ep.radius[i];
-        d.position = ep.position.get(i);
+        d.material = sp.material[i];
+        d.radius = sp.radius[i];
+        d.position = sp.position.get(i);
         d.origin = "specimen grain " + std::to_string(i);
         test.particles.push_back(d);
     }
-    test.max_initial_overlap =
-        std::max(world.max_initial_overlap, 2.0 * expand.max_overlap_ratio());
-    Simulation sim(test);
+    test.max_initial_overlap = std::max(world.max_initial_overlap, 2.0 * sp.max_overlap_ratio);
+    return test;
+}
+
+} // namespace
+
+void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialCallbacks& cb,
+                  std::optional<TriaxialResume> resume) {
+    check_triaxial(world, def);
+    const bool resumed = resume.has_value();
+    TriaxialProgress progress;
+    if (resumed)
+        progress = std::move(resume->progress);
+    else
+        progress.specimen = expand_specimen(world, def, cb);
+    Simulation sim(test_world(world, def, progress.specimen));
     if (sim.breakable())
         sim.set_automatic_breakage(false);
 
+    const bool membrane = def.boundary == TriaxialBoundary::membrane;
     const double s3 = def.confining_pressure;
     const auto height = [&] { return sim.walls()[top].point.z - sim.walls()[bottom].point.z; };
     const auto cell_radius = [&] { return sim.walls()[side].radius; };
@@ -227,7 +253,9 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
     };
     // A step count of the scene, at the intact grains' step `dt0`, paced
     // (TriaxialPacing). Rounded up to a multiple of `multiple`.
-    const double dt0 = sim.dt();
+    if (!resumed)
+        progress.dt0 = sim.dt();
+    const double dt0 = progress.dt0;
     const auto paced = [&](std::uint64_t n, std::uint64_t multiple) {
         if (def.pacing == TriaxialPacing::steps)
             return n;
@@ -266,36 +294,44 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         });
     };
 
-    // 3. Isotropic compression to s3.
-    bool settled = settle(true);
-    const std::size_t iso_breakages = break_and_relax(true);
-    const double solid = solid_volume(sim.particles());
-    cb.on_stage("isotropic",
-                std::string(settled ? "reached" : "did not settle at") + " sigma3 = " + fmt(s3) +
-                    " Pa: platens " + fmt(load(top) * height() / volume()) + " Pa, " +
-                    (membrane ? "membrane " : "cell ") + fmt(radial_stress()) + " Pa, void ratio " +
-                    fmt(volume() / solid - 1.0) + ", " + std::to_string(iso_breakages) +
-                    " breakages, step " + std::to_string(sim.steps()));
+    if (resumed) {
+        sim.restore(std::move(resume->state));
+    } else {
+        // 3. Isotropic compression to s3.
+        const bool settled = settle(true);
+        const std::size_t iso_breakages = break_and_relax(true);
+        cb.on_stage(
+            "isotropic",
+            std::string(settled ? "reached" : "did not settle at") + " sigma3 = " + fmt(s3) +
+                " Pa: platens " + fmt(load(top) * height() / volume()) + " Pa, " +
+                (membrane ? "membrane " : "cell ") + fmt(radial_stress()) + " Pa, void ratio " +
+                fmt(volume() / solid_volume(sim.particles()) - 1.0) + ", " +
+                std::to_string(iso_breakages) + " breakages, step " + std::to_string(sim.steps()));
 
-    // 4. Shear: bottom platen still, the top one moved one increment at a time.
-    if (cb.on_shear_start)
-        cb.on_shear_start(sim);
-    sim.set_servo(bottom, std::nullopt);
-    sim.set_servo(top, std::nullopt);
-    sim.set_wall_velocity(bottom, {});
-    const double h0 = height(), v0 = volume();
-    double mean_diameter = 0.0;
-    for (double r : sim.particles().radius)
-        mean_diameter += 2.0 * r;
-    mean_diameter /= static_cast<double>(sim.particles().size());
+        // 4. Shear: bottom platen still, the top one moved one increment at a time.
+        if (cb.on_shear_start)
+            cb.on_shear_start(sim);
+        sim.set_servo(bottom, std::nullopt);
+        sim.set_servo(top, std::nullopt);
+        sim.set_wall_velocity(bottom, {});
+        progress.height0 = height();
+        progress.volume0 = volume();
+        double diameters = 0.0;
+        for (double r : sim.particles().radius)
+            diameters += 2.0 * r;
+        progress.mean_diameter = diameters / static_cast<double>(sim.particles().size());
+        if (cb.on_resumable)
+            cb.on_resumable(sim, progress);
+    }
+    const double h0 = progress.height0, v0 = progress.volume0;
     const double density = world.materials.at(def.material).density;
 
-    std::vector<TriaxialRow> rows;
+    std::vector<TriaxialRow>& rows = progress.recent;
     const std::size_t dilatancy_window = std::max<std::size_t>(
         1, static_cast<std::size_t>(std::llround(0.005 / def.strain_increment)));
     const std::uint64_t increments =
         static_cast<std::uint64_t>(std::ceil(def.axial_strain_max / def.strain_increment - 1e-9));
-    for (std::uint64_t inc = 1; inc <= increments; ++inc) {
+    for (std::uint64_t inc = progress.increments + 1; inc <= increments; ++inc) {
         // Triangular speed profile: accelerate, decelerate, stop after exactly
         // one increment of axial strain (for an even number of steps).
         const std::uint64_t n = paced(def.increment_steps, 2);
@@ -342,13 +378,20 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         row.surface_area = surface_area(sim.particles());
         // I = shear rate x d x sqrt(rho / p'), at the mean speed of the move.
         const double rate = travel / duration / h;
-        row.inertial_number = rate * mean_diameter * std::sqrt(density / row.mean_stress);
+        row.inertial_number = rate * progress.mean_diameter * std::sqrt(density / row.mean_stress);
         row.dt = sim.dt();
         row.time = sim.time();
         row.step = sim.steps();
         rows.push_back(row);
+        if (rows.size() > dilatancy_window)
+            rows.erase(rows.begin());
+        progress.increments = inc;
         cb.on_row(row, sim);
+        if (cb.on_resumable)
+            cb.on_resumable(sim, progress);
     }
+    if (rows.empty())
+        return;
     cb.on_stage("shear", "reached axial strain " + fmt(rows.back().axial_strain) +
                              ": q = " + fmt(rows.back().deviatoric_stress) + " Pa, void ratio " +
                              fmt(rows.back().void_ratio) + ", " + std::to_string(sim.breakages()) +

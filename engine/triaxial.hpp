@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -65,12 +66,41 @@ struct TriaxialRow {
     std::uint64_t step;
 };
 
+// The packing the test starts from, made by radius expansion. A resumed
+// test makes its Simulation from it again, so that whatever the engine
+// derives from the first particles (the skin, the domain) is the same.
+struct TriaxialSpecimen {
+    Vec3Column position;
+    std::vector<double> radius;
+    std::vector<std::uint32_t> material;
+    double max_overlap_ratio = 0.0; // the largest overlap left by the expansion
+};
+
+// Where the shear stands between two strain increments: with the
+// simulation's state, all a checkpoint needs to continue the test.
+struct TriaxialProgress {
+    TriaxialSpecimen specimen;
+    std::uint64_t increments = 0; // done
+    // At the start of shear: the strains' references, the intact grains'
+    // step (pacing), the mean diameter (inertial number).
+    double height0 = 0.0, volume0 = 0.0, dt0 = 0.0, mean_diameter = 0.0;
+    std::vector<TriaxialRow> recent; // the last rows, as far back as the dilatancy reads
+};
+
+struct TriaxialResume {
+    SimulationState state;
+    TriaxialProgress progress;
+};
+
 struct TriaxialCallbacks {
     std::function<void(const std::string& stage, const std::string& report)> on_stage;
     std::function<void(Simulation&)>
         on_shear_start; // the specimen, compressed, before any increment
     std::function<void(const TriaxialRow&, Simulation&)> on_row;
     std::function<void(const Simulation&)> on_step;
+    // At the start of shear and after each increment's row: a point that a
+    // checkpoint can continue from.
+    std::function<void(const Simulation&, const TriaxialProgress&)> on_resumable;
 };
 
 // Throws InputError if the definition cannot be run on `world` (called
@@ -78,9 +108,10 @@ struct TriaxialCallbacks {
 void check_triaxial(const WorldDef& world, const TriaxialDef& def);
 
 // Runs the whole test on `world` (materials, breakage, seed; its particles
-// and walls must be empty: the protocol makes them).
-void run_triaxial(const WorldDef& world, const TriaxialDef& def,
-                  const TriaxialCallbacks& callbacks);
+// and walls must be empty: the protocol makes them), or the rest of it from
+// `resume`, with the same bits as a test never stopped.
+void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialCallbacks& callbacks,
+                  std::optional<TriaxialResume> resume = std::nullopt);
 
 // The column names of TriaxialRow, in order, as series.csv writes them.
 std::vector<std::string> triaxial_columns();

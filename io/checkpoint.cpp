@@ -21,23 +21,43 @@ constexpr char magic[8] = {'C', 'R', 'M', 'B', 'C', 'K', 'P', '\n'};
 
 // Columns go out as their bytes: a checkpoint is read back by the same
 // kind of machine (little-endian, IEEE-754), which the header's byte-order
-// word checks.
+// word checks. Out and In have one interface, so that checkpoint_body lists
+// every field once, for writing and reading alike.
 class Out {
 public:
     Bytes bytes;
     template <class T> void value(const T& v) {
         static_assert(std::is_trivially_copyable_v<T>);
-        const auto* b = reinterpret_cast<const unsigned char*>(&v);
-        bytes.insert(bytes.end(), b, b + sizeof(T));
+        append(&v, sizeof(T));
     }
     template <class T> void column(const std::vector<T>& c) {
         static_assert(std::is_trivially_copyable_v<T>);
         value(static_cast<std::uint64_t>(c.size()));
-        const auto* b = reinterpret_cast<const unsigned char*>(c.data());
-        bytes.insert(bytes.end(), b, b + c.size() * sizeof(T));
+        append(c.data(), c.size() * sizeof(T));
     }
     void column(const Vec3Column& c) { column(c.x), column(c.y), column(c.z); }
     void text(const std::string& s) { column(std::vector<char>(s.begin(), s.end())); }
+    // The count, then each item by `each`.
+    template <class T, class F> void sequence(const std::vector<T>& items, F each) {
+        value(static_cast<std::uint64_t>(items.size()));
+        for (const T& item : items)
+            each(item);
+    }
+    // Whether it is there, then it by `each`.
+    template <class T, class F> void maybe(const std::optional<T>& item, F each) {
+        value(item.has_value());
+        if (item)
+            each(*item);
+    }
+
+private:
+    void append(const void* data, std::size_t n) {
+        if (n == 0) // an empty column has no storage to copy from
+            return;
+        const std::size_t at = bytes.size();
+        bytes.resize(at + n);
+        std::memcpy(bytes.data() + at, data, n);
+    }
 };
 
 class In {
@@ -63,10 +83,23 @@ public:
         at_ += n * sizeof(T);
     }
     void column(Vec3Column& c) { column(c.x), column(c.y), column(c.z); }
-    std::string text() {
+    void text(std::string& s) {
         std::vector<char> c;
         column(c);
-        return {c.begin(), c.end()};
+        s.assign(c.begin(), c.end());
+    }
+    template <class T, class F> void sequence(std::vector<T>& items, F each) {
+        const auto n = get<std::uint64_t>();
+        if (n > bytes_.size() - at_) // every item takes a byte at least
+            damaged();
+        items.resize(n);
+        for (T& item : items)
+            each(item);
+    }
+    template <class T, class F> void maybe(std::optional<T>& item, F each) {
+        item.reset();
+        if (get<bool>())
+            each(item.emplace());
     }
     bool done() const { return at_ == bytes_.size(); }
     [[noreturn]] void damaged() const {
@@ -113,8 +146,10 @@ template <class Io, class L> void wall_pair_list(Io& io, L& l) {
 // The parts of a wall that change during a run (its name checks that it is
 // the same wall).
 template <class Io, class W> void wall(Io& io, W& w) {
+    io.text(w.name);
     io.value(w.point), io.value(w.normal), io.value(w.radius), io.value(w.height);
     io.value(w.velocity), io.value(w.radial_velocity);
+    io.maybe(w.servo, [&](auto& servo) { io.value(servo); });
 }
 
 template <class Io, class S> void scalars(Io& io, S& s) {
@@ -126,16 +161,56 @@ template <class Io, class S> void scalars(Io& io, S& s) {
     io.value(s.broad_phase.levels_used);
 }
 
-void write_all(int fd, const Bytes& data, const std::string& path) {
-    std::size_t done = 0;
-    while (done < data.size()) {
-        const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
-        if (n < 0 && errno == EINTR)
-            continue;
-        if (n <= 0)
-            throw std::runtime_error(path + ": write failed: " + std::strerror(errno));
-        done += static_cast<std::size_t>(n);
-    }
+template <class Io, class M> void membrane(Io& io, M& m) {
+    io.column(m.node_position), io.column(m.node_velocity), io.column(m.node_force);
+    wall_pair_list(io, m.candidates);
+    io.value(m.contacts.tracks_birth_overlap);
+    contact_columns(io, m.contacts);
+    io.column(m.weight);
+    io.value(m.built_with);
+    io.column(m.node_at_build);
+}
+
+// The rows go out as their bytes: all of them are 8-byte fields, so there
+// is no padding whose bytes would be undefined.
+static_assert(sizeof(TriaxialRow) == 20 * 8);
+
+template <class Io, class T> void triaxial_progress(Io& io, T& t) {
+    io.column(t.specimen.position), io.column(t.specimen.radius);
+    io.column(t.specimen.material), io.value(t.specimen.max_overlap_ratio);
+    io.value(t.increments), io.value(t.height0), io.value(t.volume0), io.value(t.dt0);
+    io.value(t.mean_diameter);
+    io.column(t.recent);
+}
+
+template <class Io, class C> void checkpoint_body(Io& io, C& c) {
+    io.value(c.scene_hash);
+    io.text(c.build);
+    auto& s = c.state;
+    scalars(io, s);
+    particle_columns(io, s.particles);
+    io.sequence(s.walls, [&](auto& w) { wall(io, w); });
+    io.column(s.wall_loads);
+    pair_list(io, s.broad_phase.pairs);
+    wall_pair_list(io, s.broad_phase.wall_pairs);
+    io.column(s.broad_phase.position_at_build);
+    io.column(s.broad_phase.wall_point_at_build);
+    io.column(s.broad_phase.wall_radius_at_build);
+    contact_columns(io, s.pair_contacts);
+    contact_columns(io, s.wall_contacts);
+    io.maybe(s.membrane, [&](auto& m) { membrane(io, m); });
+
+    auto& r = c.progress;
+    io.value(r.step), io.value(r.particle_steps), io.value(r.series_bytes);
+    io.maybe(r.trajectory, [&](auto& t) {
+        io.value(t.bytes);
+        io.column(t.frame_index);
+        io.column(t.event_index);
+        io.sequence(t.previous, [&](auto& words) { io.column(words); });
+    });
+    io.text(r.summary);
+    io.value(r.stages_done);
+    io.maybe(r.triaxial, [&](auto& t) { triaxial_progress(io, t); });
 }
 
 void sync_directory(const std::filesystem::path& dir) {
@@ -163,42 +238,10 @@ void sync_file(const std::filesystem::path& path) {
 
 void write_checkpoint(const std::filesystem::path& path, const Checkpoint& c) {
     Out out;
-    out.bytes.assign(std::begin(magic), std::end(magic));
+    out.value(magic);
     out.value(checkpoint_version);
     out.value(std::uint32_t{0x01020304}); // byte order
-    out.value(c.scene_hash);
-    out.text(c.build);
-
-    const SimulationState& s = c.state;
-    scalars(out, s);
-    particle_columns(out, s.particles);
-    out.value(static_cast<std::uint64_t>(s.walls.size()));
-    for (std::size_t w = 0; w < s.walls.size(); ++w) {
-        out.text(s.walls[w].name);
-        wall(out, s.walls[w]);
-        out.value(s.walls[w].servo.has_value());
-        out.value(s.walls[w].servo.value_or(WallServo{}));
-        out.value(s.wall_loads[w]);
-    }
-    pair_list(out, s.broad_phase.pairs);
-    wall_pair_list(out, s.broad_phase.wall_pairs);
-    out.column(s.broad_phase.position_at_build);
-    out.column(s.broad_phase.wall_point_at_build);
-    out.column(s.broad_phase.wall_radius_at_build);
-    contact_columns(out, s.pair_contacts);
-    contact_columns(out, s.wall_contacts);
-
-    const RunProgress& r = c.progress;
-    out.value(r.step), out.value(r.particle_steps), out.value(r.series_bytes);
-    out.value(r.trajectory.has_value());
-    if (r.trajectory) {
-        out.value(r.trajectory->bytes);
-        out.column(r.trajectory->frame_index);
-        out.column(r.trajectory->event_index);
-        out.value(static_cast<std::uint64_t>(r.trajectory->previous.size()));
-        for (const auto& words : r.trajectory->previous)
-            out.column(words);
-    }
+    checkpoint_body(out, c);
     out.value(codec::crc32(out.bytes.data(), out.bytes.size()));
 
     // Temporary file, fsync, rename, fsync of the directory: a kill or a
@@ -239,48 +282,7 @@ Checkpoint read_checkpoint(const std::filesystem::path& path) {
         throw InputError(name + ": checkpoint written on a machine of another byte order");
 
     Checkpoint c;
-    in.value(c.scene_hash);
-    c.build = in.text();
-    SimulationState& s = c.state;
-    scalars(in, s);
-    particle_columns(in, s.particles);
-    const auto walls = in.get<std::uint64_t>();
-    if (walls > body.size())
-        in.damaged();
-    s.walls.resize(walls);
-    s.wall_loads.resize(walls);
-    for (std::size_t w = 0; w < walls; ++w) {
-        s.walls[w].name = in.text();
-        wall(in, s.walls[w]);
-        const bool servo = in.get<bool>();
-        const auto settings = in.get<WallServo>();
-        if (servo)
-            s.walls[w].servo = settings;
-        in.value(s.wall_loads[w]);
-    }
-    pair_list(in, s.broad_phase.pairs);
-    wall_pair_list(in, s.broad_phase.wall_pairs);
-    in.column(s.broad_phase.position_at_build);
-    in.column(s.broad_phase.wall_point_at_build);
-    in.column(s.broad_phase.wall_radius_at_build);
-    contact_columns(in, s.pair_contacts);
-    contact_columns(in, s.wall_contacts);
-
-    RunProgress& r = c.progress;
-    in.value(r.step), in.value(r.particle_steps), in.value(r.series_bytes);
-    if (in.get<bool>()) {
-        TrajectoryWriterState t;
-        in.value(t.bytes);
-        in.column(t.frame_index);
-        in.column(t.event_index);
-        const auto columns = in.get<std::uint64_t>();
-        if (columns > body.size())
-            in.damaged();
-        t.previous.resize(columns);
-        for (auto& words : t.previous)
-            in.column(words);
-        r.trajectory = std::move(t);
-    }
+    checkpoint_body(in, c);
     if (!in.done())
         in.damaged();
     return c;

@@ -1,11 +1,12 @@
 #pragma once
-// Checkpoints of a plain run (docs/architecture.md, "Checkpoints"): the whole
-// simulation state and where the run's outputs stood, in one file written
-// atomically (temporary file, fsync, rename, fsync of the directory), so
+// Checkpoints of a run (docs/architecture.md, "Checkpoints"): the whole
+// simulation state, where its protocol and its outputs stood, in one file
+// written atomically (temporary file, fsync, rename, fsync of the directory), so
 // that `crumble run SCENE -o DIR --resume` continues a killed run and ends
 // with the same bits as the run that was never stopped.
 
 #include "engine/simulation.hpp"
+#include "engine/triaxial.hpp"
 #include "io/trajectory.hpp"
 
 #include <cstdint>
@@ -15,15 +16,18 @@
 
 namespace crumble {
 
-inline constexpr std::uint32_t checkpoint_version = 1;
+inline constexpr std::uint32_t checkpoint_version = 2;
 inline constexpr const char* checkpoint_file = "checkpoint.bin";
 
 // Where the run loop and its outputs stood at the checkpoint.
 struct RunProgress {
-    std::uint64_t step = 0;         // of the run loop: the simulation's step count then
-    double particle_steps = 0;      // work done so far, for the summary's rate
-    std::uint64_t series_bytes = 0; // series.csv.partial's length then
+    std::uint64_t step = 0;                          // the simulation's step count then
+    double particle_steps = 0;                       // work done so far, for the summary's rate
+    std::uint64_t series_bytes = 0;                  // series.csv.partial's length then
     std::optional<TrajectoryWriterState> trajectory; // empty: no trajectory written yet
+    std::string summary;                      // protocols: summary.json's entries so far, as JSON
+    std::uint64_t stages_done = 0;            // oedometer: the stress stages done
+    std::optional<TriaxialProgress> triaxial; // triaxial: where the shear stands
 };
 
 struct Checkpoint {

@@ -521,11 +521,6 @@ Scene parse_scene(const std::string& text, const std::string& source,
         scene.output.checkpoint_every = out->number("checkpoint_every", 0.0);
         if (!(scene.output.checkpoint_every >= 0.0))
             out->fail("checkpoint_every", "must not be negative");
-        if (scene.output.checkpoint_every > 0.0 &&
-            (root.contains("triaxial") || root.contains("oedometer")))
-            out->fail("checkpoint_every",
-                      "checkpoints cover plain runs; the triaxial and oedometer protocols "
-                      "cannot be resumed yet");
         scene.output.quantize = out->number("quantize", 0.0);
         if (!(scene.output.quantize >= 0.0))
             out->fail("quantize", "must not be negative");

@@ -107,6 +107,9 @@ private:
     int fd_;
 };
 
+// Writes all of `data` to `fd` (retrying short writes); throws naming `path`.
+void write_all(int fd, const std::vector<unsigned char>& data, const std::filesystem::path& path);
+
 // What a checkpoint keeps of a writer, to continue its file where the
 // checkpoint was taken (io/checkpoint.hpp).
 struct TrajectoryWriterState {

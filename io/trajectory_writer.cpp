@@ -75,6 +75,8 @@ ContactFrame touching_pairs(const Simulation& sim) {
     return out;
 }
 
+} // namespace
+
 void write_all(int fd, const Bytes& data, const std::filesystem::path& path) {
     std::size_t done = 0;
     while (done < data.size()) {
@@ -86,8 +88,6 @@ void write_all(int fd, const Bytes& data, const std::filesystem::path& path) {
         done += static_cast<std::size_t>(n);
     }
 }
-
-} // namespace
 
 std::optional<std::size_t> Frame::find(std::uint64_t particle_id) const {
     const auto it = std::lower_bound(id.begin(), id.end(), particle_id);

@@ -1,6 +1,7 @@
 // Checkpoints: a simulation restored from one continues with the same bits
 // as the one that was never stopped (fragments, springs, servos included),
-// and a damaged or foreign file is refused by name.
+// and a damaged or foreign file is refused by name; a triaxial test (rigid
+// cell or membrane) resumed mid-shear ends as the one never stopped.
 
 #include "io/checkpoint.hpp"
 
@@ -136,4 +137,56 @@ TEST_CASE("Checkpoint: a damaged or foreign file is refused by name", "[checkpoi
                                  "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\n"
                                  "position = [0.0, 0.0, 0.0]\n");
     CHECK_THROWS_WITH(other->restore(a->state()), Catch::Contains("does not fit the scene"));
+}
+
+TEST_CASE("Checkpoint: a triaxial test resumed mid-shear gives the same rows, bit for bit",
+          "[checkpoint][triaxial]") {
+    const std::string boundary = GENERATE(as<std::string>{}, "rigid", "membrane");
+    const std::string scene = "[run]\nseed = 1\n" + material("sand", "local", 0.5, 0.5) +
+                              "[breakage]\nq0 = 5e6\nrelax_steps = 200\n"
+                              "[triaxial]\ngrains = 400\ngrain_diameter = 0.004\n"
+                              "height = 0.049254\ndiameter = 0.024627\nvoid_ratio = 0.75\n"
+                              "confining_pressure = 1e6\nstrain_increment = 5e-4\n"
+                              "axial_strain_max = 0.01\nincrement_steps = 100\n"
+                              "expansion_steps = 20000\nsettle_steps = 300\nboundary = \"" +
+                              boundary + "\"\n";
+    const Scene s = parse_scene(scene, "triaxial.toml", ".");
+    const std::uint64_t stop_after = 8; // of 20 increments
+    const auto file = temp_path("triaxial-" + boundary);
+
+    std::vector<TriaxialRow> whole, resumed;
+    std::uint64_t breakages_at_stop = 0;
+    TriaxialCallbacks cb;
+    cb.on_stage = [](const std::string&, const std::string&) {};
+    cb.on_step = [](const Simulation&) {};
+    cb.on_row = [&](const TriaxialRow& row, Simulation&) { whole.push_back(row); };
+    cb.on_resumable = [&](const Simulation& sim, const TriaxialProgress& at) {
+        if (at.increments != stop_after)
+            return;
+        Checkpoint c;
+        c.state = sim.state();
+        c.progress.triaxial = at;
+        write_checkpoint(file, c);
+        breakages_at_stop = sim.breakages();
+        CHECK(c.state.membrane.has_value() == (boundary == "membrane"));
+    };
+    run_triaxial(s.world, *s.triaxial, cb);
+    REQUIRE(whole.size() == 20);
+
+    Checkpoint back = read_checkpoint(file);
+    std::filesystem::remove(file);
+    REQUIRE(back.progress.triaxial);
+    CHECK(back.progress.triaxial->increments == stop_after);
+    cb.on_row = [&](const TriaxialRow& row, Simulation&) { resumed.push_back(row); };
+    cb.on_resumable = {};
+    run_triaxial(s.world, *s.triaxial, cb,
+                 TriaxialResume{std::move(back.state), std::move(*back.progress.triaxial)});
+
+    // Grains broke after the stop, so the splits ran on the restored state.
+    REQUIRE(whole.back().breakages > breakages_at_stop);
+    REQUIRE(resumed.size() == whole.size() - stop_after);
+    for (std::size_t k = 0; k < resumed.size(); ++k) {
+        INFO("row " << stop_after + k + 1);
+        REQUIRE(std::memcmp(&resumed[k], &whole[stop_after + k], sizeof(TriaxialRow)) == 0);
+    }
 }

@@ -186,7 +186,32 @@ check "the summary says where it resumed" 'grep -q "\"resumed_from_step\"" "$wor
 check "resuming a complete run is refused" '[ $? -eq 2 ] && grep -q "is complete" "$work/err"'
 "$crumble" run "$work/ck.toml" -o "$work/nothing" --resume 2> "$work/err"
 check "resuming without a checkpoint is refused" '[ $? -eq 2 ] && grep -q "no checkpoint to resume from" "$work/err" && [ ! -e "$work/nothing" ]'
-bad_input "output.checkpoint_every: checkpoints cover plain runs" "$src/scenes/triaxial-quick.toml" --set output.checkpoint_every=0.01
+# The protocols resume between their stages or increments: killed after a
+# checkpoint, resumed, they end with the bits of a run never stopped.
+killed_and_resumed() { # name, scene, crumble run options
+  local name=$1 scene=$2; shift 2
+  "$crumble" run "$scene" -o "$work/$name-whole" "$@" > /dev/null 2>&1
+  check "$name: the checkpointed run completes" '[ $? -eq 0 ] && [ ! -e "$work/$name-whole/checkpoint.bin" ]'
+  "$crumble" run "$scene" -o "$work/$name-killed" "$@" > /dev/null 2>&1 &
+  local pid=$!
+  for _ in $(seq 1 400); do [ -e "$work/$name-killed/checkpoint.bin" ] && break; sleep 0.05; done
+  sleep 0.5
+  kill -9 $pid 2> /dev/null; wait $pid 2> /dev/null
+  check "$name: the killed run left a checkpoint and no summary" '[ -e "$work/$name-killed/checkpoint.bin" ] && [ ! -e "$work/$name-killed/summary.json" ]'
+  "$crumble" run "$scene" -o "$work/$name-killed" --resume "$@" --threads 1 > /dev/null 2> "$work/err"
+  check "$name: --resume exits 0" '[ $? -eq 0 ]'
+  check "$name: the resumed series is the same, bit for bit" 'cmp -s "$work/$name-whole/series.csv" "$work/$name-killed/series.csv"'
+  check "$name: the resumed trajectory is the same, bit for bit" 'cmp -s "$work/$name-whole/trajectory.crumble" "$work/$name-killed/trajectory.crumble"'
+  check "$name: the summary says where it resumed" 'grep -q "\"resumed_from_step\"" "$work/$name-killed/summary.json"'
+}
+killed_and_resumed triaxial "$src/scenes/triaxial-quick.toml" --set triaxial.axial_strain_max=0.01 \
+  --set triaxial.strain_increment=2.5e-4 --set triaxial.expansion_steps=20000 \
+  --set triaxial.settle_steps=300 --set breakage.q0=5e6 --set triaxial.frame_every=5 \
+  --set output.checkpoint_every=1e-4
+check "triaxial: the resumed summary keeps the stages run before the checkpoint" 'python3 -c "import json,sys; s=json.load(open(sys.argv[1])); assert set(s[\"stages\"]) == {\"sample\", \"isotropic\", \"shear\"} and s[\"breakages\"] > 0" "$work/triaxial-killed/summary.json"'
+printf '[run]\nseed = 3\n[material.sand]\nshear_modulus = 28e9\npoisson = 0.25\ndensity = 2650\nfriction = 0.5\ndamping = "local"\nlocal_damping = 0.7\n[breakage]\nq0 = 1e7\nrelax_steps = 300\ndensity_scaling = true\nmin_diameter = 0.0025\n[[lattice]]\nmaterial = "sand"\nradius = 0.002\nspacing = 0.004\norigin = [0.002, 0.002, 0.002]\ncount = [3, 3, 4]\nrandom_speed = 0.01\n[[wall]]\nname = "base"\nkind = "plane"\nmaterial = "sand"\nnormal = [0, 0, 1]\n[[wall]]\nname = "mould"\nkind = "cylinder"\nmaterial = "sand"\npoint = [0.006, 0.006, 0]\nradius = 0.008\nheight = 0.05\n[[wall]]\nname = "platen"\nkind = "plane"\nmaterial = "sand"\npoint = [0, 0, 0.0161]\nnormal = [0, 0, -1]\nservo_stress = 1e5\nservo_area = 2.0106e-4\nservo_max_speed = 0.2\n[oedometer]\nplaten = "platen"\nbase = "base"\narea = 2.0106e-4\nstresses = [1e5, 1e6, 3e6, 5e6]\nsettle_steps = 300\n[output]\ncheckpoint_every = 1e-4\n' > "$work/oedometer.toml"
+killed_and_resumed oedometer "$work/oedometer.toml"
+check "oedometer: the resumed run crushed grains after its checkpoint" 'python3 -c "import json,sys; s=json.load(open(sys.argv[1])); assert s[\"breakages\"] > 0" "$work/oedometer-killed/summary.json"'
 # crumble bench: records with the SPEC §5 fields, one per scene, thread count and variant.
 "$crumble" bench --scene dense-15 --threads 1 --steps 3 --warmup 1 --repeats 1 \
   --variant simd: --variant scalar:run.kernel=scalar --json "$work/bench.json" > "$work/out" 2> "$work/err"
