@@ -29,6 +29,8 @@ TEST_CASE("dense-15 stages") {
     ContactColumns walls = sim.wall_contacts();
     const BroadPhase& bp = sim.broad_phase();
     std::vector<WallLoad> wall_load;
+    ParticleBlocks blocks;
+    blocks.split(p.size(), bp.pairs().offset.data());
     std::cout << p.size() << " particles, " << bp.pairs().size() << " candidate pairs, "
               << sim.touching_contacts() << " touching contacts\n";
 
@@ -36,24 +38,25 @@ TEST_CASE("dense-15 stages") {
         sim.step();
     };
     BENCHMARK("pair forces (SIMD kernel)") {
-        compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::simd);
+        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::simd);
     };
     BENCHMARK("pair forces (scalar reference)") {
-        compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::scalar);
+        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, 2e-7,
+                            ForceKernel::scalar);
     };
     BENCHMARK("wall forces") {
-        compute_wall_forces(p, sim.materials(), sim.walls(), bp.wall_pairs(), walls, 2e-7,
+        compute_wall_forces(blocks, p, sim.materials(), sim.walls(), bp.wall_pairs(), walls, 2e-7,
                             wall_load);
     };
     BENCHMARK("force sum") {
-        sum_particle_forces(p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls,
+        sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls,
                             {0, 0, -9.81});
     };
     BENCHMARK("stress") {
-        accumulate_stress(p, bp.pairs(), pairs, bp.wall_pairs(), walls);
+        accumulate_stress(blocks, p, bp.pairs(), pairs, bp.wall_pairs(), walls);
     };
     BENCHMARK("kick and drift") {
-        kick_and_drift(p, 0.0);
+        kick_and_drift(blocks, p, 0.0);
     };
     BroadPhase rebuild_copy = bp;
     BENCHMARK("neighbour rebuild") {
@@ -68,12 +71,15 @@ TEST_CASE("bed-27000 pair forces") {
     Particles p = sim.particles();
     ContactColumns pairs = sim.pair_contacts();
     const BroadPhase& bp = sim.broad_phase();
+    ParticleBlocks blocks;
+    blocks.split(p.size(), bp.pairs().offset.data());
     std::cout << p.size() << " particles, " << bp.pairs().size() << " candidate pairs, "
               << sim.touching_contacts() << " touching contacts (walls included)\n";
     BENCHMARK("pair forces (SIMD kernel)") {
-        compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::simd);
+        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::simd);
     };
     BENCHMARK("pair forces (scalar reference)") {
-        compute_pair_forces(p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::scalar);
+        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, 2e-7,
+                            ForceKernel::scalar);
     };
 }

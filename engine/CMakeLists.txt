@@ -6,6 +6,7 @@ add_library(crumble_engine
   materials.cpp
   membrane.cpp
   morton.cpp
+  particle_blocks.cpp
   oedometer.cpp
   packing.cpp
   simulation.cpp

@@ -152,53 +152,50 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
 
 } // namespace
 
-void compute_pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
-                         ContactColumns& c, double dt, ForceKernel kernel) {
+void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
+                         const MaterialTable& materials, const PairList& pairs, ContactColumns& c,
+                         double dt, ForceKernel kernel) {
     const std::size_t width = kernel == ForceKernel::simd ? Lanes<SimdDouble>::width : 1;
-    const std::size_t batches = pairs.size() / width;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, batches, grain / width),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t b = r.begin(); b != r.end(); ++b) {
-                              if (kernel == ForceKernel::simd)
-                                  pair_lanes<SimdDouble>(p, materials, pairs, c, dt, b * width);
-                              else
-                                  pair_lanes<double>(p, materials, pairs, c, dt, b);
-                          }
-                      });
-    // The last pairs that fill no batch take the scalar lane.
-    for (std::size_t k = batches * width; k < pairs.size(); ++k)
-        pair_lanes<double>(p, materials, pairs, c, dt, k);
+    blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+        std::size_t k = pairs.offset[first];
+        const std::size_t end = pairs.offset[last];
+        if (kernel == ForceKernel::simd)
+            for (; k + width <= end; k += width)
+                pair_lanes<SimdDouble>(p, materials, pairs, c, dt, k);
+        // The pairs that fill no batch take the scalar lane.
+        for (; k < end; ++k)
+            pair_lanes<double>(p, materials, pairs, c, dt, k);
+    });
 }
 
-void compute_wall_forces(const Particles& p, const MaterialTable& materials,
-                         const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
-                         ContactColumns& c, double dt, std::vector<WallLoad>& wall_load) {
-    tbb::parallel_for(
-        tbb::blocked_range<std::size_t>(0, wall_pairs.size(), grain),
-        [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                const std::size_t i = wall_pairs.particle[k];
-                const WallDef& w = walls[wall_pairs.wall[k]];
-                WallTouch t;
-                if (!wall_touch(w, p.position.get(i), p.radius[i], 0.0, t) || t.gap >= 0.0) {
-                    clear_contact(c, k);
-                    continue;
-                }
-                const double overlap = -t.gap;
-                const double r_i = p.radius[i];
-                const PointVelocity vi =
-                    point_velocity(p, i, -(r_i - 0.5 * overlap) * t.normal, 0.5 * dt);
-                const ContactState s{
-                    t.normal, overlap, r_i, p.mass[i], vi.mid - w.velocity, vi.end - w.velocity};
-                Vec3 shear = c.shear.get(k);
-                const ContactForce f =
-                    hertz_mindlin(materials.pair(p.material[i], w.material), s, shear, dt);
-                c.shear.set(k, shear);
-                c.force.set(k, f.force);
-                c.normal.set(k, t.normal);
-                c.overlap[k] = overlap;
+void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
+                         const MaterialTable& materials, const std::vector<WallDef>& walls,
+                         const WallPairList& wall_pairs, ContactColumns& c, double dt,
+                         std::vector<WallLoad>& wall_load) {
+    blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+        for (std::size_t k = wall_pairs.offset[first]; k != wall_pairs.offset[last]; ++k) {
+            const std::size_t i = wall_pairs.particle[k];
+            const WallDef& w = walls[wall_pairs.wall[k]];
+            WallTouch t;
+            if (!wall_touch(w, p.position.get(i), p.radius[i], 0.0, t) || t.gap >= 0.0) {
+                clear_contact(c, k);
+                continue;
             }
-        });
+            const double overlap = -t.gap;
+            const double r_i = p.radius[i];
+            const PointVelocity vi =
+                point_velocity(p, i, -(r_i - 0.5 * overlap) * t.normal, 0.5 * dt);
+            const ContactState s{t.normal,           overlap, r_i, p.mass[i], vi.mid - w.velocity,
+                                 vi.end - w.velocity};
+            Vec3 shear = c.shear.get(k);
+            const ContactForce f =
+                hertz_mindlin(materials.pair(p.material[i], w.material), s, shear, dt);
+            c.shear.set(k, shear);
+            c.force.set(k, f.force);
+            c.normal.set(k, t.normal);
+            c.overlap[k] = overlap;
+        }
+    });
 
     // Fixed-size chunks combined in a fixed order: the same bits at any thread count.
     using Sums = std::vector<WallLoad>;
@@ -228,16 +225,14 @@ void compute_wall_forces(const Particles& p, const MaterialTable& materials,
         });
 }
 
-void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
-                         const ContactColumns& pc, const WallPairList& wall_pairs,
-                         const ContactColumns& wc, Vec3 gravity, BoundaryContacts membrane) {
+void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
+                         const PairList& pairs, const ContactColumns& pc,
+                         const WallPairList& wall_pairs, const ContactColumns& wc, Vec3 gravity,
+                         BoundaryContacts membrane) {
     const bool spin = p.has_spin();
     const bool local = materials.any_local_damping();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, p.size(), grain), [&](const tbb::
-                                                                                   blocked_range<
-                                                                                       std::size_t>&
-                                                                                       r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+    blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+        for (std::size_t i = first; i != last; ++i) {
             Vec3 f = p.mass[i] * gravity;
             Vec3 t{};
             const double ri = p.radius[i];

@@ -3,11 +3,12 @@
 // drift before the forces, a half kick after. Forces that depend on velocity
 // (damping, the tangential spring increment) see the half-step velocity.
 
+#include "engine/particle_blocks.hpp"
 #include "engine/particles.hpp"
 
 namespace crumble {
 
-void kick_and_drift(Particles& p, double dt);
-void kick(Particles& p, double dt);
+void kick_and_drift(const ParticleBlocks& blocks, Particles& p, double dt);
+void kick(const ParticleBlocks& blocks, Particles& p, double dt);
 
 } // namespace crumble

@@ -3,7 +3,6 @@
 #include "engine/errors.hpp"
 #include "kernels/hertz_mindlin.hpp"
 
-#include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
@@ -300,7 +299,8 @@ void Membrane::rebuild(const Particles& p, double skin) {
     node_at_build_ = node_position_;
 }
 
-void Membrane::compute_forces(const Particles& p, const MaterialTable& materials, double dt) {
+void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
+                              const MaterialTable& materials, double dt) {
     struct Near {
         TrianglePoint at;
         double distance; // from the nearest point
@@ -308,126 +308,122 @@ void Membrane::compute_forces(const Particles& p, const MaterialTable& materials
         Vec3 inward;
     };
     tbb::enumerable_thread_specific<std::vector<Near>> scratch;
-    tbb::parallel_for(
-        tbb::blocked_range<std::size_t>(0, p.size(), 512),
-        [&](const tbb::blocked_range<std::size_t>& range) {
-            std::vector<Near>& near = scratch.local();
-            for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                const std::uint32_t first = candidates_.offset[i], last = candidates_.offset[i + 1];
-                if (first == last)
-                    continue;
-                const Vec3 x = p.position.get(i);
-                near.clear();
-                double nearest = INFINITY;
-                for (std::uint32_t k = first; k < last; ++k) {
-                    const std::uint32_t t = candidates_.wall[k];
-                    const auto& tri = triangles_[t];
-                    const TrianglePoint at =
-                        closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2]));
-                    const Vec3 area = outward_area(t);
-                    const Vec3 inward = (-1.0 / norm(area)) * area;
-                    const Vec3 d = x - at.point;
-                    near.push_back({at, norm(d), dot(d, inward), inward});
-                    nearest = std::min(nearest, near.back().distance);
-                }
-                // A centre that has got outside (its nearest points all see it
-                // on their outer side) is pushed back by the nearest triangle's
-                // plane, with the whole depth as overlap: no leak is stable.
-                const double tie = 1e-9 * p.radius[i];
-                bool escaped = true;
-                std::uint32_t escape_through = last;
-                for (std::uint32_t k = first; k < last; ++k) {
-                    const Near& n = near[k - first];
-                    if (n.distance > nearest + tie)
-                        continue;
-                    escaped &= n.side < 0.0;
-                    escape_through = std::min(escape_through, k);
-                }
-                // Inside, a nearest point on an edge or a vertex shared by several
-                // candidate triangles is one contact, and none when an adjacent
-                // triangle has its nearest point on a face or an edge (the sphere
-                // lies in that feature's region).
-                const auto feature_nodes = [&](std::uint32_t k) -> std::array<std::uint32_t, 2> {
-                    const auto& tri = triangles_[candidates_.wall[k]];
-                    switch (near[k - first].at.feature) {
-                    case TriangleFeature::vertex_a:
-                        return {tri[0], tri[0]};
-                    case TriangleFeature::vertex_b:
-                        return {tri[1], tri[1]};
-                    case TriangleFeature::vertex_c:
-                        return {tri[2], tri[2]};
-                    case TriangleFeature::edge_ab:
-                        return edge_key(tri[0], tri[1]);
-                    case TriangleFeature::edge_bc:
-                        return edge_key(tri[1], tri[2]);
-                    case TriangleFeature::edge_ca:
-                        return edge_key(tri[2], tri[0]);
-                    case TriangleFeature::face:
-                        break;
-                    }
-                    return {~0u, ~0u};
-                };
-                const auto contains = [&](std::uint32_t k, std::uint32_t node_index) {
-                    const auto& tri = triangles_[candidates_.wall[k]];
-                    return tri[0] == node_index || tri[1] == node_index || tri[2] == node_index;
-                };
-                const auto accepted = [&](std::uint32_t k) {
-                    if (near[k - first].at.feature == TriangleFeature::face)
-                        return true;
-                    const auto f = feature_nodes(k);
-                    const bool vertex = f[0] == f[1];
-                    for (std::uint32_t o = first; o < last; ++o) {
-                        if (o == k || !contains(o, f[0]) || !contains(o, f[1]))
-                            continue;
-                        const auto g = feature_nodes(o);
-                        if (near[o - first].at.feature == TriangleFeature::face ||
-                            (vertex && g[0] != g[1]) || (g == f && o < k))
-                            return false;
-                    }
-                    return true;
-                };
-                const Vec3 v = p.velocity.get(i);
-                const Vec3 v_end = v + (0.5 * dt * p.inv_mass[i]) * p.force.get(i);
-                for (std::uint32_t k = first; k < last; ++k) {
-                    const Near& n = near[k - first];
-                    Vec3 normal;
-                    double overlap;
-                    if (escaped) {
-                        normal = n.inward;
-                        overlap = p.radius[i] - n.side;
-                    } else {
-                        normal =
-                            n.distance > 0.0 ? (1.0 / n.distance) * (x - n.at.point) : n.inward;
-                        overlap = p.radius[i] - n.distance;
-                    }
-                    if ((escaped && k != escape_through) || overlap <= 0.0 ||
-                        (!escaped && !accepted(k))) {
-                        contacts_.overlap[k] = 0.0;
-                        contacts_.force.set(k, {});
-                        continue;
-                    }
-                    const auto& tri = triangles_[candidates_.wall[k]];
-                    Vec3 surface_v{}, surface_v_end{};
-                    for (int m = 0; m < 3; ++m) {
-                        const Vec3 vm = node_velocity_.get(tri[m]);
-                        surface_v += n.at.weight[m] * vm;
-                        surface_v_end += n.at.weight[m] * (vm + (0.5 * dt / def_.node_mass) *
-                                                                    node_force_.get(tri[m]));
-                    }
-                    const ContactState s{
-                        normal,        overlap,
-                        p.radius[i],   1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass),
-                        v - surface_v, v_end - surface_v_end};
-                    ContactConstants law = materials.pair(p.material[i], def_.material);
-                    law.friction = 0.0;
-                    Vec3 no_spring{};
-                    contacts_.force.set(k, hertz_mindlin(law, s, no_spring, dt).force);
-                    contacts_.normal.set(k, normal);
-                    contacts_.overlap[k] = overlap;
-                    weight_.set(k, {n.at.weight[0], n.at.weight[1], n.at.weight[2]});
-                }
+    blocks.for_each(p.size(), [&](std::size_t first_particle, std::size_t last_particle) {
+        std::vector<Near>& near = scratch.local();
+        for (std::size_t i = first_particle; i != last_particle; ++i) {
+            const std::uint32_t first = candidates_.offset[i], last = candidates_.offset[i + 1];
+            if (first == last)
+                continue;
+            const Vec3 x = p.position.get(i);
+            near.clear();
+            double nearest = INFINITY;
+            for (std::uint32_t k = first; k < last; ++k) {
+                const std::uint32_t t = candidates_.wall[k];
+                const auto& tri = triangles_[t];
+                const TrianglePoint at =
+                    closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2]));
+                const Vec3 area = outward_area(t);
+                const Vec3 inward = (-1.0 / norm(area)) * area;
+                const Vec3 d = x - at.point;
+                near.push_back({at, norm(d), dot(d, inward), inward});
+                nearest = std::min(nearest, near.back().distance);
             }
-        });
+            // A centre that has got outside (its nearest points all see it
+            // on their outer side) is pushed back by the nearest triangle's
+            // plane, with the whole depth as overlap: no leak is stable.
+            const double tie = 1e-9 * p.radius[i];
+            bool escaped = true;
+            std::uint32_t escape_through = last;
+            for (std::uint32_t k = first; k < last; ++k) {
+                const Near& n = near[k - first];
+                if (n.distance > nearest + tie)
+                    continue;
+                escaped &= n.side < 0.0;
+                escape_through = std::min(escape_through, k);
+            }
+            // Inside, a nearest point on an edge or a vertex shared by several
+            // candidate triangles is one contact, and none when an adjacent
+            // triangle has its nearest point on a face or an edge (the sphere
+            // lies in that feature's region).
+            const auto feature_nodes = [&](std::uint32_t k) -> std::array<std::uint32_t, 2> {
+                const auto& tri = triangles_[candidates_.wall[k]];
+                switch (near[k - first].at.feature) {
+                case TriangleFeature::vertex_a:
+                    return {tri[0], tri[0]};
+                case TriangleFeature::vertex_b:
+                    return {tri[1], tri[1]};
+                case TriangleFeature::vertex_c:
+                    return {tri[2], tri[2]};
+                case TriangleFeature::edge_ab:
+                    return edge_key(tri[0], tri[1]);
+                case TriangleFeature::edge_bc:
+                    return edge_key(tri[1], tri[2]);
+                case TriangleFeature::edge_ca:
+                    return edge_key(tri[2], tri[0]);
+                case TriangleFeature::face:
+                    break;
+                }
+                return {~0u, ~0u};
+            };
+            const auto contains = [&](std::uint32_t k, std::uint32_t node_index) {
+                const auto& tri = triangles_[candidates_.wall[k]];
+                return tri[0] == node_index || tri[1] == node_index || tri[2] == node_index;
+            };
+            const auto accepted = [&](std::uint32_t k) {
+                if (near[k - first].at.feature == TriangleFeature::face)
+                    return true;
+                const auto f = feature_nodes(k);
+                const bool vertex = f[0] == f[1];
+                for (std::uint32_t o = first; o < last; ++o) {
+                    if (o == k || !contains(o, f[0]) || !contains(o, f[1]))
+                        continue;
+                    const auto g = feature_nodes(o);
+                    if (near[o - first].at.feature == TriangleFeature::face ||
+                        (vertex && g[0] != g[1]) || (g == f && o < k))
+                        return false;
+                }
+                return true;
+            };
+            const Vec3 v = p.velocity.get(i);
+            const Vec3 v_end = v + (0.5 * dt * p.inv_mass[i]) * p.force.get(i);
+            for (std::uint32_t k = first; k < last; ++k) {
+                const Near& n = near[k - first];
+                Vec3 normal;
+                double overlap;
+                if (escaped) {
+                    normal = n.inward;
+                    overlap = p.radius[i] - n.side;
+                } else {
+                    normal = n.distance > 0.0 ? (1.0 / n.distance) * (x - n.at.point) : n.inward;
+                    overlap = p.radius[i] - n.distance;
+                }
+                if ((escaped && k != escape_through) || overlap <= 0.0 ||
+                    (!escaped && !accepted(k))) {
+                    contacts_.overlap[k] = 0.0;
+                    contacts_.force.set(k, {});
+                    continue;
+                }
+                const auto& tri = triangles_[candidates_.wall[k]];
+                Vec3 surface_v{}, surface_v_end{};
+                for (int m = 0; m < 3; ++m) {
+                    const Vec3 vm = node_velocity_.get(tri[m]);
+                    surface_v += n.at.weight[m] * vm;
+                    surface_v_end += n.at.weight[m] *
+                                     (vm + (0.5 * dt / def_.node_mass) * node_force_.get(tri[m]));
+                }
+                const ContactState s{normal,        overlap,
+                                     p.radius[i],   1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass),
+                                     v - surface_v, v_end - surface_v_end};
+                ContactConstants law = materials.pair(p.material[i], def_.material);
+                law.friction = 0.0;
+                Vec3 no_spring{};
+                contacts_.force.set(k, hertz_mindlin(law, s, no_spring, dt).force);
+                contacts_.normal.set(k, normal);
+                contacts_.overlap[k] = overlap;
+                weight_.set(k, {n.at.weight[0], n.at.weight[1], n.at.weight[2]});
+            }
+        }
+    });
 
     // The nodes' forces, summed in a fixed order.
     node_force_.resize(node_count());

@@ -10,6 +10,7 @@
 
 #include "engine/contacts.hpp"
 #include "engine/materials.hpp"
+#include "engine/particle_blocks.hpp"
 
 #include <array>
 #include <cmath>
@@ -84,7 +85,8 @@ public:
     void rebuild(const Particles& p, double skin);
     // The grains' contacts with the triangles (force on the particle), and
     // the nodes' forces: pressure, springs, contact reactions, damping.
-    void compute_forces(const Particles& p, const MaterialTable& materials, double dt);
+    void compute_forces(const ParticleBlocks& blocks, const Particles& p,
+                        const MaterialTable& materials, double dt);
 
     const WallPairList& candidates() const { return candidates_; }
     const ContactColumns& contacts() const { return contacts_; }

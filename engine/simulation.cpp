@@ -161,6 +161,7 @@ Simulation::Simulation(WorldDef def)
     const double skin = def.skin > 0.0 ? def.skin : (n > 0 ? 0.2 * r_min : 0.0);
     broad_phase_ = BroadPhase(BroadPhaseSettings{skin, def.rebuild_every, def.grid});
     broad_phase_.rebuild(p, walls_, pair_contacts_, wall_contacts_);
+    blocks_.split(p.size(), broad_phase_.pairs().offset.data());
 
     // Refuse grossly overlapping starts: they would explode on the first step.
     const auto& pairs = broad_phase_.pairs();
@@ -218,7 +219,7 @@ Simulation::Simulation(WorldDef def)
     graph_ = std::make_unique<Graph>();
     Graph& g = *graph_;
     Node* drift = g.add([this] {
-        kick_and_drift(particles_, dt_);
+        kick_and_drift(blocks_, particles_, dt_);
         for (std::size_t k = 0; k < walls_.size(); ++k) {
             WallDef& w = walls_[k];
             if (w.servo) {
@@ -246,61 +247,53 @@ Simulation::Simulation(WorldDef def)
         }
     });
     Node* pair_forces = g.add([this] {
-        compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, dt_,
-                            force_kernel_);
+        compute_pair_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
+                            dt_, force_kernel_);
     });
     Node* sum = g.add([this] {
-        sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
+        sum_particle_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                             broad_phase_.wall_pairs(), wall_contacts_, gravity_,
                             membrane_contacts());
     });
     Node* final_kick = g.add([this] {
-        kick(particles_, dt_);
+        kick(blocks_, particles_, dt_);
         if (membrane_)
             membrane_->kick(dt_);
         time_ += dt_;
         ++steps_;
     });
+    // The stages after the broad phase run one after another, each a parallel
+    // loop over the particle blocks. Two of them side by side would take a
+    // thread from each other and hand blocks to the other core (see
+    // ParticleBlocks): measured on bed-27000, the pair and wall stages side by
+    // side moved one block in ten.
     tbb::flow::make_edge(*drift, *broad);
-    tbb::flow::make_edge(*broad, *pair_forces);
-    tbb::flow::make_edge(*pair_forces, *sum);
-    tbb::flow::make_edge(*sum, *final_kick);
-    Node* wall_forces = nullptr;
-    if (!walls_.empty()) {
-        wall_forces = g.add([this] {
-            compute_wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(),
+    Node* last = broad;
+    const auto then = [&](Node* next) {
+        tbb::flow::make_edge(*last, *next);
+        last = next;
+    };
+    then(pair_forces);
+    if (!walls_.empty())
+        then(g.add([this] {
+            compute_wall_forces(blocks_, particles_, materials_, walls_, broad_phase_.wall_pairs(),
                                 wall_contacts_, dt_, wall_load_);
-        });
-        tbb::flow::make_edge(*broad, *wall_forces);
-        tbb::flow::make_edge(*wall_forces, *sum);
-    }
-    Node* membrane_forces = nullptr;
-    if (membrane_) {
-        membrane_forces = g.add([this] { update_membrane(dt_); });
-        tbb::flow::make_edge(*broad, *membrane_forces);
-        tbb::flow::make_edge(*membrane_forces, *sum);
-    }
-    if (needs_stress_) {
-        Node* stress = g.add([this] {
-            accumulate_stress(particles_, broad_phase_.pairs(), pair_contacts_,
+        }));
+    if (membrane_)
+        then(g.add([this] { update_membrane(dt_); }));
+    then(sum);
+    if (needs_stress_)
+        then(g.add([this] {
+            accumulate_stress(blocks_, particles_, broad_phase_.pairs(), pair_contacts_,
                               broad_phase_.wall_pairs(), wall_contacts_, membrane_contacts());
-        });
-        tbb::flow::make_edge(*pair_forces, *stress);
-        if (wall_forces)
-            tbb::flow::make_edge(*wall_forces, *stress);
-        if (membrane_forces)
-            tbb::flow::make_edge(*membrane_forces, *stress);
-        if (breakable()) {
-            // Splitting changes the storage every other node reads, so it
-            // waits for all of them: for the stress it checks and the kick.
-            Node* breakage = g.add([this] {
-                if (automatic_breakage_ && steps_ % breakage_->check_every == 0)
-                    check_breakage();
-            });
-            tbb::flow::make_edge(*stress, *breakage);
-            tbb::flow::make_edge(*final_kick, *breakage);
-        }
-    }
+        }));
+    then(final_kick);
+    // Splitting changes the storage every stage reads: it comes last.
+    if (needs_stress_ && breakable())
+        then(g.add([this] {
+            if (automatic_breakage_ && steps_ % breakage_->check_every == 0)
+                check_breakage();
+        }));
     g.entry = drift;
 }
 
@@ -314,27 +307,28 @@ std::size_t Simulation::wall_index(const std::string& name) const {
 }
 
 void Simulation::rebuild_neighbours() {
-    if (!spatial_sort_) {
+    if (spatial_sort_) {
+        const std::vector<std::uint64_t> ids_before = particles_.id;
+        particles_.permute(morton_order(particles_));
+        broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_, &ids_before);
+        ++spatial_sorts_;
+    } else {
         broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_);
-        return;
     }
-    const std::vector<std::uint64_t> ids_before = particles_.id;
-    particles_.permute(morton_order(particles_));
-    broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_, &ids_before);
-    ++spatial_sorts_;
+    blocks_.split(particles_.size(), broad_phase_.pairs().offset.data());
 }
 
 void Simulation::evaluate_forces(double spring_dt) {
-    compute_pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, spring_dt,
-                        force_kernel_);
-    compute_wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(), wall_contacts_,
-                        spring_dt, wall_load_);
+    compute_pair_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
+                        spring_dt, force_kernel_);
+    compute_wall_forces(blocks_, particles_, materials_, walls_, broad_phase_.wall_pairs(),
+                        wall_contacts_, spring_dt, wall_load_);
     if (membrane_)
         update_membrane(spring_dt);
-    sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
+    sum_particle_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                         broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane_contacts());
     if (needs_stress_)
-        accumulate_stress(particles_, broad_phase_.pairs(), pair_contacts_,
+        accumulate_stress(blocks_, particles_, broad_phase_.pairs(), pair_contacts_,
                           broad_phase_.wall_pairs(), wall_contacts_, membrane_contacts());
 }
 
@@ -344,7 +338,7 @@ void Simulation::update_membrane(double spring_dt) {
         m.rebuild(particles_, broad_phase_.skin());
         m.set_built_with(broad_phase_.rebuilds());
     }
-    m.compute_forces(particles_, materials_, spring_dt);
+    m.compute_forces(blocks_, particles_, materials_, spring_dt);
 }
 
 void Simulation::move_membrane_ends() {
@@ -421,6 +415,7 @@ void Simulation::restore(SimulationState s) {
     particles_ = std::move(s.particles);
     wall_load_ = std::move(s.wall_loads);
     broad_phase_.restore(std::move(s.broad_phase));
+    blocks_.split(particles_.size(), broad_phase_.pairs().offset.data());
     pair_contacts_ = std::move(s.pair_contacts);
     wall_contacts_ = std::move(s.wall_contacts);
     dt_ = s.dt, rayleigh_min_ = s.rayleigh_min, time_ = s.time, steps_ = s.steps;
@@ -455,6 +450,7 @@ std::size_t Simulation::check_breakage() {
         split(breaking[k].second, minor[k], p.octahedral_shear[breaking[k].second]);
 
     broad_phase_.rebuild(p, walls_, pair_contacts_, wall_contacts_);
+    blocks_.split(p.size(), broad_phase_.pairs().offset.data());
     if (pair_contacts_.tracks_birth_overlap) {
         // The halves of each split start with their birth overlap inert.
         const auto& pairs = broad_phase_.pairs();
@@ -520,6 +516,7 @@ void Simulation::scale_radii(double factor) {
             p.inv_inertia[i] /= mass_factor * factor * factor;
     }
     broad_phase_.rebuild(p, walls_, pair_contacts_, wall_contacts_);
+    blocks_.split(p.size(), broad_phase_.pairs().offset.data());
     refresh();
 }
 

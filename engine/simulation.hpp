@@ -194,6 +194,7 @@ private:
     std::vector<WallLoad> wall_load_;
     Vec3 gravity_;
     BroadPhase broad_phase_;
+    ParticleBlocks blocks_; // re-split at every neighbour rebuild
     ContactColumns pair_contacts_;
     ContactColumns wall_contacts_;
     std::unique_ptr<Membrane> membrane_;

@@ -5,14 +5,15 @@
 // stress q (paper Eq. 1). Present only in scenes that read it.
 
 #include "engine/contacts.hpp"
+#include "engine/particle_blocks.hpp"
 
 #include <array>
 
 namespace crumble {
 
-void accumulate_stress(Particles& p, const PairList& pairs, const ContactColumns& pair_contacts,
-                       const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
-                       BoundaryContacts membrane = {});
+void accumulate_stress(const ParticleBlocks& blocks, Particles& p, const PairList& pairs,
+                       const ContactColumns& pair_contacts, const WallPairList& wall_pairs,
+                       const ContactColumns& wall_contacts, BoundaryContacts membrane = {});
 
 struct PrincipalStresses {
     std::array<double, 3> value;   // sigma1 >= sigma2 >= sigma3, compression positive

@@ -173,8 +173,8 @@ void check_column(const std::vector<double>& simd, const std::vector<double>& sc
 
 void compare(const Case& c, const MaterialTable& m, double dt, double& sliding_seen) {
     ContactColumns simd = c.contacts, scalar = c.contacts;
-    compute_pair_forces(c.p, m, c.pairs, simd, dt, ForceKernel::simd);
-    compute_pair_forces(c.p, m, c.pairs, scalar, dt, ForceKernel::scalar);
+    compute_pair_forces(ParticleBlocks{}, c.p, m, c.pairs, simd, dt, ForceKernel::simd);
+    compute_pair_forces(ParticleBlocks{}, c.p, m, c.pairs, scalar, dt, ForceKernel::scalar);
     check_column(simd.force.x, scalar.force.x, "force x");
     check_column(simd.force.y, scalar.force.y, "force y");
     check_column(simd.force.z, scalar.force.z, "force z");

@@ -1,0 +1,78 @@
+#pragma once
+// The split of the particles among the worker threads that every
+// per-particle stage of a step shares (pairs go with their first particle).
+// Block b runs on thread slot b whenever that slot is free, so a particle's
+// columns stay in one core's cache from stage to stage and from step to step.
+// This matters more than load balance here: on the 2-core machine a cache
+// line written by one core and read by the other costs about 200 ns (415 ns
+// measured for a round trip), and with TBB's own partitioners, which deal
+// ranges out relative to whichever thread starts the loop, the pair kernel
+// ran 1.7x slower per thread at 2 threads than at 1.
+#include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+#include <tbb/task_arena.h>
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace crumble {
+
+class ParticleBlocks {
+public:
+    // Splits particles 0 ... n-1 into one block per thread of the current
+    // parallelism, of about equal work: a particle counts 1 plus its pairs
+    // (`pair_offset`, size n+1, as the pair list's; null counts 1 each).
+    void split(std::size_t n, const std::uint32_t* pair_offset);
+
+    // body(first, last) once for each block, in parallel. The blocks of the
+    // last split are used while they cover n particles at the same
+    // parallelism; otherwise n is split evenly for this call.
+    template <class Body> void for_each(std::size_t n, const Body& body) const {
+        if (covers(n)) {
+            run(bounds_, body);
+        } else {
+            ParticleBlocks even;
+            even.split(n, nullptr);
+            run(even.bounds_, body);
+        }
+    }
+
+    std::size_t count() const { return bounds_.empty() ? 0 : bounds_.size() - 1; }
+
+private:
+    bool covers(std::size_t n) const;
+    template <class Body>
+    static void run(const std::vector<std::size_t>& bounds, const Body& body) {
+        const std::size_t blocks = bounds.size() - 1;
+        if (blocks == 1) {
+            body(bounds[0], bounds[1]);
+            return;
+        }
+        run_blocks(blocks, [&](std::size_t b) { body(bounds[b], bounds[b + 1]); });
+    }
+    // One task per block; a task takes the block of its thread slot if no
+    // other task has, else the first one left, so every block runs once
+    // whichever threads the tasks land on.
+    template <class Task> static void run_blocks(std::size_t blocks, const Task& task) {
+        const auto taken = std::make_unique<std::atomic<bool>[]>(blocks);
+        const auto claim = [&](std::size_t b) { return !taken[b].exchange(true); };
+        tbb::parallel_for(
+            std::size_t{0}, blocks,
+            [&](std::size_t) {
+                const int slot = tbb::this_task_arena::current_thread_index();
+                std::size_t b = slot >= 0 ? std::size_t(slot) : blocks;
+                if (b >= blocks || !claim(b))
+                    for (b = 0; !claim(b); ++b) {
+                    }
+                task(b);
+            },
+            tbb::simple_partitioner{});
+    }
+
+    std::vector<std::size_t> bounds_; // block b is particles bounds_[b] ... bounds_[b+1]-1
+};
+
+} // namespace crumble
