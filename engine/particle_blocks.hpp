@@ -3,16 +3,23 @@
 // per-particle stage of a step shares (pairs go with their first particle).
 // Block b runs on thread slot b whenever that slot is free, so a particle's
 // columns stay in one core's cache from stage to stage and from step to step.
-// This matters more than load balance here: on the 2-core machine a cache
-// line written by one core and read by the other costs about 200 ns (415 ns
-// measured for a round trip), and with TBB's own partitioners, which deal
-// ranges out relative to whichever thread starts the loop, the pair kernel
-// ran 1.7x slower per thread at 2 threads than at 1.
+// This matters here: on the 2-core machine a cache line written by one core
+// and read by the other costs about 200 ns (415 ns measured for a round
+// trip), and with TBB's own partitioners, which deal ranges out relative to
+// whichever thread starts the loop, the pair kernel ran 1.7x slower per
+// thread at 2 threads than at 1.
+//
+// Fixed blocks give up the partitioners' load balance, so the blocks
+// balance themselves: each block's time in the stages is measured, and
+// every few steps the bounds move towards equal times. A particle's
+// results do not depend on the block it is in, so the bounds never change
+// a trajectory's bits.
 #include <tbb/parallel_for.h>
 #include <tbb/partitioner.h>
 #include <tbb/task_arena.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -23,35 +30,57 @@ namespace crumble {
 class ParticleBlocks {
 public:
     // Splits particles 0 ... n-1 into one block per thread of the current
-    // parallelism, of about equal work: a particle counts 1 plus its pairs
-    // (`pair_offset`, size n+1, as the pair list's; null counts 1 each).
+    // parallelism, of about equal cost: a particle counts 1 plus its pairs
+    // (`pair_offset`, size n+1, as the pair list's; null counts 1 each),
+    // weighted by the time a count took in its block since the last split.
     void split(std::size_t n, const std::uint32_t* pair_offset);
+    // Once a step: every `balance_every` steps, moves the bounds halfway
+    // towards equal measured times.
+    void end_step();
 
     // body(first, last) once for each block, in parallel. The blocks of the
-    // last split are used while they cover n particles at the same
-    // parallelism; otherwise n is split evenly for this call.
+    // last split are used (and timed) while they cover n particles at the
+    // same parallelism; otherwise n is split evenly for this call.
     template <class Body> void for_each(std::size_t n, const Body& body) const {
         if (covers(n)) {
-            run(bounds_, body);
+            run(bounds_, body, seconds_.get());
         } else {
             ParticleBlocks even;
             even.split(n, nullptr);
-            run(even.bounds_, body);
+            run(even.bounds_, body, nullptr);
         }
     }
 
     std::size_t count() const { return bounds_.empty() ? 0 : bounds_.size() - 1; }
+    std::size_t first(std::size_t b) const { return bounds_[b]; }
+
+    static constexpr std::uint64_t balance_every = 16;
 
 private:
+    // A block's time, on a cache line of its own (each is written by its core).
+    struct alignas(64) Seconds {
+        double value = 0.0;
+    };
+
     bool covers(std::size_t n) const;
+    double work(std::size_t i) const { return static_cast<double>(i) + work_[i]; }
+    // Bounds of equal cost, each block's work weighted by its measured rate.
+    std::vector<std::size_t> equal_cost_bounds(std::size_t n) const;
+
     template <class Body>
-    static void run(const std::vector<std::size_t>& bounds, const Body& body) {
+    static void run(const std::vector<std::size_t>& bounds, const Body& body, Seconds* seconds) {
         const std::size_t blocks = bounds.size() - 1;
         if (blocks == 1) {
             body(bounds[0], bounds[1]);
             return;
         }
-        run_blocks(blocks, [&](std::size_t b) { body(bounds[b], bounds[b + 1]); });
+        run_blocks(blocks, [&](std::size_t b) {
+            const auto start = std::chrono::steady_clock::now();
+            body(bounds[b], bounds[b + 1]);
+            if (seconds)
+                seconds[b].value +=
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        });
     }
     // One task per block; a task takes the block of its thread slot if no
     // other task has, else the first one left, so every block runs once
@@ -72,7 +101,11 @@ private:
             tbb::simple_partitioner{});
     }
 
-    std::vector<std::size_t> bounds_; // block b is particles bounds_[b] ... bounds_[b+1]-1
+    std::vector<std::size_t> bounds_;    // block b is particles bounds_[b] ... bounds_[b+1]-1
+    std::vector<double> work_;           // the pairs before particle i (n+1 entries)
+    std::vector<double> rate_;           // seconds per unit of work, per block, last measured
+    std::unique_ptr<Seconds[]> seconds_; // since the last balance
+    std::uint64_t steps_ = 0;            // since the last balance
 };
 
 } // namespace crumble

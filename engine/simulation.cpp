@@ -261,6 +261,7 @@ Simulation::Simulation(WorldDef def)
             membrane_->kick(dt_);
         time_ += dt_;
         ++steps_;
+        blocks_.end_step();
     });
     // The stages after the broad phase run one after another, each a parallel
     // loop over the particle blocks. Two of them side by side would take a
