@@ -194,7 +194,8 @@ killed_and_resumed() { # name, scene, crumble run options
   check "$name: the checkpointed run completes" '[ $? -eq 0 ] && [ ! -e "$work/$name-whole/checkpoint.bin" ]'
   "$crumble" run "$scene" -o "$work/$name-killed" "$@" > /dev/null 2>&1 &
   local pid=$!
-  for _ in $(seq 1 400); do [ -e "$work/$name-killed/checkpoint.bin" ] && break; sleep 0.05; done
+  # Long enough for a sanitizer build to reach the first checkpoint.
+  for _ in $(seq 1 6000); do [ -e "$work/$name-killed/checkpoint.bin" ] && break; sleep 0.05; done
   sleep 0.5
   kill -9 $pid 2> /dev/null; wait $pid 2> /dev/null
   check "$name: the killed run left a checkpoint and no summary" '[ -e "$work/$name-killed/checkpoint.bin" ] && [ ! -e "$work/$name-killed/summary.json" ]'
