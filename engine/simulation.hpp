@@ -2,12 +2,14 @@
 // A simulation: the scene's data, and one step as a oneTBB flow graph built
 // once from what the scene needs.
 //
-//   kick+drift -> broad phase -> pair forces ----> force sum -> kick --> breakage
-//                             \-> wall forces --/\-> stress ---------/  (breakable)
+//   kick+drift -> broad phase -> pair forces -> wall forces -> membrane
+//     -> force sum -> stress -> kick -> breakage
 //
-// Each node is a parallel loop; the graph orders them and runs the wall
-// forces beside the pair forces and the stress beside the force sum and kick.
-// Stress exists when read; breakage only in breakable scenes.
+// Each node is a parallel loop over the particle blocks (ParticleBlocks),
+// which keep each particle on one core from stage to stage; the nodes run
+// one after another, since two side by side would hand blocks to the other
+// core. Nodes exist only where the scene needs them: walls, membrane,
+// stress (when read), breakage (breakable scenes).
 
 #include "engine/breakage.hpp"
 #include "engine/breakage_event.hpp"
