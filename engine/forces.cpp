@@ -156,15 +156,26 @@ void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
                          const MaterialTable& materials, const PairList& pairs, ContactColumns& c,
                          double dt, ForceKernel kernel) {
     const std::size_t width = kernel == ForceKernel::simd ? Lanes<SimdDouble>::width : 1;
+    const std::size_t total = pairs.offset[p.size()];
+    const std::size_t batched = total - total % width;
+    // Batches start at multiples of the width along the whole list, wherever
+    // the block bounds fall, so a pair takes the same lane, and gives the
+    // same bits, at any split (the bounds follow measured times). A batch
+    // goes with the block that holds its first pair.
+    const auto aligned = [&](std::size_t k) {
+        return std::min(batched, (k + width - 1) / width * width);
+    };
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        std::size_t k = pairs.offset[first];
-        const std::size_t end = pairs.offset[last];
-        if (kernel == ForceKernel::simd)
-            for (; k + width <= end; k += width)
+        const std::size_t end = aligned(pairs.offset[last]);
+        for (std::size_t k = aligned(pairs.offset[first]); k < end; k += width)
+            if (kernel == ForceKernel::simd)
                 pair_lanes<SimdDouble>(p, materials, pairs, c, dt, k);
-        // The pairs that fill no batch take the scalar lane.
-        for (; k < end; ++k)
-            pair_lanes<double>(p, materials, pairs, c, dt, k);
+            else
+                pair_lanes<double>(p, materials, pairs, c, dt, k);
+        // The pairs after the last full batch take the scalar lane.
+        if (last == p.size())
+            for (std::size_t k = batched; k < total; ++k)
+                pair_lanes<double>(p, materials, pairs, c, dt, k);
     });
 }
 
