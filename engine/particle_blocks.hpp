@@ -52,7 +52,6 @@ public:
     }
 
     std::size_t count() const { return bounds_.empty() ? 0 : bounds_.size() - 1; }
-    std::size_t first(std::size_t b) const { return bounds_[b]; }
 
     static constexpr std::uint64_t balance_every = 16;
 

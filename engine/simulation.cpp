@@ -160,8 +160,7 @@ Simulation::Simulation(WorldDef def)
         r_min = std::min(r_min, r);
     const double skin = def.skin > 0.0 ? def.skin : (n > 0 ? 0.2 * r_min : 0.0);
     broad_phase_ = BroadPhase(BroadPhaseSettings{skin, def.rebuild_every, def.grid});
-    broad_phase_.rebuild(p, walls_, pair_contacts_, wall_contacts_);
-    blocks_.split(p.size(), broad_phase_.pairs().offset.data());
+    rebuild_lists();
 
     // Refuse grossly overlapping starts: they would explode on the first step.
     const auto& pairs = broad_phase_.pairs();
@@ -311,11 +310,15 @@ void Simulation::rebuild_neighbours() {
     if (spatial_sort_) {
         const std::vector<std::uint64_t> ids_before = particles_.id;
         particles_.permute(morton_order(particles_));
-        broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_, &ids_before);
+        rebuild_lists(&ids_before);
         ++spatial_sorts_;
     } else {
-        broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_);
+        rebuild_lists();
     }
+}
+
+void Simulation::rebuild_lists(const std::vector<std::uint64_t>* ids_of_old_lists) {
+    broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_, ids_of_old_lists);
     blocks_.split(particles_.size(), broad_phase_.pairs().offset.data());
 }
 
@@ -450,8 +453,7 @@ std::size_t Simulation::check_breakage() {
     for (std::size_t k = 0; k < breaking.size(); ++k)
         split(breaking[k].second, minor[k], p.octahedral_shear[breaking[k].second]);
 
-    broad_phase_.rebuild(p, walls_, pair_contacts_, wall_contacts_);
-    blocks_.split(p.size(), broad_phase_.pairs().offset.data());
+    rebuild_lists();
     if (pair_contacts_.tracks_birth_overlap) {
         // The halves of each split start with their birth overlap inert.
         const auto& pairs = broad_phase_.pairs();
@@ -516,8 +518,7 @@ void Simulation::scale_radii(double factor) {
         if (p.has_spin())
             p.inv_inertia[i] /= mass_factor * factor * factor;
     }
-    broad_phase_.rebuild(p, walls_, pair_contacts_, wall_contacts_);
-    blocks_.split(p.size(), broad_phase_.pairs().offset.data());
+    rebuild_lists();
     refresh();
 }
 

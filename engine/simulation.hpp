@@ -185,6 +185,8 @@ private:
     // The step's neighbour rebuild, with the storage re-sorted first when
     // the scene asks for it.
     void rebuild_neighbours();
+    // The neighbour lists, and the particle blocks split by them.
+    void rebuild_lists(const std::vector<std::uint64_t>* ids_of_old_lists = nullptr);
     // After the storage or the sizes changed: lists, time step, forces, stresses.
     void refresh();
     void split(std::size_t i, Vec3 minor_direction, double q);
