@@ -26,6 +26,7 @@ TEST_CASE("dense-15 stages") {
         sim.step();
     Particles p = sim.particles();
     ContactColumns pairs = sim.pair_contacts();
+    PairPacking packing;
     ContactColumns walls = sim.wall_contacts();
     const BroadPhase& bp = sim.broad_phase();
     std::vector<WallLoad> wall_load;
@@ -38,10 +39,11 @@ TEST_CASE("dense-15 stages") {
         sim.step();
     };
     BENCHMARK("pair forces (SIMD kernel)") {
-        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::simd);
+        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, packing, 2e-7,
+                            ForceKernel::simd);
     };
     BENCHMARK("pair forces (scalar reference)") {
-        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, 2e-7,
+        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, packing, 2e-7,
                             ForceKernel::scalar);
     };
     BENCHMARK("wall forces") {
@@ -49,11 +51,11 @@ TEST_CASE("dense-15 stages") {
                             wall_load);
     };
     BENCHMARK("force sum") {
-        sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls,
+        sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), packing, bp.wall_pairs(), walls,
                             {0, 0, -9.81});
     };
     BENCHMARK("stress") {
-        accumulate_stress(blocks, p, bp.pairs(), pairs, bp.wall_pairs(), walls);
+        accumulate_stress(blocks, p, bp.pairs(), packing, bp.wall_pairs(), walls);
     };
     BENCHMARK("kick and drift") {
         kick_and_drift(blocks, p, 0.0);
@@ -70,16 +72,18 @@ TEST_CASE("bed-27000 pair forces") {
     sim.step();
     Particles p = sim.particles();
     ContactColumns pairs = sim.pair_contacts();
+    PairPacking packing;
     const BroadPhase& bp = sim.broad_phase();
     ParticleBlocks blocks;
     blocks.split(p.size(), bp.pairs().offset.data());
     std::cout << p.size() << " particles, " << bp.pairs().size() << " candidate pairs, "
               << sim.touching_contacts() << " touching contacts (walls included)\n";
     BENCHMARK("pair forces (SIMD kernel)") {
-        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, 2e-7, ForceKernel::simd);
+        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, packing, 2e-7,
+                            ForceKernel::simd);
     };
     BENCHMARK("pair forces (scalar reference)") {
-        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, 2e-7,
+        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, packing, 2e-7,
                             ForceKernel::scalar);
     };
 }

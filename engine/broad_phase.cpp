@@ -16,21 +16,6 @@ namespace {
 // Fixed-size blocks make the build's output independent of the thread count.
 constexpr std::size_t block_size = 512;
 
-double max_displacement2(const Particles& p, const Vec3Column& at_build) {
-    return tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, p.size(), 4096), 0.0,
-        [&](const tbb::blocked_range<std::size_t>& r, double m) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                const double dx = p.position.x[i] - at_build.x[i];
-                const double dy = p.position.y[i] - at_build.y[i];
-                const double dz = p.position.z[i] - at_build.z[i];
-                m = std::max(m, dx * dx + dy * dy + dz * dz);
-            }
-            return m;
-        },
-        [](double a, double b) { return std::max(a, b); });
-}
-
 struct IdPairKey {
     std::uint64_t a, b;
     auto operator<=>(const IdPairKey&) const = default;
@@ -151,13 +136,28 @@ inline std::size_t table_slot(std::uint64_t key, int shift) {
 
 } // namespace
 
-bool BroadPhase::needs_rebuild(const Particles& p, const std::vector<WallDef>& walls) const {
+double BroadPhase::displacement2_since_build(const Particles& p, std::size_t first,
+                                             std::size_t last) const {
+    if (p.size() != position_at_build_.x.size())
+        return INFINITY;
+    double m = 0.0;
+    for (std::size_t i = first; i != last; ++i) {
+        const double dx = p.position.x[i] - position_at_build_.x[i];
+        const double dy = p.position.y[i] - position_at_build_.y[i];
+        const double dz = p.position.z[i] - position_at_build_.z[i];
+        m = std::max(m, dx * dx + dy * dy + dz * dz);
+    }
+    return m;
+}
+
+bool BroadPhase::needs_rebuild(const Particles& p, const std::vector<WallDef>& walls,
+                               double max_displacement2) const {
     if (rebuilds_ == 0 || p.size() != position_at_build_.x.size())
         return true;
     if (settings_.rebuild_every > 0 && steps_since_build_ >= settings_.rebuild_every)
         return true;
     const double half = 0.5 * settings_.skin;
-    const double move = std::sqrt(max_displacement2(p, position_at_build_));
+    const double move = std::sqrt(max_displacement2);
     if (move > half)
         return true;
     double wall_move = 0.0;

@@ -54,7 +54,13 @@ class BroadPhase {
 public:
     explicit BroadPhase(BroadPhaseSettings settings) : settings_(settings) {}
 
-    bool needs_rebuild(const Particles& p, const std::vector<WallDef>& walls) const;
+    // The largest squared displacement among particles first ... last - 1
+    // since the last build (infinite when the particles changed in number):
+    // the drift stage takes it per block, where the positions are in cache.
+    double displacement2_since_build(const Particles& p, std::size_t first, std::size_t last) const;
+    // Given the largest of those over all particles.
+    bool needs_rebuild(const Particles& p, const std::vector<WallDef>& walls,
+                       double max_displacement2) const;
     // Rebuilds both lists; contacts are resized to the new lists with their
     // springs carried over by (id, id) and (id, wall). When the storage was
     // reordered since the last build, `ids_of_old_lists` gives the particles'

@@ -1,16 +1,10 @@
 #include "engine/forces.hpp"
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/parallel_reduce.h>
-
 #include <cmath>
 
 namespace crumble {
 
 namespace {
-
-constexpr std::size_t grain = 1024;
 
 struct PointVelocity {
     Vec3 mid, end;
@@ -64,28 +58,59 @@ ContactConstantsT<T> pair_constants(const MaterialTable& materials, const Partic
     return {L::load(e), L::load(g), L::load(mu), L::load(visc)};
 }
 
+// Fills particles first ... last - 1 of the partner records. The predicted
+// end-of-step velocities use the last step's force and moment, as a full
+// kick would.
+void pack_partner_records(const Particles& p, std::size_t first, std::size_t last, double half_dt,
+                          double* table) {
+    using R = PairPacking;
+    const bool spin = p.has_spin();
+    for (std::size_t i = first; i != last; ++i) {
+        double* r = table + i * R::partner_stride;
+        const double a = half_dt * p.inv_mass[i];
+        r[R::x] = p.position.x[i], r[R::y] = p.position.y[i], r[R::z] = p.position.z[i];
+        r[R::radius] = p.radius[i];
+        r[R::vx] = p.velocity.x[i], r[R::vy] = p.velocity.y[i], r[R::vz] = p.velocity.z[i];
+        r[R::vx_end] = p.velocity.x[i] + a * p.force.x[i];
+        r[R::vy_end] = p.velocity.y[i] + a * p.force.y[i];
+        r[R::vz_end] = p.velocity.z[i] + a * p.force.z[i];
+        if (spin) {
+            const double b = half_dt * p.inv_inertia[i];
+            r[R::wx] = p.spin.x[i], r[R::wy] = p.spin.y[i], r[R::wz] = p.spin.z[i];
+            r[R::wx_end] = p.spin.x[i] + b * p.torque.x[i];
+            r[R::wy_end] = p.spin.y[i] + b * p.torque.y[i];
+            r[R::wz_end] = p.spin.z[i] + b * p.torque.z[i];
+        } else {
+            for (std::size_t f = R::wx; f < R::partner_stride; ++f)
+                r[f] = 0.0;
+        }
+    }
+}
+
 // Pairs k ... k + width - 1 of the list: geometry, Hertz–Mindlin, and the
 // contact's columns. Written once for a scalar (the reference) and a batch
-// (the SIMD kernel); the lanes gather their particles' columns.
+// (the SIMD kernel); the lanes fetch their particles' partner records.
 template <class T>
 void pair_lanes(const Particles& p, const MaterialTable& materials, const PairList& pairs,
-                ContactColumns& c, double dt, std::size_t k) {
+                ContactColumns& c, const double* partners, double* loads, double dt,
+                std::size_t k) {
     using L = Lanes<T>;
     using V = Vec3T<T>;
+    using R = PairPacking;
     const auto i = L::index(&pairs.first[k]);
     const auto j = L::index(&pairs.partner[k]);
     const auto at = [](const std::vector<double>& column, const auto& index) {
         return L::gather(column.data(), index);
     };
-    const auto at3 = [&](const Vec3Column& column, const auto& index) {
-        return V{at(column.x, index), at(column.y, index), at(column.z, index)};
-    };
     const auto store3 = [k](Vec3Column& column, const V& v) {
         L::store(&column.x[k], v.x), L::store(&column.y[k], v.y), L::store(&column.z[k], v.z);
     };
 
-    const V d = at3(p.position, i) - at3(p.position, j);
-    const T ri = at(p.radius, i), rj = at(p.radius, j);
+    T a[8], b[8]; // line 0 of each side's records: position, radius, velocity
+    L::template gather_line<R::partner_stride>(partners, i, 0, a);
+    L::template gather_line<R::partner_stride>(partners, j, 0, b);
+    const V d{a[R::x] - b[R::x], a[R::y] - b[R::y], a[R::z] - b[R::z]};
+    const T ri = a[R::radius], rj = b[R::radius];
     const T reach = ri + rj;
     const T dist2 = dot(d, d);
     const auto touching = (dist2 < reach * reach) && (dist2 != T(0.0));
@@ -95,6 +120,8 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
         L::store(&c.overlap[k], zero);
         if (c.tracks_birth_overlap)
             L::store(&c.birth_overlap[k], zero);
+        const T none[8] = {zero, zero, zero, zero, zero, zero, zero, zero};
+        L::store_lines(none, loads + k * R::load_stride);
         return;
     }
     using std::sqrt;
@@ -116,25 +143,30 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
     V shear{L::load(&c.shear.x[k]), L::load(&c.shear.y[k]), L::load(&c.shear.z[k])};
     V force{};
     if (L::any(pushing)) {
-        const T half_dt(0.5 * dt);
-        const T inv_mi = at(p.inv_mass, i), inv_mj = at(p.inv_mass, j);
-        V vi = at3(p.velocity, i), vj = at3(p.velocity, j);
-        V vi_end = vi + (half_dt * inv_mi) * at3(p.force, i);
-        V vj_end = vj + (half_dt * inv_mj) * at3(p.force, j);
+        T a1[8], b1[8]; // line 1: the rest of the predicted velocity, spin
+        L::template gather_line<R::partner_stride>(partners, i, 1, a1);
+        L::template gather_line<R::partner_stride>(partners, j, 1, b1);
+        const auto field = [&](const T(&line0)[8], const T(&line1)[8], std::size_t f) {
+            return f < 8 ? line0[f] : line1[f - 8];
+        };
+        const auto vec = [&](const T(&line0)[8], const T(&line1)[8], std::size_t f) {
+            return V{field(line0, line1, f), field(line0, line1, f + 1),
+                     field(line0, line1, f + 2)};
+        };
+        V vi = vec(a, a1, R::vx), vj = vec(b, b1, R::vx);
+        V vi_end = vec(a, a1, R::vx_end), vj_end = vec(b, b1, R::vx_end);
         if (p.has_spin()) {
             // The contact point lies (R - overlap/2) from each centre.
             const V arm_i = -(ri - T(0.5) * overlap) * n;
             const V arm_j = (rj - T(0.5) * overlap) * n;
-            const V wi = at3(p.spin, i), wj = at3(p.spin, j);
-            const V wi_end = wi + (half_dt * at(p.inv_inertia, i)) * at3(p.torque, i);
-            const V wj_end = wj + (half_dt * at(p.inv_inertia, j)) * at3(p.torque, j);
-            vi_end = vi_end + cross(wi_end, arm_i), vj_end = vj_end + cross(wj_end, arm_j);
-            vi = vi + cross(wi, arm_i), vj = vj + cross(wj, arm_j);
+            vi_end = vi_end + cross(vec(a, a1, R::wx_end), arm_i);
+            vj_end = vj_end + cross(vec(b, b1, R::wx_end), arm_j);
+            vi = vi + cross(vec(a, a1, R::wx), arm_i), vj = vj + cross(vec(b, b1, R::wx), arm_j);
         }
         const ContactStateT<T> s{n,
                                  select(pushing, elastic_overlap, zero),
                                  ri * rj / reach,
-                                 reduced_mass(inv_mi, inv_mj),
+                                 reduced_mass(at(p.inv_mass, i), at(p.inv_mass, j)),
                                  vi - vj,
                                  vi_end - vj_end};
         V advanced = shear;
@@ -146,15 +178,31 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
     // A pair that no longer touches forgets its spring.
     store3(c.shear, select(touching, shear, V{}));
     store3(c.force, force);
-    store3(c.normal, select(touching, n, V{}));
-    L::store(&c.overlap[k], select(touching, overlap, zero));
+    const V normal = select(touching, n, V{});
+    const T touching_overlap = select(touching, overlap, zero);
+    store3(c.normal, normal);
+    L::store(&c.overlap[k], touching_overlap);
+    const T half_overlap = T(0.5) * touching_overlap;
+    const T load[8] = {force.x,  force.y,  force.z,           normal.x,
+                       normal.y, normal.z, ri - half_overlap, rj - half_overlap};
+    L::store_lines(load, loads + k * R::load_stride);
 }
 
 } // namespace
 
-void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
-                         const MaterialTable& materials, const PairList& pairs, ContactColumns& c,
-                         double dt, ForceKernel kernel) {
+void size_pair_packing(PairPacking& packing, std::size_t particles, std::size_t pairs) {
+    packing.partners.resize(particles * PairPacking::partner_stride);
+    packing.loads.resize(pairs * PairPacking::load_stride);
+}
+
+void pack_partners(const Particles& p, std::size_t first, std::size_t last, double dt,
+                   PairPacking& packing) {
+    pack_partner_records(p, first, last, 0.5 * dt, packing.partners.data());
+}
+
+void pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
+                 ContactColumns& c, PairPacking& packing, double dt, std::size_t first,
+                 std::size_t last, ForceKernel kernel) {
     const std::size_t width = kernel == ForceKernel::simd ? Lanes<SimdDouble>::width : 1;
     const std::size_t total = pairs.offset[p.size()];
     const std::size_t batched = total - total % width;
@@ -165,18 +213,76 @@ void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
     const auto aligned = [&](std::size_t k) {
         return std::min(batched, (k + width - 1) / width * width);
     };
+    const double* partners = packing.partners.data();
+    double* loads = packing.loads.data();
+    const std::size_t end = aligned(pairs.offset[last]);
+    for (std::size_t k = aligned(pairs.offset[first]); k < end; k += width)
+        if (kernel == ForceKernel::simd)
+            pair_lanes<SimdDouble>(p, materials, pairs, c, partners, loads, dt, k);
+        else
+            pair_lanes<double>(p, materials, pairs, c, partners, loads, dt, k);
+    // The pairs after the last full batch take the scalar lane.
+    if (last == p.size())
+        for (std::size_t k = batched; k < total; ++k)
+            pair_lanes<double>(p, materials, pairs, c, partners, loads, dt, k);
+}
+
+void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
+                         const MaterialTable& materials, const PairList& pairs, ContactColumns& c,
+                         PairPacking& packing, double dt, ForceKernel kernel) {
+    size_pair_packing(packing, p.size(), pairs.size());
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        const std::size_t end = aligned(pairs.offset[last]);
-        for (std::size_t k = aligned(pairs.offset[first]); k < end; k += width)
-            if (kernel == ForceKernel::simd)
-                pair_lanes<SimdDouble>(p, materials, pairs, c, dt, k);
-            else
-                pair_lanes<double>(p, materials, pairs, c, dt, k);
-        // The pairs after the last full batch take the scalar lane.
-        if (last == p.size())
-            for (std::size_t k = batched; k < total; ++k)
-                pair_lanes<double>(p, materials, pairs, c, dt, k);
+        pack_partners(p, first, last, dt, packing);
     });
+    blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+        pair_forces(p, materials, pairs, c, packing, dt, first, last, kernel);
+    });
+}
+
+void wall_forces(const Particles& p, const MaterialTable& materials,
+                 const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
+                 ContactColumns& c, double dt, std::size_t first, std::size_t last) {
+    for (std::size_t k = wall_pairs.offset[first]; k != wall_pairs.offset[last]; ++k) {
+        const std::size_t i = wall_pairs.particle[k];
+        const WallDef& w = walls[wall_pairs.wall[k]];
+        WallTouch t;
+        if (!wall_touch(w, p.position.get(i), p.radius[i], 0.0, t) || t.gap >= 0.0) {
+            clear_contact(c, k);
+            continue;
+        }
+        const double overlap = -t.gap;
+        const double r_i = p.radius[i];
+        const PointVelocity vi = point_velocity(p, i, -(r_i - 0.5 * overlap) * t.normal, 0.5 * dt);
+        const ContactState s{t.normal,           overlap, r_i, p.mass[i], vi.mid - w.velocity,
+                             vi.end - w.velocity};
+        Vec3 shear = c.shear.get(k);
+        const ContactForce f =
+            hertz_mindlin(materials.pair(p.material[i], w.material), s, shear, dt);
+        c.shear.set(k, shear);
+        c.force.set(k, f.force);
+        c.normal.set(k, t.normal);
+        c.overlap[k] = overlap;
+    }
+}
+
+void sum_wall_loads(const Particles& p, const MaterialTable& materials,
+                    const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
+                    const ContactColumns& c, std::vector<WallLoad>& wall_load) {
+    // One pass in list order: the same bits at any thread count. A few
+    // thousand wall contacts take microseconds, less than a parallel
+    // reduction's fork and join.
+    wall_load.assign(walls.size(), WallLoad{});
+    for (std::size_t k = 0; k != wall_pairs.size(); ++k) {
+        WallLoad& load = wall_load[wall_pairs.wall[k]];
+        load.force -= c.force.get(k);
+        load.normal_load += dot(c.force.get(k), c.normal.get(k));
+        if (c.overlap[k] > 0.0) {
+            const std::size_t i = wall_pairs.particle[k];
+            const double e_star =
+                materials.pair(p.material[i], walls[wall_pairs.wall[k]].material).e_star;
+            load.stiffness += 2.0 * e_star * std::sqrt(p.radius[i] * c.overlap[k]);
+        }
+    }
 }
 
 void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
@@ -184,84 +290,40 @@ void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
                          const WallPairList& wall_pairs, ContactColumns& c, double dt,
                          std::vector<WallLoad>& wall_load) {
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        for (std::size_t k = wall_pairs.offset[first]; k != wall_pairs.offset[last]; ++k) {
-            const std::size_t i = wall_pairs.particle[k];
-            const WallDef& w = walls[wall_pairs.wall[k]];
-            WallTouch t;
-            if (!wall_touch(w, p.position.get(i), p.radius[i], 0.0, t) || t.gap >= 0.0) {
-                clear_contact(c, k);
-                continue;
-            }
-            const double overlap = -t.gap;
-            const double r_i = p.radius[i];
-            const PointVelocity vi =
-                point_velocity(p, i, -(r_i - 0.5 * overlap) * t.normal, 0.5 * dt);
-            const ContactState s{t.normal,           overlap, r_i, p.mass[i], vi.mid - w.velocity,
-                                 vi.end - w.velocity};
-            Vec3 shear = c.shear.get(k);
-            const ContactForce f =
-                hertz_mindlin(materials.pair(p.material[i], w.material), s, shear, dt);
-            c.shear.set(k, shear);
-            c.force.set(k, f.force);
-            c.normal.set(k, t.normal);
-            c.overlap[k] = overlap;
-        }
+        wall_forces(p, materials, walls, wall_pairs, c, dt, first, last);
     });
-
-    // Fixed-size chunks combined in a fixed order: the same bits at any thread count.
-    using Sums = std::vector<WallLoad>;
-    wall_load = tbb::parallel_deterministic_reduce(
-        tbb::blocked_range<std::size_t>(0, wall_pairs.size(), grain), Sums(walls.size()),
-        [&](const tbb::blocked_range<std::size_t>& r, Sums sums) {
-            for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                WallLoad& load = sums[wall_pairs.wall[k]];
-                load.force -= c.force.get(k);
-                load.normal_load += dot(c.force.get(k), c.normal.get(k));
-                if (c.overlap[k] > 0.0) {
-                    const std::size_t i = wall_pairs.particle[k];
-                    const double e_star =
-                        materials.pair(p.material[i], walls[wall_pairs.wall[k]].material).e_star;
-                    load.stiffness += 2.0 * e_star * std::sqrt(p.radius[i] * c.overlap[k]);
-                }
-            }
-            return sums;
-        },
-        [](Sums a, const Sums& b) {
-            for (std::size_t w = 0; w < a.size(); ++w) {
-                a[w].force += b[w].force;
-                a[w].normal_load += b[w].normal_load;
-                a[w].stiffness += b[w].stiffness;
-            }
-            return a;
-        });
+    sum_wall_loads(p, materials, walls, wall_pairs, c, wall_load);
 }
 
-void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
-                         const PairList& pairs, const ContactColumns& pc,
-                         const WallPairList& wall_pairs, const ContactColumns& wc, Vec3 gravity,
-                         BoundaryContacts membrane) {
+void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
+                         const PairPacking& pair_loads, const WallPairList& wall_pairs,
+                         const ContactColumns& wc, Vec3 gravity, BoundaryContacts membrane,
+                         std::size_t first, std::size_t last) {
     const bool spin = p.has_spin();
     const bool local = materials.any_local_damping();
-    blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+    {
         for (std::size_t i = first; i != last; ++i) {
             Vec3 f = p.mass[i] * gravity;
             Vec3 t{};
             const double ri = p.radius[i];
             // Moment of a contact force about the centre: the contact point
             // lies at (R - overlap/2) from the centre, against the normal.
+            using R = PairPacking;
+            const double* loads = pair_loads.loads.data();
             for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k) {
-                const Vec3 fk = pc.force.get(k);
+                const double* l = loads + std::size_t(k) * R::load_stride;
+                const Vec3 fk{l[R::fx], l[R::fy], l[R::fz]};
                 f += fk;
                 if (spin)
-                    t -= (ri - 0.5 * pc.overlap[k]) * cross(pc.normal.get(k), fk);
+                    t -= l[R::arm_first] * cross(Vec3{l[R::nx], l[R::ny], l[R::nz]}, fk);
             }
             for (std::uint32_t r2 = pairs.reverse_offset[i]; r2 < pairs.reverse_offset[i + 1];
                  ++r2) {
-                const std::uint32_t k = pairs.reverse_pair[r2];
-                const Vec3 fk = pc.force.get(k);
+                const double* l = loads + std::size_t(pairs.reverse_pair[r2]) * R::load_stride;
+                const Vec3 fk{l[R::fx], l[R::fy], l[R::fz]};
                 f -= fk;
                 if (spin)
-                    t -= (ri - 0.5 * pc.overlap[k]) * cross(pc.normal.get(k), fk);
+                    t -= l[R::arm_partner] * cross(Vec3{l[R::nx], l[R::ny], l[R::nz]}, fk);
             }
             for (std::uint32_t k = wall_pairs.offset[i]; k < wall_pairs.offset[i + 1]; ++k) {
                 const Vec3 fk = wc.force.get(k);
@@ -289,6 +351,16 @@ void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const Mater
             if (spin)
                 p.torque.set(i, t);
         }
+    }
+}
+
+void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
+                         const PairList& pairs, const PairPacking& pair_loads,
+                         const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
+                         Vec3 gravity, BoundaryContacts membrane) {
+    blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+        sum_particle_forces(p, materials, pairs, pair_loads, wall_pairs, wall_contacts, gravity,
+                            membrane, first, last);
     });
 }
 

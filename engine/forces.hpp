@@ -9,6 +9,8 @@
 #include "engine/particle_blocks.hpp"
 #include "engine/walls.hpp"
 
+#include <xsimd/memory/xsimd_aligned_allocator.hpp>
+
 #include <vector>
 
 namespace crumble {
@@ -18,12 +20,55 @@ namespace crumble {
 // that tests and `crumble bench` can compare the two in one process.
 enum class ForceKernel { simd, scalar };
 
-// Hertz–Mindlin on every candidate sphere pair; `dt` advances the springs
-// (0 evaluates forces without advancing them, as for the initial state).
-void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
-                         const MaterialTable& materials, const PairList& pairs,
-                         ContactColumns& contacts, double dt,
-                         ForceKernel kernel = ForceKernel::simd);
+// The pair stage's tables, packed for its SIMD lanes: 64-byte aligned
+// records of whole cache lines, so that a lane fetches or hands over an
+// entry in one or two line transfers instead of one per column (on dense-30
+// the column gathers were 70 % of the pair kernel's samples).
+struct PairPacking {
+    // Per particle, packed after the drift: what the pair kernel reads of
+    // each partner. Velocities at mid-step, and predicted at the end of the
+    // step from the last step's force and moment; spin only with spin.
+    static constexpr std::size_t partner_stride = 16;
+    // clang-format off
+    enum Partner : std::size_t { x, y, z, radius, vx, vy, vz, vx_end, vy_end, vz_end,
+                                 wx, wy, wz, wx_end, wy_end, wz_end };
+    // clang-format on
+    // Per pair, written by the kernel beside the contact columns: what the
+    // force sum and the stress read of it. The force acts on the first
+    // particle, the normal points from the partner to it, and each arm is
+    // the distance from a centre to the contact point, R - overlap/2.
+    static constexpr std::size_t load_stride = 8;
+    // clang-format off
+    enum Load : std::size_t { fx, fy, fz, nx, ny, nz, arm_first, arm_partner };
+    // clang-format on
+    std::vector<double, xsimd::aligned_allocator<double, 64>> partners, loads;
+};
+
+// Sizes the tables for a step: every stage below that fills or reads them
+// assumes this size.
+void size_pair_packing(PairPacking& packing, std::size_t particles, std::size_t pairs);
+
+// The stages on particles first ... last - 1 (a block), for steps that fuse
+// them; pair and wall contacts go with their first particle.
+//
+// Partner records of the block, from its current state; dt is the step's.
+void pack_partners(const Particles& p, std::size_t first, std::size_t last, double dt,
+                   PairPacking& packing);
+// Hertz–Mindlin on the block's candidate pairs; every partner must be packed.
+// `dt` advances the springs (0 evaluates forces without advancing them).
+void pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
+                 ContactColumns& contacts, PairPacking& packing, double dt, std::size_t first,
+                 std::size_t last, ForceKernel kernel = ForceKernel::simd);
+// Hertz–Mindlin on the block's candidate sphere–wall pairs.
+void wall_forces(const Particles& p, const MaterialTable& materials,
+                 const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
+                 ContactColumns& contacts, double dt, std::size_t first, std::size_t last);
+// Per particle: gravity plus its contacts' forces and moments, then local
+// damping for materials that use it.
+void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
+                         const PairPacking& pair_loads, const WallPairList& wall_pairs,
+                         const ContactColumns& wall_contacts, Vec3 gravity,
+                         BoundaryContacts membrane, std::size_t first, std::size_t last);
 
 // What the particles do to each wall: the total force it receives, and the
 // summed normal tangent stiffness of its contacts (what a servo needs).
@@ -33,17 +78,22 @@ struct WallLoad {
     double stiffness = 0.0;   // N/m
 };
 
-// Hertz–Mindlin on every candidate sphere–wall pair, and each wall's load
-// (summed in a fixed order).
+// Each wall's load from its contacts, summed in list order.
+void sum_wall_loads(const Particles& p, const MaterialTable& materials,
+                    const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
+                    const ContactColumns& contacts, std::vector<WallLoad>& wall_load);
+
+// Each stage over all particles, one parallel loop over the blocks per stage.
+void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
+                         const MaterialTable& materials, const PairList& pairs,
+                         ContactColumns& contacts, PairPacking& packing, double dt,
+                         ForceKernel kernel = ForceKernel::simd);
 void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
                          const MaterialTable& materials, const std::vector<WallDef>& walls,
                          const WallPairList& wall_pairs, ContactColumns& contacts, double dt,
                          std::vector<WallLoad>& wall_load);
-
-// Per particle: gravity plus its contacts' forces and moments, then local
-// damping for materials that use it.
 void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
-                         const PairList& pairs, const ContactColumns& pair_contacts,
+                         const PairList& pairs, const PairPacking& pair_loads,
                          const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
                          Vec3 gravity, BoundaryContacts membrane = {});
 

@@ -23,21 +23,27 @@ void half_kick(Particles& p, std::size_t first, std::size_t last, double half_dt
 
 } // namespace
 
+void kick_and_drift(Particles& p, std::size_t first, std::size_t last, double dt) {
+    half_kick(p, first, last, 0.5 * dt);
+    for (std::size_t i = first; i != last; ++i) {
+        p.position.x[i] += dt * p.velocity.x[i];
+        p.position.y[i] += dt * p.velocity.y[i];
+        p.position.z[i] += dt * p.velocity.z[i];
+    }
+}
+
+void kick(Particles& p, std::size_t first, std::size_t last, double dt) {
+    half_kick(p, first, last, 0.5 * dt);
+}
+
 void kick_and_drift(const ParticleBlocks& blocks, Particles& p, double dt) {
-    blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        half_kick(p, first, last, 0.5 * dt);
-        for (std::size_t i = first; i != last; ++i) {
-            p.position.x[i] += dt * p.velocity.x[i];
-            p.position.y[i] += dt * p.velocity.y[i];
-            p.position.z[i] += dt * p.velocity.z[i];
-        }
-    });
+    blocks.for_each(
+        p.size(), [&](std::size_t first, std::size_t last) { kick_and_drift(p, first, last, dt); });
 }
 
 void kick(const ParticleBlocks& blocks, Particles& p, double dt) {
-    blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        half_kick(p, first, last, 0.5 * dt);
-    });
+    blocks.for_each(p.size(),
+                    [&](std::size_t first, std::size_t last) { kick(p, first, last, dt); });
 }
 
 } // namespace crumble

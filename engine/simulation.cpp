@@ -11,6 +11,7 @@
 #include <tbb/parallel_reduce.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -217,8 +218,21 @@ Simulation::Simulation(WorldDef def)
     // The step graph, with only the nodes this scene needs.
     graph_ = std::make_unique<Graph>();
     Graph& g = *graph_;
+    // Stages that touch only a block's own particles run in that block's
+    // loop, so a step has three parallel loops (barriers), not seven:
+    // kick, drift and packing; the contact forces; sum, stress and kick.
     Node* drift = g.add([this] {
-        kick_and_drift(blocks_, particles_, dt_);
+        std::atomic<double> moved2{0.0}; // the largest squared move since the lists' build
+        size_pair_packing(pair_packing_, particles_.size(), broad_phase_.pairs().size());
+        blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
+            kick_and_drift(particles_, first, last, dt_);
+            pack_partners(particles_, first, last, dt_, pair_packing_);
+            const double m = broad_phase_.displacement2_since_build(particles_, first, last);
+            double seen = moved2.load();
+            while (m > seen && !moved2.compare_exchange_weak(seen, m)) {
+            }
+        });
+        max_displacement2_ = moved2.load();
         for (std::size_t k = 0; k < walls_.size(); ++k) {
             WallDef& w = walls_[k];
             if (w.servo) {
@@ -240,54 +254,56 @@ Simulation::Simulation(WorldDef def)
     });
     Node* broad = g.add([this] {
         broad_phase_.count_step();
-        if (broad_phase_.needs_rebuild(particles_, walls_)) {
+        if (broad_phase_.needs_rebuild(particles_, walls_, max_displacement2_)) {
             stability_.check_positions(*this);
             rebuild_neighbours();
         }
     });
-    Node* pair_forces = g.add([this] {
-        compute_pair_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
-                            dt_, force_kernel_);
+    Node* contacts = g.add([this] {
+        const bool walls = !walls_.empty();
+        blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
+            pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, pair_packing_,
+                        dt_, first, last, force_kernel_);
+            if (walls)
+                wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(),
+                            wall_contacts_, dt_, first, last);
+        });
+        if (walls)
+            sum_wall_loads(particles_, materials_, walls_, broad_phase_.wall_pairs(),
+                           wall_contacts_, wall_load_);
     });
-    Node* sum = g.add([this] {
-        sum_particle_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
-                            broad_phase_.wall_pairs(), wall_contacts_, gravity_,
-                            membrane_contacts());
-    });
-    Node* final_kick = g.add([this] {
-        kick(blocks_, particles_, dt_);
+    Node* finish = g.add([this] {
+        const BoundaryContacts membrane = membrane_contacts();
+        blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
+            sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_packing_,
+                                broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane,
+                                first, last);
+            if (needs_stress_)
+                accumulate_stress(particles_, broad_phase_.pairs(), pair_packing_,
+                                  broad_phase_.wall_pairs(), wall_contacts_, membrane, first, last);
+            kick(particles_, first, last, dt_);
+        });
         if (membrane_)
             membrane_->kick(dt_);
         time_ += dt_;
         ++steps_;
         blocks_.end_step();
     });
-    // The stages after the broad phase run one after another, each a parallel
-    // loop over the particle blocks. Two of them side by side would take a
-    // thread from each other and hand blocks to the other core (see
-    // ParticleBlocks): measured on bed-27000, the pair and wall stages side by
-    // side moved one block in ten.
+    // The stages run one after another, each a parallel loop over the
+    // particle blocks. Two of them side by side would take a thread from
+    // each other and hand blocks to the other core (see ParticleBlocks):
+    // measured on bed-27000, the pair and wall stages side by side moved
+    // one block in ten.
     tbb::flow::make_edge(*drift, *broad);
     Node* last = broad;
     const auto then = [&](Node* next) {
         tbb::flow::make_edge(*last, *next);
         last = next;
     };
-    then(pair_forces);
-    if (!walls_.empty())
-        then(g.add([this] {
-            compute_wall_forces(blocks_, particles_, materials_, walls_, broad_phase_.wall_pairs(),
-                                wall_contacts_, dt_, wall_load_);
-        }));
+    then(contacts);
     if (membrane_)
         then(g.add([this] { update_membrane(dt_); }));
-    then(sum);
-    if (needs_stress_)
-        then(g.add([this] {
-            accumulate_stress(blocks_, particles_, broad_phase_.pairs(), pair_contacts_,
-                              broad_phase_.wall_pairs(), wall_contacts_, membrane_contacts());
-        }));
-    then(final_kick);
+    then(finish);
     // Splitting changes the storage every stage reads: it comes last.
     if (needs_stress_ && breakable())
         then(g.add([this] {
@@ -320,19 +336,26 @@ void Simulation::rebuild_neighbours() {
 void Simulation::rebuild_lists(const std::vector<std::uint64_t>* ids_of_old_lists) {
     broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_, ids_of_old_lists);
     blocks_.split(particles_.size(), broad_phase_.pairs().offset.data());
+    // The partner records follow the storage order (a rebuild may come
+    // just after a reorder, between the drift that packed them and the
+    // pair stage).
+    size_pair_packing(pair_packing_, particles_.size(), broad_phase_.pairs().size());
+    blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
+        pack_partners(particles_, first, last, dt_, pair_packing_);
+    });
 }
 
 void Simulation::evaluate_forces(double spring_dt) {
     compute_pair_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
-                        spring_dt, force_kernel_);
+                        pair_packing_, spring_dt, force_kernel_);
     compute_wall_forces(blocks_, particles_, materials_, walls_, broad_phase_.wall_pairs(),
                         wall_contacts_, spring_dt, wall_load_);
     if (membrane_)
         update_membrane(spring_dt);
-    sum_particle_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
+    sum_particle_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_packing_,
                         broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane_contacts());
     if (needs_stress_)
-        accumulate_stress(blocks_, particles_, broad_phase_.pairs(), pair_contacts_,
+        accumulate_stress(blocks_, particles_, broad_phase_.pairs(), pair_packing_,
                           broad_phase_.wall_pairs(), wall_contacts_, membrane_contacts());
 }
 

@@ -200,6 +200,8 @@ private:
     BroadPhase broad_phase_;
     ParticleBlocks blocks_; // re-split at every neighbour rebuild
     ContactColumns pair_contacts_;
+    PairPacking pair_packing_;       // partner records and pair loads of the step
+    double max_displacement2_ = 0.0; // since the lists' build, found by the drift
     ContactColumns wall_contacts_;
     std::unique_ptr<Membrane> membrane_;
     double dt_ = 0.0;

@@ -14,10 +14,12 @@ double octahedral_shear_stress(double xx, double yy, double zz, double xy, doubl
     return std::sqrt(2.0 * j2 / 3.0);
 }
 
-void accumulate_stress(const ParticleBlocks& blocks, Particles& p, const PairList& pairs,
-                       const ContactColumns& pc, const WallPairList& wall_pairs,
-                       const ContactColumns& wc, BoundaryContacts membrane) {
-    blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+void accumulate_stress(Particles& p, const PairList& pairs, const PairPacking& pair_loads,
+                       const WallPairList& wall_pairs, const ContactColumns& wc,
+                       BoundaryContacts membrane, std::size_t first, std::size_t last) {
+    using R = PairPacking;
+    const double* loads = pair_loads.loads.data();
+    {
         for (std::size_t i = first; i != last; ++i) {
             const double ri = p.radius[i];
             double xx = 0, yy = 0, zz = 0, xy = 0, xz = 0, yz = 0;
@@ -25,9 +27,7 @@ void accumulate_stress(const ParticleBlocks& blocks, Particles& p, const PairLis
             // is -(R - overlap/2) n for the first particle with force f, and
             // +(R - overlap/2) n for the partner with force -f; the minus of
             // compression-positive cancels either sign.
-            const auto add = [&](const ContactColumns& c, std::uint32_t k) {
-                const double arm = ri - 0.5 * c.overlap[k];
-                const Vec3 n = c.normal.get(k), f = c.force.get(k);
+            const auto add_arm = [&](double arm, Vec3 n, Vec3 f) {
                 xx += arm * n.x * f.x;
                 yy += arm * n.y * f.y;
                 zz += arm * n.z * f.z;
@@ -35,10 +35,17 @@ void accumulate_stress(const ParticleBlocks& blocks, Particles& p, const PairLis
                 xz += 0.5 * arm * (n.x * f.z + n.z * f.x);
                 yz += 0.5 * arm * (n.y * f.z + n.z * f.y);
             };
+            const auto add = [&](const ContactColumns& c, std::uint32_t k) {
+                add_arm(ri - 0.5 * c.overlap[k], c.normal.get(k), c.force.get(k));
+            };
+            const auto add_pair = [&](std::uint32_t k, std::size_t arm) {
+                const double* l = loads + std::size_t(k) * R::load_stride;
+                add_arm(l[arm], {l[R::nx], l[R::ny], l[R::nz]}, {l[R::fx], l[R::fy], l[R::fz]});
+            };
             for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k)
-                add(pc, k);
+                add_pair(k, R::arm_first);
             for (std::uint32_t r2 = pairs.reverse_offset[i]; r2 < pairs.reverse_offset[i + 1]; ++r2)
-                add(pc, pairs.reverse_pair[r2]);
+                add_pair(pairs.reverse_pair[r2], R::arm_partner);
             for (std::uint32_t k = wall_pairs.offset[i]; k < wall_pairs.offset[i + 1]; ++k)
                 add(wc, k);
             if (membrane.pairs)
@@ -52,6 +59,14 @@ void accumulate_stress(const ParticleBlocks& blocks, Particles& p, const PairLis
             p.stress.xy[i] = xy, p.stress.xz[i] = xz, p.stress.yz[i] = yz;
             p.octahedral_shear[i] = octahedral_shear_stress(xx, yy, zz, xy, xz, yz);
         }
+    }
+}
+
+void accumulate_stress(const ParticleBlocks& blocks, Particles& p, const PairList& pairs,
+                       const PairPacking& pair_loads, const WallPairList& wall_pairs,
+                       const ContactColumns& wall_contacts, BoundaryContacts membrane) {
+    blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+        accumulate_stress(p, pairs, pair_loads, wall_pairs, wall_contacts, membrane, first, last);
     });
 }
 

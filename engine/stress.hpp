@@ -5,14 +5,20 @@
 // stress q (paper Eq. 1). Present only in scenes that read it.
 
 #include "engine/contacts.hpp"
+#include "engine/forces.hpp"
 #include "engine/particle_blocks.hpp"
 
 #include <array>
 
 namespace crumble {
 
+// Particles first ... last - 1; the pairs' forces come from the pair stage's loads.
+void accumulate_stress(Particles& p, const PairList& pairs, const PairPacking& pair_loads,
+                       const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
+                       BoundaryContacts membrane, std::size_t first, std::size_t last);
+// Every particle, one parallel loop over the blocks.
 void accumulate_stress(const ParticleBlocks& blocks, Particles& p, const PairList& pairs,
-                       const ContactColumns& pair_contacts, const WallPairList& wall_pairs,
+                       const PairPacking& pair_loads, const WallPairList& wall_pairs,
                        const ContactColumns& wall_contacts, BoundaryContacts membrane = {});
 
 struct PrincipalStresses {

@@ -39,6 +39,18 @@ template <> struct Lanes<double> {
     static void store(double* at, double v) { *at = v; }
     static bool any(bool b) { return b; }
     static std::size_t lane(Index i, std::size_t) { return i; }
+    // Fields `line * 8` ... `line * 8 + 7` of particle i's record in a table
+    // of records of `stride` doubles.
+    template <std::size_t stride>
+    static void gather_line(const double* records, Index i, std::size_t line, double (&out)[8]) {
+        const double* r = records + i * stride + line * 8;
+        for (std::size_t f = 0; f < 8; ++f)
+            out[f] = r[f];
+    }
+    static void store_lines(const double (&in)[8], double* at) {
+        for (std::size_t f = 0; f < 8; ++f)
+            at[f] = in[f];
+    }
 };
 
 template <class A> struct Lanes<xsimd::batch<double, A>> {
@@ -83,6 +95,86 @@ template <class A> struct Lanes<xsimd::batch<double, A>> {
     static std::size_t lane(Index i, std::size_t l) {
         return i.at[l];
     }
+    // Fields `line * 8` ... `line * 8 + 7` of each lane's record (one cache
+    // line of a 64-byte aligned table), as eight batches: the lanes' lines
+    // are loaded whole and transposed. A partner's inputs then cost one line
+    // fetch where column gathers touch one line per column (on dense-30 the
+    // gathers were 70 % of the pair kernel's samples).
+    template <std::size_t stride>
+    static void gather_line(const double* records, Index i, std::size_t line, Batch (&out)[8]) {
+        const double* base = records + line * 8;
+#if defined(__AVX512F__)
+        if constexpr (width == 8) {
+            __m512d r[8];
+            for (std::size_t l = 0; l < 8; ++l)
+                r[l] = _mm512_load_pd(base + std::size_t(i.at[l]) * stride);
+            transpose(r, out);
+            return;
+        }
+#endif
+        alignas(A::alignment()) double lanes[8][width];
+        for (std::size_t l = 0; l < width; ++l) {
+            const double* r = base + std::size_t(i.at[l]) * stride;
+            for (std::size_t f = 0; f < 8; ++f)
+                lanes[f][l] = r[f];
+        }
+        for (std::size_t f = 0; f < 8; ++f)
+            out[f] = Batch::load_aligned(lanes[f]);
+    }
+    // The inverse: eight batches become the 8-double records of the lanes'
+    // consecutive entries `at` ... `at + width - 1` (64-byte aligned).
+    static void store_lines(const Batch (&in)[8], double* at) {
+#if defined(__AVX512F__)
+        if constexpr (width == 8) {
+            __m512d r[8];
+            for (std::size_t f = 0; f < 8; ++f)
+                r[f] = in[f];
+            __m512d lanes[8];
+            transpose(r, lanes);
+            for (std::size_t l = 0; l < 8; ++l)
+                _mm512_store_pd(at + 8 * l, lanes[l]);
+            return;
+        }
+#endif
+        alignas(A::alignment()) double fields[8][width];
+        for (std::size_t f = 0; f < 8; ++f)
+            in[f].store_aligned(fields[f]);
+        for (std::size_t l = 0; l < width; ++l)
+            for (std::size_t f = 0; f < 8; ++f)
+                at[8 * l + f] = fields[f][l];
+    }
+
+private:
+#if defined(__AVX512F__)
+    // An 8 x 8 transpose in 24 shuffles: out[f][l] = in[l][f].
+    static void transpose(const __m512d (&in)[8], Batch (&out)[8]) {
+        __m512d t[8];
+        for (std::size_t l = 0; l < 8; l += 2) {
+            t[l] = _mm512_unpacklo_pd(in[l], in[l + 1]);     // fields 0 2 4 6 of l, l+1
+            t[l + 1] = _mm512_unpackhi_pd(in[l], in[l + 1]); // fields 1 3 5 7
+        }
+        const __m512i low = _mm512_set_epi64(13, 12, 5, 4, 9, 8, 1, 0);
+        const __m512i high = _mm512_set_epi64(15, 14, 7, 6, 11, 10, 3, 2);
+        __m512d u[8]; // u[4g + f]: fields f and f + 4 of lanes 4g ... 4g + 3
+        for (std::size_t g = 0; g < 2; ++g) {
+            const __m512d* q = t + 4 * g;
+            u[4 * g + 0] = _mm512_permutex2var_pd(q[0], low, q[2]);
+            u[4 * g + 1] = _mm512_permutex2var_pd(q[1], low, q[3]);
+            u[4 * g + 2] = _mm512_permutex2var_pd(q[0], high, q[2]);
+            u[4 * g + 3] = _mm512_permutex2var_pd(q[1], high, q[3]);
+        }
+        for (std::size_t f = 0; f < 4; ++f) {
+            out[f] = _mm512_shuffle_f64x2(u[f], u[4 + f], 0x44);
+            out[f + 4] = _mm512_shuffle_f64x2(u[f], u[4 + f], 0xEE);
+        }
+    }
+    static void transpose(const __m512d (&in)[8], __m512d (&out)[8]) {
+        Batch b[8];
+        transpose(in, b);
+        for (std::size_t f = 0; f < 8; ++f)
+            out[f] = b[f];
+    }
+#endif
 };
 
 } // namespace crumble

@@ -11,6 +11,7 @@
 
 #include "engine/forces.hpp"
 #include "engine/materials.hpp"
+#include "kernels/lanes.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -173,8 +174,32 @@ void check_column(const std::vector<double>& simd, const std::vector<double>& sc
 
 void compare(const Case& c, const MaterialTable& m, double dt, double& sliding_seen) {
     ContactColumns simd = c.contacts, scalar = c.contacts;
-    compute_pair_forces(ParticleBlocks{}, c.p, m, c.pairs, simd, dt, ForceKernel::simd);
-    compute_pair_forces(ParticleBlocks{}, c.p, m, c.pairs, scalar, dt, ForceKernel::scalar);
+    PairPacking simd_packing, scalar_packing;
+    compute_pair_forces(ParticleBlocks{}, c.p, m, c.pairs, simd, simd_packing, dt,
+                        ForceKernel::simd);
+    compute_pair_forces(ParticleBlocks{}, c.p, m, c.pairs, scalar, scalar_packing, dt,
+                        ForceKernel::scalar);
+    // The loads handed to the force sum and the stress: each pair's force
+    // and normal as its columns hold them, and, touching, the arms R - overlap/2.
+    using R = PairPacking;
+    for (const PairPacking* packing : {&simd_packing, &scalar_packing}) {
+        const ContactColumns& cols = packing == &simd_packing ? simd : scalar;
+        REQUIRE(packing->loads.size() == c.pairs.size() * R::load_stride);
+        for (std::size_t k = 0; k < c.pairs.size(); ++k) {
+            INFO("pair " << k);
+            const double* l = packing->loads.data() + k * R::load_stride;
+            CHECK(l[R::fx] == cols.force.x[k]);
+            CHECK(l[R::fy] == cols.force.y[k]);
+            CHECK(l[R::fz] == cols.force.z[k]);
+            CHECK(l[R::nx] == cols.normal.x[k]);
+            CHECK(l[R::ny] == cols.normal.y[k]);
+            CHECK(l[R::nz] == cols.normal.z[k]);
+            if (cols.overlap[k] > 0.0) { // an arm without a force moves nothing
+                CHECK(l[R::arm_first] == c.p.radius[c.pairs.first[k]] - 0.5 * cols.overlap[k]);
+                CHECK(l[R::arm_partner] == c.p.radius[c.pairs.partner[k]] - 0.5 * cols.overlap[k]);
+            }
+        }
+    }
     check_column(simd.force.x, scalar.force.x, "force x");
     check_column(simd.force.y, scalar.force.y, "force y");
     check_column(simd.force.z, scalar.force.z, "force z");
@@ -201,6 +226,30 @@ void compare(const Case& c, const MaterialTable& m, double dt, double& sliding_s
 }
 
 } // namespace
+
+TEST_CASE("Record lanes: a gathered line is the lanes' records transposed, and stored back",
+          "[kernel]") {
+    using L = Lanes<SimdDouble>;
+    constexpr std::size_t stride = 16, width = L::width;
+    std::vector<double, xsimd::aligned_allocator<double, 64>> records(40 * stride), out(width * 8);
+    for (std::size_t i = 0; i < records.size(); ++i)
+        records[i] = 1000.0 * double(i / stride) + double(i % stride); // particle, field
+    // Repeated and out-of-order particles, as a pair list has them.
+    const std::uint32_t index[8] = {7, 3, 3, 39, 0, 12, 7, 25};
+    for (std::size_t line : {0, 1}) {
+        SimdDouble fields[8];
+        L::gather_line<stride>(records.data(), L::index(index), line, fields);
+        for (std::size_t f = 0; f < 8; ++f)
+            for (std::size_t l = 0; l < width; ++l) {
+                INFO("line " << line << ", field " << f << ", lane " << l);
+                CHECK(fields[f].get(l) == 1000.0 * index[l] + double(line * 8 + f));
+            }
+        L::store_lines(fields, out.data());
+        for (std::size_t l = 0; l < width; ++l)
+            for (std::size_t f = 0; f < 8; ++f)
+                CHECK(out[8 * l + f] == 1000.0 * index[l] + double(line * 8 + f));
+    }
+}
 
 TEST_CASE("SIMD pair kernel equals the scalar reference on random and edge-case pairs",
           "[kernel]") {
