@@ -54,8 +54,9 @@ TEST_CASE("dense-15 stages") {
         sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), packing, bp.wall_pairs(), walls,
                             {0, 0, -9.81});
     };
-    BENCHMARK("stress") {
-        accumulate_stress(blocks, p, bp.pairs(), packing, bp.wall_pairs(), walls);
+    BENCHMARK("force sum with stress") {
+        sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), packing, bp.wall_pairs(), walls,
+                            {0, 0, -9.81}, {}, true);
     };
     BENCHMARK("kick and drift") {
         kick_and_drift(blocks, p, 0.0);

@@ -1,5 +1,7 @@
 #include "engine/forces.hpp"
 
+#include "engine/stress.hpp"
+
 #include <cmath>
 
 namespace crumble {
@@ -298,69 +300,71 @@ void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
 void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
                          const PairPacking& pair_loads, const WallPairList& wall_pairs,
                          const ContactColumns& wc, Vec3 gravity, BoundaryContacts membrane,
-                         std::size_t first, std::size_t last) {
+                         bool stress, std::size_t first, std::size_t last) {
+    using R = PairPacking;
     const bool spin = p.has_spin();
     const bool local = materials.any_local_damping();
-    {
-        for (std::size_t i = first; i != last; ++i) {
-            Vec3 f = p.mass[i] * gravity;
-            Vec3 t{};
-            const double ri = p.radius[i];
-            // Moment of a contact force about the centre: the contact point
-            // lies at (R - overlap/2) from the centre, against the normal.
-            using R = PairPacking;
-            const double* loads = pair_loads.loads.data();
-            for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k) {
-                const double* l = loads + std::size_t(k) * R::load_stride;
-                const Vec3 fk{l[R::fx], l[R::fy], l[R::fz]};
-                f += fk;
-                if (spin)
-                    t -= l[R::arm_first] * cross(Vec3{l[R::nx], l[R::ny], l[R::nz]}, fk);
-            }
-            for (std::uint32_t r2 = pairs.reverse_offset[i]; r2 < pairs.reverse_offset[i + 1];
-                 ++r2) {
-                const double* l = loads + std::size_t(pairs.reverse_pair[r2]) * R::load_stride;
-                const Vec3 fk{l[R::fx], l[R::fy], l[R::fz]};
-                f -= fk;
-                if (spin)
-                    t -= l[R::arm_partner] * cross(Vec3{l[R::nx], l[R::ny], l[R::nz]}, fk);
-            }
-            for (std::uint32_t k = wall_pairs.offset[i]; k < wall_pairs.offset[i + 1]; ++k) {
-                const Vec3 fk = wc.force.get(k);
-                f += fk;
-                if (spin)
-                    t -= (ri - 0.5 * wc.overlap[k]) * cross(wc.normal.get(k), fk);
-            }
-            // Membrane contacts are frictionless: their forces pass through the centre.
-            if (membrane.pairs)
-                for (std::uint32_t k = membrane.pairs->offset[i]; k < membrane.pairs->offset[i + 1];
-                     ++k)
-                    f += membrane.contacts->force.get(k);
-            if (local) {
-                // PFC local damping: each component loses alpha |F| against its velocity.
-                const double a = materials.local_damping(p.material[i]);
-                const auto damp = [a](double force, double velocity) {
-                    return force - a * std::abs(force) * ((velocity > 0.0) - (velocity < 0.0));
-                };
-                f = {damp(f.x, p.velocity.x[i]), damp(f.y, p.velocity.y[i]),
-                     damp(f.z, p.velocity.z[i])};
-                if (spin)
-                    t = {damp(t.x, p.spin.x[i]), damp(t.y, p.spin.y[i]), damp(t.z, p.spin.z[i])};
-            }
-            p.force.set(i, f);
+    const double* loads = pair_loads.loads.data();
+    for (std::size_t i = first; i != last; ++i) {
+        Vec3 f = p.mass[i] * gravity;
+        Vec3 t{};
+        StressSum sigma;
+        const double ri = p.radius[i];
+        // A contact's moment about the centre: the contact point lies at
+        // arm = R - overlap/2 from the centre, against the normal.
+        const auto add = [&](double arm, Vec3 n, Vec3 fk, double sign) {
+            f += sign * fk;
             if (spin)
-                p.torque.set(i, t);
+                t -= arm * cross(n, fk);
+            if (stress)
+                sigma.add(arm, n, fk);
+        };
+        const auto add_pair = [&](std::uint32_t k, std::size_t arm, double sign) {
+            const double* l = loads + std::size_t(k) * R::load_stride;
+            add(l[arm], {l[R::nx], l[R::ny], l[R::nz]}, {l[R::fx], l[R::fy], l[R::fz]}, sign);
+        };
+        for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k)
+            add_pair(k, R::arm_first, 1.0);
+        for (std::uint32_t r2 = pairs.reverse_offset[i]; r2 < pairs.reverse_offset[i + 1]; ++r2)
+            add_pair(pairs.reverse_pair[r2], R::arm_partner, -1.0);
+        for (std::uint32_t k = wall_pairs.offset[i]; k < wall_pairs.offset[i + 1]; ++k)
+            add(ri - 0.5 * wc.overlap[k], wc.normal.get(k), wc.force.get(k), 1.0);
+        // Membrane contacts are frictionless: their forces pass through the centre.
+        if (membrane.pairs) {
+            const ContactColumns& mc = *membrane.contacts;
+            for (std::uint32_t k = membrane.pairs->offset[i]; k < membrane.pairs->offset[i + 1];
+                 ++k) {
+                f += mc.force.get(k);
+                if (stress)
+                    sigma.add(ri - 0.5 * mc.overlap[k], mc.normal.get(k), mc.force.get(k));
+            }
         }
+        if (local) {
+            // PFC local damping: each component loses alpha |F| against its velocity.
+            const double a = materials.local_damping(p.material[i]);
+            const auto damp = [a](double force, double velocity) {
+                return force - a * std::abs(force) * ((velocity > 0.0) - (velocity < 0.0));
+            };
+            f = {damp(f.x, p.velocity.x[i]), damp(f.y, p.velocity.y[i]),
+                 damp(f.z, p.velocity.z[i])};
+            if (spin)
+                t = {damp(t.x, p.spin.x[i]), damp(t.y, p.spin.y[i]), damp(t.z, p.spin.z[i])};
+        }
+        p.force.set(i, f);
+        if (spin)
+            p.torque.set(i, t);
+        if (stress)
+            sigma.store(p, i);
     }
 }
 
 void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
                          const PairList& pairs, const PairPacking& pair_loads,
                          const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
-                         Vec3 gravity, BoundaryContacts membrane) {
+                         Vec3 gravity, BoundaryContacts membrane, bool stress) {
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
         sum_particle_forces(p, materials, pairs, pair_loads, wall_pairs, wall_contacts, gravity,
-                            membrane, first, last);
+                            membrane, stress, first, last);
     });
 }
 

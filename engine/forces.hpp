@@ -64,11 +64,13 @@ void wall_forces(const Particles& p, const MaterialTable& materials,
                  const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
                  ContactColumns& contacts, double dt, std::size_t first, std::size_t last);
 // Per particle: gravity plus its contacts' forces and moments, then local
-// damping for materials that use it.
+// damping for materials that use it; with `stress`, the particle's average
+// stress and q too (engine/stress.hpp), from the same pass over its contacts.
 void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
                          const PairPacking& pair_loads, const WallPairList& wall_pairs,
                          const ContactColumns& wall_contacts, Vec3 gravity,
-                         BoundaryContacts membrane, std::size_t first, std::size_t last);
+                         BoundaryContacts membrane, bool stress, std::size_t first,
+                         std::size_t last);
 
 // What the particles do to each wall: the total force it receives, and the
 // summed normal tangent stiffness of its contacts (what a servo needs).
@@ -95,6 +97,6 @@ void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
 void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
                          const PairList& pairs, const PairPacking& pair_loads,
                          const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
-                         Vec3 gravity, BoundaryContacts membrane = {});
+                         Vec3 gravity, BoundaryContacts membrane = {}, bool stress = false);
 
 } // namespace crumble

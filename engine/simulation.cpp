@@ -277,10 +277,7 @@ Simulation::Simulation(WorldDef def)
         blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
             sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_packing_,
                                 broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane,
-                                first, last);
-            if (needs_stress_)
-                accumulate_stress(particles_, broad_phase_.pairs(), pair_packing_,
-                                  broad_phase_.wall_pairs(), wall_contacts_, membrane, first, last);
+                                needs_stress_, first, last);
             kick(particles_, first, last, dt_);
         });
         if (membrane_)
@@ -353,10 +350,8 @@ void Simulation::evaluate_forces(double spring_dt) {
     if (membrane_)
         update_membrane(spring_dt);
     sum_particle_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_packing_,
-                        broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane_contacts());
-    if (needs_stress_)
-        accumulate_stress(blocks_, particles_, broad_phase_.pairs(), pair_packing_,
-                          broad_phase_.wall_pairs(), wall_contacts_, membrane_contacts());
+                        broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane_contacts(),
+                        needs_stress_);
 }
 
 void Simulation::update_membrane(double spring_dt) {
