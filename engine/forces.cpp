@@ -218,11 +218,24 @@ void pair_forces(const Particles& p, const MaterialTable& materials, const PairL
     const double* partners = packing.partners.data();
     double* loads = packing.loads.data();
     const std::size_t end = aligned(pairs.offset[last]);
-    for (std::size_t k = aligned(pairs.offset[first]); k < end; k += width)
+    for (std::size_t k = aligned(pairs.offset[first]); k < end; k += width) {
+        // The partners' records are where the kernel misses cache when the
+        // table outgrows it (27.6 MB on dense-60): ask for those of the pairs
+        // 32 ahead. Measured on dense-60 at 1 thread, 1.15-1.16x in three
+        // A/B runs; 16 and 64 ahead gave the same; no change on bed-27000.
+        constexpr std::size_t ahead = 32;
+        if (k + ahead + width <= total)
+            for (std::size_t l = 0; l < width; ++l) {
+                const double* r = partners + std::size_t(pairs.partner[k + ahead + l]) *
+                                                 PairPacking::partner_stride;
+                __builtin_prefetch(r);
+                __builtin_prefetch(r + 8);
+            }
         if (kernel == ForceKernel::simd)
             pair_lanes<SimdDouble>(p, materials, pairs, c, partners, loads, dt, k);
         else
             pair_lanes<double>(p, materials, pairs, c, partners, loads, dt, k);
+    }
     // The pairs after the last full batch take the scalar lane.
     if (last == p.size())
         for (std::size_t k = batched; k < total; ++k)
