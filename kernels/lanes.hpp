@@ -97,18 +97,19 @@ template <class A> struct Lanes<xsimd::batch<double, A>> {
     }
     // Fields `line * 8` ... `line * 8 + 7` of each lane's record (one cache
     // line of a 64-byte aligned table), as eight batches: the lanes' lines
-    // are loaded whole and transposed. A partner's inputs then cost one line
-    // fetch where column gathers touch one line per column (on dense-30 the
-    // gathers were 70 % of the pair kernel's samples).
+    // are loaded whole and transposed, one line fetch a lane where column
+    // gathers fetch one line per column.
     template <std::size_t stride>
     static void gather_line(const double* records, Index i, std::size_t line, Batch (&out)[8]) {
         const double* base = records + line * 8;
 #if defined(__AVX512F__)
         if constexpr (width == 8) {
-            __m512d r[8];
+            __m512d lanes[8], fields[8];
             for (std::size_t l = 0; l < 8; ++l)
-                r[l] = _mm512_load_pd(base + std::size_t(i.at[l]) * stride);
-            transpose(r, out);
+                lanes[l] = _mm512_load_pd(base + std::size_t(i.at[l]) * stride);
+            transpose(lanes, fields);
+            for (std::size_t f = 0; f < 8; ++f)
+                out[f] = fields[f];
             return;
         }
 #endif
@@ -126,11 +127,10 @@ template <class A> struct Lanes<xsimd::batch<double, A>> {
     static void store_lines(const Batch (&in)[8], double* at) {
 #if defined(__AVX512F__)
         if constexpr (width == 8) {
-            __m512d r[8];
+            __m512d fields[8], lanes[8];
             for (std::size_t f = 0; f < 8; ++f)
-                r[f] = in[f];
-            __m512d lanes[8];
-            transpose(r, lanes);
+                fields[f] = in[f];
+            transpose(fields, lanes);
             for (std::size_t l = 0; l < 8; ++l)
                 _mm512_store_pd(at + 8 * l, lanes[l]);
             return;
@@ -146,8 +146,12 @@ template <class A> struct Lanes<xsimd::batch<double, A>> {
 
 private:
 #if defined(__AVX512F__)
-    // An 8 x 8 transpose in 24 shuffles: out[f][l] = in[l][f].
-    static void transpose(const __m512d (&in)[8], Batch (&out)[8]) {
+    // An 8 x 8 transpose in 24 shuffles: out[f][l] = in[l][f]. (GCC 12
+    // warns that the intrinsics' own undefined pass-through operand is
+    // uninitialized once they are inlined: a false positive.)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+    static void transpose(const __m512d (&in)[8], __m512d (&out)[8]) {
         __m512d t[8];
         for (std::size_t l = 0; l < 8; l += 2) {
             t[l] = _mm512_unpacklo_pd(in[l], in[l + 1]);     // fields 0 2 4 6 of l, l+1
@@ -168,12 +172,7 @@ private:
             out[f + 4] = _mm512_shuffle_f64x2(u[f], u[4 + f], 0xEE);
         }
     }
-    static void transpose(const __m512d (&in)[8], __m512d (&out)[8]) {
-        Batch b[8];
-        transpose(in, b);
-        for (std::size_t f = 0; f < 8; ++f)
-            out[f] = b[f];
-    }
+#pragma GCC diagnostic pop
 #endif
 };
 
