@@ -48,12 +48,6 @@ if(CRUMBLE_FUZZ)
   target_link_options(crumble_options INTERFACE -fsanitize=address,undefined)
 endif()
 
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE CRUMBLE_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT CRUMBLE_COMMIT)
-  set(CRUMBLE_COMMIT unknown)
-endif()
-
 add_subdirectory(kernels)
 add_subdirectory(engine)
 add_subdirectory(io)

@@ -1,5 +1,7 @@
 #include "apps/build_info.hpp"
 
+#include "build_commit.hpp" // generated at build time: CRUMBLE_COMMIT
+
 #include <xsimd/xsimd.hpp>
 
 namespace crumble {
