@@ -60,35 +60,6 @@ ContactConstantsT<T> pair_constants(const MaterialTable& materials, const Partic
     return {L::load(e), L::load(g), L::load(mu), L::load(visc)};
 }
 
-// Fills particles first ... last - 1 of the partner records. The predicted
-// end-of-step velocities use the last step's force and moment, as a full
-// kick would.
-void pack_partner_records(const Particles& p, std::size_t first, std::size_t last, double half_dt,
-                          double* table) {
-    using R = PairPacking;
-    const bool spin = p.has_spin();
-    for (std::size_t i = first; i != last; ++i) {
-        double* r = table + i * R::partner_stride;
-        const double a = half_dt * p.inv_mass[i];
-        r[R::x] = p.position.x[i], r[R::y] = p.position.y[i], r[R::z] = p.position.z[i];
-        r[R::radius] = p.radius[i];
-        r[R::vx] = p.velocity.x[i], r[R::vy] = p.velocity.y[i], r[R::vz] = p.velocity.z[i];
-        r[R::vx_end] = p.velocity.x[i] + a * p.force.x[i];
-        r[R::vy_end] = p.velocity.y[i] + a * p.force.y[i];
-        r[R::vz_end] = p.velocity.z[i] + a * p.force.z[i];
-        if (spin) {
-            const double b = half_dt * p.inv_inertia[i];
-            r[R::wx] = p.spin.x[i], r[R::wy] = p.spin.y[i], r[R::wz] = p.spin.z[i];
-            r[R::wx_end] = p.spin.x[i] + b * p.torque.x[i];
-            r[R::wy_end] = p.spin.y[i] + b * p.torque.y[i];
-            r[R::wz_end] = p.spin.z[i] + b * p.torque.z[i];
-        } else {
-            for (std::size_t f = R::wx; f < R::partner_stride; ++f)
-                r[f] = 0.0;
-        }
-    }
-}
-
 // Pairs k ... k + width - 1 of the list: geometry, Hertz–Mindlin, and the
 // contact's columns. Written once for a scalar (the reference) and a batch
 // (the SIMD kernel); the lanes fetch their particles' partner records.
@@ -108,7 +79,9 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
         L::store(&column.x[k], v.x), L::store(&column.y[k], v.y), L::store(&column.z[k], v.z);
     };
 
-    T a[8], b[8]; // line 0 of each side's records: position, radius, velocity
+    // Each side's partner record; line 0 (position, radius, velocity) now,
+    // line 1 (the rest of the predicted velocity, spin) only if a lane pushes.
+    T a[R::partner_stride], b[R::partner_stride];
     L::template gather_line<R::partner_stride>(partners, i, 0, a);
     L::template gather_line<R::partner_stride>(partners, j, 0, b);
     const V d{a[R::x] - b[R::x], a[R::y] - b[R::y], a[R::z] - b[R::z]};
@@ -145,25 +118,20 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
     V shear{L::load(&c.shear.x[k]), L::load(&c.shear.y[k]), L::load(&c.shear.z[k])};
     V force{};
     if (L::any(pushing)) {
-        T a1[8], b1[8]; // line 1: the rest of the predicted velocity, spin
-        L::template gather_line<R::partner_stride>(partners, i, 1, a1);
-        L::template gather_line<R::partner_stride>(partners, j, 1, b1);
-        const auto field = [&](const T(&line0)[8], const T(&line1)[8], std::size_t f) {
-            return f < 8 ? line0[f] : line1[f - 8];
+        L::template gather_line<R::partner_stride>(partners, i, 1, a + 8);
+        L::template gather_line<R::partner_stride>(partners, j, 1, b + 8);
+        const auto vec = [](const T* record, std::size_t f) {
+            return V{record[f], record[f + 1], record[f + 2]};
         };
-        const auto vec = [&](const T(&line0)[8], const T(&line1)[8], std::size_t f) {
-            return V{field(line0, line1, f), field(line0, line1, f + 1),
-                     field(line0, line1, f + 2)};
-        };
-        V vi = vec(a, a1, R::vx), vj = vec(b, b1, R::vx);
-        V vi_end = vec(a, a1, R::vx_end), vj_end = vec(b, b1, R::vx_end);
+        V vi = vec(a, R::vx), vj = vec(b, R::vx);
+        V vi_end = vec(a, R::vx_end), vj_end = vec(b, R::vx_end);
         if (p.has_spin()) {
             // The contact point lies (R - overlap/2) from each centre.
             const V arm_i = -(ri - T(0.5) * overlap) * n;
             const V arm_j = (rj - T(0.5) * overlap) * n;
-            vi_end = vi_end + cross(vec(a, a1, R::wx_end), arm_i);
-            vj_end = vj_end + cross(vec(b, b1, R::wx_end), arm_j);
-            vi = vi + cross(vec(a, a1, R::wx), arm_i), vj = vj + cross(vec(b, b1, R::wx), arm_j);
+            vi_end = vi_end + cross(vec(a, R::wx_end), arm_i);
+            vj_end = vj_end + cross(vec(b, R::wx_end), arm_j);
+            vi = vi + cross(vec(a, R::wx), arm_i), vj = vj + cross(vec(b, R::wx), arm_j);
         }
         const ContactStateT<T> s{n,
                                  select(pushing, elastic_overlap, zero),
@@ -199,7 +167,31 @@ void size_pair_packing(PairPacking& packing, std::size_t particles, std::size_t 
 
 void pack_partners(const Particles& p, std::size_t first, std::size_t last, double dt,
                    PairPacking& packing) {
-    pack_partner_records(p, first, last, 0.5 * dt, packing.partners.data());
+    // The predicted end-of-step velocities use the last step's force and
+    // moment, as a full kick would.
+    using R = PairPacking;
+    const bool spin = p.has_spin();
+    const double half_dt = 0.5 * dt;
+    for (std::size_t i = first; i != last; ++i) {
+        double* r = packing.partners.data() + i * R::partner_stride;
+        const double a = half_dt * p.inv_mass[i];
+        r[R::x] = p.position.x[i], r[R::y] = p.position.y[i], r[R::z] = p.position.z[i];
+        r[R::radius] = p.radius[i];
+        r[R::vx] = p.velocity.x[i], r[R::vy] = p.velocity.y[i], r[R::vz] = p.velocity.z[i];
+        r[R::vx_end] = p.velocity.x[i] + a * p.force.x[i];
+        r[R::vy_end] = p.velocity.y[i] + a * p.force.y[i];
+        r[R::vz_end] = p.velocity.z[i] + a * p.force.z[i];
+        if (spin) {
+            const double b = half_dt * p.inv_inertia[i];
+            r[R::wx] = p.spin.x[i], r[R::wy] = p.spin.y[i], r[R::wz] = p.spin.z[i];
+            r[R::wx_end] = p.spin.x[i] + b * p.torque.x[i];
+            r[R::wy_end] = p.spin.y[i] + b * p.torque.y[i];
+            r[R::wz_end] = p.spin.z[i] + b * p.torque.z[i];
+        } else {
+            for (std::size_t f = R::wx; f < R::partner_stride; ++f)
+                r[f] = 0.0;
+        }
+    }
 }
 
 void pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,

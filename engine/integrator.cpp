@@ -41,9 +41,4 @@ void kick_and_drift(const ParticleBlocks& blocks, Particles& p, double dt) {
         p.size(), [&](std::size_t first, std::size_t last) { kick_and_drift(p, first, last, dt); });
 }
 
-void kick(const ParticleBlocks& blocks, Particles& p, double dt) {
-    blocks.for_each(p.size(),
-                    [&](std::size_t first, std::size_t last) { kick(p, first, last, dt); });
-}
-
 } // namespace crumble

@@ -13,6 +13,5 @@ void kick_and_drift(Particles& p, std::size_t first, std::size_t last, double dt
 void kick(Particles& p, std::size_t first, std::size_t last, double dt);
 // Every particle, one parallel loop over the blocks.
 void kick_and_drift(const ParticleBlocks& blocks, Particles& p, double dt);
-void kick(const ParticleBlocks& blocks, Particles& p, double dt);
 
 } // namespace crumble

@@ -223,7 +223,6 @@ Simulation::Simulation(WorldDef def)
     // kick, drift and packing; the contact forces; sum, stress and kick.
     Node* drift = g.add([this] {
         std::atomic<double> moved2{0.0}; // the largest squared move since the lists' build
-        size_pair_packing(pair_packing_, particles_.size(), broad_phase_.pairs().size());
         blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
             kick_and_drift(particles_, first, last, dt_);
             pack_partners(particles_, first, last, dt_, pair_packing_);
@@ -324,6 +323,11 @@ void Simulation::rebuild_neighbours() {
         const std::vector<std::uint64_t> ids_before = particles_.id;
         particles_.permute(morton_order(particles_));
         rebuild_lists(&ids_before);
+        // The partner records follow the storage order: a step's rebuild
+        // comes between the drift that packed them and the pair stage.
+        blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
+            pack_partners(particles_, first, last, dt_, pair_packing_);
+        });
         ++spatial_sorts_;
     } else {
         rebuild_lists();
@@ -332,14 +336,12 @@ void Simulation::rebuild_neighbours() {
 
 void Simulation::rebuild_lists(const std::vector<std::uint64_t>* ids_of_old_lists) {
     broad_phase_.rebuild(particles_, walls_, pair_contacts_, wall_contacts_, ids_of_old_lists);
+    fit_to_lists();
+}
+
+void Simulation::fit_to_lists() {
     blocks_.split(particles_.size(), broad_phase_.pairs().offset.data());
-    // The partner records follow the storage order (a rebuild may come
-    // just after a reorder, between the drift that packed them and the
-    // pair stage).
     size_pair_packing(pair_packing_, particles_.size(), broad_phase_.pairs().size());
-    blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
-        pack_partners(particles_, first, last, dt_, pair_packing_);
-    });
 }
 
 void Simulation::evaluate_forces(double spring_dt) {
@@ -437,7 +439,7 @@ void Simulation::restore(SimulationState s) {
     particles_ = std::move(s.particles);
     wall_load_ = std::move(s.wall_loads);
     broad_phase_.restore(std::move(s.broad_phase));
-    blocks_.split(particles_.size(), broad_phase_.pairs().offset.data());
+    fit_to_lists();
     pair_contacts_ = std::move(s.pair_contacts);
     wall_contacts_ = std::move(s.wall_contacts);
     dt_ = s.dt, rayleigh_min_ = s.rayleigh_min, time_ = s.time, steps_ = s.steps;

@@ -185,8 +185,11 @@ private:
     // The step's neighbour rebuild, with the storage re-sorted first when
     // the scene asks for it.
     void rebuild_neighbours();
-    // The neighbour lists, and the particle blocks split by them.
+    // The neighbour lists, and what follows them (fit_to_lists).
     void rebuild_lists(const std::vector<std::uint64_t>* ids_of_old_lists = nullptr);
+    // After new lists (rebuilt or restored): the particle blocks split by
+    // them, and the pair stage's tables sized to them.
+    void fit_to_lists();
     // After the storage or the sizes changed: lists, time step, forces, stresses.
     void refresh();
     void split(std::size_t i, Vec3 minor_direction, double q);

@@ -40,9 +40,9 @@ template <> struct Lanes<double> {
     static bool any(bool b) { return b; }
     static std::size_t lane(Index i, std::size_t) { return i; }
     // Fields `line * 8` ... `line * 8 + 7` of particle i's record in a table
-    // of records of `stride` doubles.
+    // of records of `stride` doubles, into out[0] ... out[7].
     template <std::size_t stride>
-    static void gather_line(const double* records, Index i, std::size_t line, double (&out)[8]) {
+    static void gather_line(const double* records, Index i, std::size_t line, double* out) {
         const double* r = records + i * stride + line * 8;
         for (std::size_t f = 0; f < 8; ++f)
             out[f] = r[f];
@@ -100,7 +100,7 @@ template <class A> struct Lanes<xsimd::batch<double, A>> {
     // are loaded whole and transposed, one line fetch a lane where column
     // gathers fetch one line per column.
     template <std::size_t stride>
-    static void gather_line(const double* records, Index i, std::size_t line, Batch (&out)[8]) {
+    static void gather_line(const double* records, Index i, std::size_t line, Batch* out) {
         const double* base = records + line * 8;
 #if defined(__AVX512F__)
         if constexpr (width == 8) {
@@ -149,8 +149,11 @@ private:
     // An 8 x 8 transpose in 24 shuffles: out[f][l] = in[l][f]. (GCC 12
     // warns that the intrinsics' own undefined pass-through operand is
     // uninitialized once they are inlined: a false positive.)
+#if !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
     static void transpose(const __m512d (&in)[8], __m512d (&out)[8]) {
         __m512d t[8];
         for (std::size_t l = 0; l < 8; l += 2) {
@@ -172,7 +175,9 @@ private:
             out[f + 4] = _mm512_shuffle_f64x2(u[f], u[4 + f], 0xEE);
         }
     }
+#if !defined(__clang__)
 #pragma GCC diagnostic pop
+#endif
 #endif
 };
 
