@@ -128,7 +128,8 @@ Measurement measure(const Options& o, double ratio, const std::string& grid) {
     m.contacts = sim.touching_contacts();
 
     BroadPhase bp(BroadPhaseSettings{sim.broad_phase().skin(), 0, sim.broad_phase().grid()});
-    ContactColumns pair_contacts, wall_contacts;
+    PairContacts pair_contacts;
+    ContactColumns wall_contacts;
     int builds = 0;
     const double build_start = cpu_seconds();
     do {

@@ -25,7 +25,7 @@ TEST_CASE("dense-15 stages") {
     for (int s = 0; s < 100; ++s)
         sim.step();
     Particles p = sim.particles();
-    ContactColumns pairs = sim.pair_contacts();
+    PairContacts pairs = sim.pair_contacts();
     PairPacking packing;
     ContactColumns walls = sim.wall_contacts();
     const BroadPhase& bp = sim.broad_phase();
@@ -51,11 +51,11 @@ TEST_CASE("dense-15 stages") {
                             wall_load);
     };
     BENCHMARK("force sum") {
-        sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), packing, bp.wall_pairs(), walls,
+        sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls,
                             {0, 0, -9.81});
     };
     BENCHMARK("force sum with stress") {
-        sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), packing, bp.wall_pairs(), walls,
+        sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls,
                             {0, 0, -9.81}, {}, true);
     };
     BENCHMARK("kick and drift") {
@@ -72,7 +72,7 @@ TEST_CASE("bed-27000 pair forces") {
     Simulation sim(scene.world);
     sim.step();
     Particles p = sim.particles();
-    ContactColumns pairs = sim.pair_contacts();
+    PairContacts pairs = sim.pair_contacts();
     PairPacking packing;
     const BroadPhase& bp = sim.broad_phase();
     ParticleBlocks blocks;

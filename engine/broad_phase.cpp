@@ -30,8 +30,8 @@ struct SavedHistory {
 
 // The history of the pairs that carry one (a spring, a birth overlap), keyed
 // independently of storage order.
-template <class KeyOf>
-std::vector<SavedHistory> save_history(const ContactColumns& c, KeyOf key_of) {
+template <class Contacts, class KeyOf>
+std::vector<SavedHistory> save_history(const Contacts& c, KeyOf key_of) {
     std::vector<SavedHistory> saved;
     for (std::size_t k = 0; k < c.size(); ++k) {
         const Vec3 s = c.shear.get(k);
@@ -43,8 +43,8 @@ std::vector<SavedHistory> save_history(const ContactColumns& c, KeyOf key_of) {
     return saved;
 }
 
-template <class KeyOf>
-void restore_history(ContactColumns& c, const std::vector<SavedHistory>& saved, KeyOf key_of) {
+template <class Contacts, class KeyOf>
+void restore_history(Contacts& c, const std::vector<SavedHistory>& saved, KeyOf key_of) {
     if (saved.empty())
         return;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, c.size(), 4096),
@@ -168,7 +168,7 @@ bool BroadPhase::needs_rebuild(const Particles& p, const std::vector<WallDef>& w
 }
 
 void BroadPhase::rebuild(const Particles& p, const std::vector<WallDef>& walls,
-                         ContactColumns& pair_contacts, ContactColumns& wall_contacts,
+                         PairContacts& pair_contacts, ContactColumns& wall_contacts,
                          const std::vector<std::uint64_t>* ids_of_old_lists) {
     const std::vector<std::uint64_t>* ids = ids_of_old_lists ? ids_of_old_lists : &p.id;
     const auto pair_key = [&](std::size_t k) {

@@ -65,8 +65,8 @@ public:
     // springs carried over by (id, id) and (id, wall). When the storage was
     // reordered since the last build, `ids_of_old_lists` gives the particles'
     // ids in the order the current lists index (engine/morton.hpp).
-    void rebuild(const Particles& p, const std::vector<WallDef>& walls,
-                 ContactColumns& pair_contacts, ContactColumns& wall_contacts,
+    void rebuild(const Particles& p, const std::vector<WallDef>& walls, PairContacts& pair_contacts,
+                 ContactColumns& wall_contacts,
                  const std::vector<std::uint64_t>* ids_of_old_lists = nullptr);
     void count_step() { ++steps_since_build_; }
 

@@ -1,15 +1,18 @@
 #pragma once
 // Contact data, one entry per candidate pair of the neighbour list (or per
-// candidate sphere–wall pair), in structure-of-arrays form. The force stages
-// write force/normal/overlap; the reduction and stress stages read them.
+// candidate sphere–wall pair). The force stages write force/normal/overlap;
+// the reduction and stress stages read them.
 
 #include "engine/particles.hpp"
+
+#include <xsimd/memory/xsimd_aligned_allocator.hpp>
 
 #include <cstdint>
 #include <vector>
 
 namespace crumble {
 
+// Sphere–wall and membrane contacts, in structure-of-arrays form.
 struct ContactColumns {
     Vec3Column shear;            // tangential spring displacement: the contact's history
     Vec3Column force;            // on the pair's first particle (or the walled particle)
@@ -31,6 +34,50 @@ struct ContactColumns {
     // The part of the overlap that stores energy and pushes.
     double elastic_overlap(std::size_t k) const {
         return tracks_birth_overlap ? overlap[k] - birth_overlap[k] : overlap[k];
+    }
+};
+
+// Sphere pairs' contacts, in list order. The spring and the birth overlap
+// are history, kept from step to step and across rebuilds, in columns. What
+// a step computes of a pair, its load, fills one 64-byte line of its own,
+// which the pair kernel writes whole and the force sum reads whole: as seven
+// columns beside the loads the kernel wrote eleven streams a pair, and
+// dense-60 ran 1.18x slower (docs/performance.md).
+struct PairContacts {
+    // A load line: the force on the first particle, the unit normal from the
+    // partner to it, and the overlap (0 while the pair does not touch). The
+    // contact point lies R - overlap/2 from each centre.
+    struct Load {
+        enum Field : std::size_t { fx, fy, fz, nx, ny, nz, overlap };
+        static constexpr std::size_t stride = 8; // a line; the last double is padding
+    };
+    Vec3Column shear; // tangential spring displacement
+    // Breakable scenes with relaxed sibling contacts: the overlap a pair of
+    // fragments was born with, which exerts no force (engine/breakage.hpp).
+    std::vector<double> birth_overlap;
+    bool tracks_birth_overlap = false;
+    std::vector<double, xsimd::aligned_allocator<double, 64>> loads;
+
+    void resize(std::size_t n) {
+        shear.resize(n);
+        loads.assign(n * Load::stride, 0.0);
+        if (tracks_birth_overlap)
+            birth_overlap.assign(n, 0.0);
+    }
+    std::size_t size() const { return shear.x.size(); }
+    const double* load(std::size_t k) const { return loads.data() + k * Load::stride; }
+    Vec3 force(std::size_t k) const {
+        const double* l = load(k);
+        return {l[Load::fx], l[Load::fy], l[Load::fz]};
+    }
+    Vec3 normal(std::size_t k) const {
+        const double* l = load(k);
+        return {l[Load::nx], l[Load::ny], l[Load::nz]};
+    }
+    double overlap(std::size_t k) const { return load(k)[Load::overlap]; }
+    // The part of the overlap that stores energy and pushes.
+    double elastic_overlap(std::size_t k) const {
+        return tracks_birth_overlap ? overlap(k) - birth_overlap[k] : overlap(k);
     }
 };
 

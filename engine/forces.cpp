@@ -65,11 +65,12 @@ ContactConstantsT<T> pair_constants(const MaterialTable& materials, const Partic
 // (the SIMD kernel); the lanes fetch their particles' partner records.
 template <class T>
 void pair_lanes(const Particles& p, const MaterialTable& materials, const PairList& pairs,
-                ContactColumns& c, const double* partners, double* loads, double dt,
-                std::size_t k) {
+                PairContacts& c, const double* partners, double dt, std::size_t k) {
     using L = Lanes<T>;
     using V = Vec3T<T>;
     using R = PairPacking;
+    using Load = PairContacts::Load;
+    double* load_lines = c.loads.data() + k * Load::stride;
     const auto i = L::index(&pairs.first[k]);
     const auto j = L::index(&pairs.partner[k]);
     const auto at = [](const std::vector<double>& column, const auto& index) {
@@ -91,12 +92,11 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
     const auto touching = (dist2 < reach * reach) && (dist2 != T(0.0));
     const T zero(0.0);
     if (!L::any(touching)) {
-        store3(c.force, {}), store3(c.shear, {}), store3(c.normal, {});
-        L::store(&c.overlap[k], zero);
+        store3(c.shear, {});
         if (c.tracks_birth_overlap)
             L::store(&c.birth_overlap[k], zero);
-        const T none[8] = {zero, zero, zero, zero, zero, zero, zero, zero};
-        L::store_lines(none, loads + k * R::load_stride);
+        const T none[Load::stride] = {zero, zero, zero, zero, zero, zero, zero, zero};
+        L::store_lines(none, load_lines);
         return;
     }
     using std::sqrt;
@@ -147,22 +147,17 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
     }
     // A pair that no longer touches forgets its spring.
     store3(c.shear, select(touching, shear, V{}));
-    store3(c.force, force);
     const V normal = select(touching, n, V{});
-    const T touching_overlap = select(touching, overlap, zero);
-    store3(c.normal, normal);
-    L::store(&c.overlap[k], touching_overlap);
-    const T half_overlap = T(0.5) * touching_overlap;
-    const T load[8] = {force.x,  force.y,  force.z,           normal.x,
-                       normal.y, normal.z, ri - half_overlap, rj - half_overlap};
-    L::store_lines(load, loads + k * R::load_stride);
+    const T load[Load::stride] = {
+        force.x, force.y, force.z, normal.x, normal.y, normal.z, select(touching, overlap, zero),
+        zero};
+    L::store_lines(load, load_lines);
 }
 
 } // namespace
 
-void size_pair_packing(PairPacking& packing, std::size_t particles, std::size_t pairs) {
+void size_pair_packing(PairPacking& packing, std::size_t particles) {
     packing.partners.resize(particles * PairPacking::partner_stride);
-    packing.loads.resize(pairs * PairPacking::load_stride);
 }
 
 void pack_partners(const Particles& p, std::size_t first, std::size_t last, double dt,
@@ -195,7 +190,7 @@ void pack_partners(const Particles& p, std::size_t first, std::size_t last, doub
 }
 
 void pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
-                 ContactColumns& c, PairPacking& packing, double dt, std::size_t first,
+                 PairContacts& c, const PairPacking& packing, double dt, std::size_t first,
                  std::size_t last, ForceKernel kernel) {
     const std::size_t width = kernel == ForceKernel::simd ? Lanes<SimdDouble>::width : 1;
     const std::size_t total = pairs.offset[p.size()];
@@ -208,7 +203,6 @@ void pair_forces(const Particles& p, const MaterialTable& materials, const PairL
         return std::min(batched, (k + width - 1) / width * width);
     };
     const double* partners = packing.partners.data();
-    double* loads = packing.loads.data();
     const std::size_t end = aligned(pairs.offset[last]);
     for (std::size_t k = aligned(pairs.offset[first]); k < end; k += width) {
         // The partners' records are where the kernel misses cache when the
@@ -224,20 +218,20 @@ void pair_forces(const Particles& p, const MaterialTable& materials, const PairL
                 __builtin_prefetch(r + 8);
             }
         if (kernel == ForceKernel::simd)
-            pair_lanes<SimdDouble>(p, materials, pairs, c, partners, loads, dt, k);
+            pair_lanes<SimdDouble>(p, materials, pairs, c, partners, dt, k);
         else
-            pair_lanes<double>(p, materials, pairs, c, partners, loads, dt, k);
+            pair_lanes<double>(p, materials, pairs, c, partners, dt, k);
     }
     // The pairs after the last full batch take the scalar lane.
     if (last == p.size())
         for (std::size_t k = batched; k < total; ++k)
-            pair_lanes<double>(p, materials, pairs, c, partners, loads, dt, k);
+            pair_lanes<double>(p, materials, pairs, c, partners, dt, k);
 }
 
 void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
-                         const MaterialTable& materials, const PairList& pairs, ContactColumns& c,
+                         const MaterialTable& materials, const PairList& pairs, PairContacts& c,
                          PairPacking& packing, double dt, ForceKernel kernel) {
-    size_pair_packing(packing, p.size(), pairs.size());
+    size_pair_packing(packing, p.size());
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
         pack_partners(p, first, last, dt, packing);
     });
@@ -303,13 +297,12 @@ void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
 }
 
 void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
-                         const PairPacking& pair_loads, const WallPairList& wall_pairs,
+                         const PairContacts& pc, const WallPairList& wall_pairs,
                          const ContactColumns& wc, Vec3 gravity, BoundaryContacts membrane,
                          bool stress, std::size_t first, std::size_t last) {
-    using R = PairPacking;
+    using Load = PairContacts::Load;
     const bool spin = p.has_spin();
     const bool local = materials.any_local_damping();
-    const double* loads = pair_loads.loads.data();
     for (std::size_t i = first; i != last; ++i) {
         Vec3 f = p.mass[i] * gravity;
         Vec3 t{};
@@ -324,14 +317,15 @@ void sum_particle_forces(Particles& p, const MaterialTable& materials, const Pai
             if (stress)
                 sigma.add(arm, n, fk);
         };
-        const auto add_pair = [&](std::uint32_t k, std::size_t arm, double sign) {
-            const double* l = loads + std::size_t(k) * R::load_stride;
-            add(l[arm], {l[R::nx], l[R::ny], l[R::nz]}, {l[R::fx], l[R::fy], l[R::fz]}, sign);
+        const auto add_pair = [&](std::uint32_t k, double sign) {
+            const double* l = pc.load(k);
+            add(ri - 0.5 * l[Load::overlap], {l[Load::nx], l[Load::ny], l[Load::nz]},
+                {l[Load::fx], l[Load::fy], l[Load::fz]}, sign);
         };
         for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k)
-            add_pair(k, R::arm_first, 1.0);
+            add_pair(k, 1.0);
         for (std::uint32_t r2 = pairs.reverse_offset[i]; r2 < pairs.reverse_offset[i + 1]; ++r2)
-            add_pair(pairs.reverse_pair[r2], R::arm_partner, -1.0);
+            add_pair(pairs.reverse_pair[r2], -1.0);
         for (std::uint32_t k = wall_pairs.offset[i]; k < wall_pairs.offset[i + 1]; ++k)
             add(ri - 0.5 * wc.overlap[k], wc.normal.get(k), wc.force.get(k), 1.0);
         // Membrane contacts are frictionless: their forces pass through the centre.
@@ -364,11 +358,11 @@ void sum_particle_forces(Particles& p, const MaterialTable& materials, const Pai
 }
 
 void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
-                         const PairList& pairs, const PairPacking& pair_loads,
+                         const PairList& pairs, const PairContacts& pair_contacts,
                          const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
                          Vec3 gravity, BoundaryContacts membrane, bool stress) {
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        sum_particle_forces(p, materials, pairs, pair_loads, wall_pairs, wall_contacts, gravity,
+        sum_particle_forces(p, materials, pairs, pair_contacts, wall_pairs, wall_contacts, gravity,
                             membrane, stress, first, last);
     });
 }

@@ -20,33 +20,27 @@ namespace crumble {
 // that tests and `crumble bench` can compare the two in one process.
 enum class ForceKernel { simd, scalar };
 
-// The pair stage's tables, packed for its SIMD lanes: 64-byte aligned
-// records of whole cache lines, so that a lane fetches or hands over an
-// entry in one or two line transfers instead of one per column (on dense-30
-// the column gathers were 70 % of the pair kernel's samples).
+// The pair stage's partner records, packed for its SIMD lanes after the
+// drift: 64-byte aligned records of whole cache lines, so that a lane
+// fetches an entry in two line transfers instead of one per column (on
+// dense-30 the column gathers were 70 % of the pair kernel's samples). The
+// kernel hands its results over the same way, as the pairs' load lines
+// (PairContacts).
 struct PairPacking {
-    // Per particle, packed after the drift: what the pair kernel reads of
-    // each partner. Velocities at mid-step, and predicted at the end of the
-    // step from the last step's force and moment; spin only with spin.
+    // Per particle: what the pair kernel reads of each partner. Velocities
+    // at mid-step, and predicted at the end of the step from the last step's
+    // force and moment; spin only with spin.
     static constexpr std::size_t partner_stride = 16;
     // clang-format off
     enum Partner : std::size_t { x, y, z, radius, vx, vy, vz, vx_end, vy_end, vz_end,
                                  wx, wy, wz, wx_end, wy_end, wz_end };
     // clang-format on
-    // Per pair, written by the kernel beside the contact columns: what the
-    // force sum and the stress read of it. The force acts on the first
-    // particle, the normal points from the partner to it, and each arm is
-    // the distance from a centre to the contact point, R - overlap/2.
-    static constexpr std::size_t load_stride = 8;
-    // clang-format off
-    enum Load : std::size_t { fx, fy, fz, nx, ny, nz, arm_first, arm_partner };
-    // clang-format on
-    std::vector<double, xsimd::aligned_allocator<double, 64>> partners, loads;
+    std::vector<double, xsimd::aligned_allocator<double, 64>> partners;
 };
 
-// Sizes the tables for a step: every stage below that fills or reads them
+// Sizes the records for a step: every stage below that fills or reads them
 // assumes this size.
-void size_pair_packing(PairPacking& packing, std::size_t particles, std::size_t pairs);
+void size_pair_packing(PairPacking& packing, std::size_t particles);
 
 // The stages on particles first ... last - 1 (a block), for steps that fuse
 // them; pair and wall contacts go with their first particle.
@@ -57,7 +51,7 @@ void pack_partners(const Particles& p, std::size_t first, std::size_t last, doub
 // Hertz–Mindlin on the block's candidate pairs; every partner must be packed.
 // `dt` advances the springs (0 evaluates forces without advancing them).
 void pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
-                 ContactColumns& contacts, PairPacking& packing, double dt, std::size_t first,
+                 PairContacts& contacts, const PairPacking& packing, double dt, std::size_t first,
                  std::size_t last, ForceKernel kernel = ForceKernel::simd);
 // Hertz–Mindlin on the block's candidate sphere–wall pairs.
 void wall_forces(const Particles& p, const MaterialTable& materials,
@@ -67,7 +61,7 @@ void wall_forces(const Particles& p, const MaterialTable& materials,
 // damping for materials that use it; with `stress`, the particle's average
 // stress and q too (engine/stress.hpp), from the same pass over its contacts.
 void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
-                         const PairPacking& pair_loads, const WallPairList& wall_pairs,
+                         const PairContacts& pair_contacts, const WallPairList& wall_pairs,
                          const ContactColumns& wall_contacts, Vec3 gravity,
                          BoundaryContacts membrane, bool stress, std::size_t first,
                          std::size_t last);
@@ -88,14 +82,14 @@ void sum_wall_loads(const Particles& p, const MaterialTable& materials,
 // Each stage over all particles, one parallel loop over the blocks per stage.
 void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
                          const MaterialTable& materials, const PairList& pairs,
-                         ContactColumns& contacts, PairPacking& packing, double dt,
+                         PairContacts& contacts, PairPacking& packing, double dt,
                          ForceKernel kernel = ForceKernel::simd);
 void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
                          const MaterialTable& materials, const std::vector<WallDef>& walls,
                          const WallPairList& wall_pairs, ContactColumns& contacts, double dt,
                          std::vector<WallLoad>& wall_load);
 void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
-                         const PairList& pairs, const PairPacking& pair_loads,
+                         const PairList& pairs, const PairContacts& pair_contacts,
                          const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
                          Vec3 gravity, BoundaryContacts membrane = {}, bool stress = false);
 

@@ -274,7 +274,7 @@ Simulation::Simulation(WorldDef def)
     Node* finish = g.add([this] {
         const BoundaryContacts membrane = membrane_contacts();
         blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
-            sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_packing_,
+            sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                                 broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane,
                                 needs_stress_, first, last);
             kick(particles_, first, last, dt_);
@@ -341,7 +341,7 @@ void Simulation::rebuild_lists(const std::vector<std::uint64_t>* ids_of_old_list
 
 void Simulation::fit_to_lists() {
     blocks_.split(particles_.size(), broad_phase_.pairs().offset.data());
-    size_pair_packing(pair_packing_, particles_.size(), broad_phase_.pairs().size());
+    size_pair_packing(pair_packing_, particles_.size());
 }
 
 void Simulation::evaluate_forces(double spring_dt) {
@@ -351,7 +351,7 @@ void Simulation::evaluate_forces(double spring_dt) {
                         wall_contacts_, spring_dt, wall_load_);
     if (membrane_)
         update_membrane(spring_dt);
-    sum_particle_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_packing_,
+    sum_particle_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                         broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane_contacts(),
                         needs_stress_);
 }
@@ -652,8 +652,8 @@ std::vector<std::size_t> Simulation::particles_by_generation() const {
 
 std::size_t Simulation::touching_contacts() const {
     std::size_t count = 0;
-    for (double d : pair_contacts_.overlap)
-        count += d > 0.0;
+    for (std::size_t k = 0; k < pair_contacts_.size(); ++k)
+        count += pair_contacts_.overlap(k) > 0.0;
     for (double d : wall_contacts_.overlap)
         count += d > 0.0;
     if (membrane_)

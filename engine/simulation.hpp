@@ -84,7 +84,8 @@ struct SimulationState {
     std::vector<WallDef> walls;
     std::vector<WallLoad> wall_loads; // the servos read the last step's
     BroadPhaseState broad_phase;
-    ContactColumns pair_contacts, wall_contacts; // springs, in list order
+    PairContacts pair_contacts;   // springs and loads, in list order
+    ContactColumns wall_contacts; // springs, in list order
     double dt = 0.0, rayleigh_min = 0.0, time = 0.0;
     std::uint64_t steps = 0, next_id = 0, breakages = 0, originals_broken = 0;
     bool automatic_breakage = true;
@@ -127,7 +128,7 @@ public:
     void stop();
     const MaterialTable& materials() const { return materials_; }
     const BroadPhase& broad_phase() const { return broad_phase_; }
-    const ContactColumns& pair_contacts() const { return pair_contacts_; }
+    const PairContacts& pair_contacts() const { return pair_contacts_; }
     const ContactColumns& wall_contacts() const { return wall_contacts_; }
     const Membrane* membrane() const { return membrane_.get(); }
     Membrane* membrane() { return membrane_.get(); }
@@ -202,7 +203,7 @@ private:
     Vec3 gravity_;
     BroadPhase broad_phase_;
     ParticleBlocks blocks_; // re-split at every neighbour rebuild
-    ContactColumns pair_contacts_;
+    PairContacts pair_contacts_;
     PairPacking pair_packing_;       // partner records and pair loads of the step
     double max_displacement2_ = 0.0; // since the lists' build, found by the drift
     ContactColumns wall_contacts_;

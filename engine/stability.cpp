@@ -105,7 +105,7 @@ void check_escape(const Simulation& sim, const DomainBox& box) {
 void check_overlap(const Simulation& sim, double limit) {
     const Particles& p = sim.particles();
     const PairList& pairs = sim.broad_phase().pairs();
-    const ContactColumns& pc = sim.pair_contacts();
+    const PairContacts& pc = sim.pair_contacts();
     for (std::size_t k = 0; k < pairs.size(); ++k) {
         const std::size_t i = pairs.first[k], j = pairs.partner[k];
         if (p.inv_mass[i] == 0.0 && p.inv_mass[j] == 0.0)
@@ -147,7 +147,7 @@ double spring_energy(const Simulation& sim) {
     };
     double e = 0.0;
     const PairList& pairs = sim.broad_phase().pairs();
-    const ContactColumns& pc = sim.pair_contacts();
+    const PairContacts& pc = sim.pair_contacts();
     for (std::size_t k = 0; k < pairs.size(); ++k) {
         const std::size_t i = pairs.first[k], j = pairs.partner[k];
         const double r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);

@@ -30,7 +30,7 @@ public:
         static_assert(std::is_trivially_copyable_v<T>);
         append(&v, sizeof(T));
     }
-    template <class T> void column(const std::vector<T>& c) {
+    template <class T, class A> void column(const std::vector<T, A>& c) {
         static_assert(std::is_trivially_copyable_v<T>);
         value(static_cast<std::uint64_t>(c.size()));
         append(c.data(), c.size() * sizeof(T));
@@ -73,7 +73,7 @@ public:
         value(v);
         return v;
     }
-    template <class T> void column(std::vector<T>& c) {
+    template <class T, class A> void column(std::vector<T, A>& c) {
         const auto n = get<std::uint64_t>();
         if (n > (bytes_.size() - at_) / sizeof(T))
             damaged();
@@ -132,6 +132,10 @@ template <class Io, class P> void particle_columns(Io& io, P& p) {
 template <class Io, class C> void contact_columns(Io& io, C& c) {
     io.column(c.shear), io.column(c.force), io.column(c.normal);
     io.column(c.overlap), io.column(c.birth_overlap);
+}
+
+template <class Io, class C> void pair_contacts(Io& io, C& c) {
+    io.column(c.shear), io.column(c.birth_overlap), io.column(c.loads);
 }
 
 template <class Io, class L> void pair_list(Io& io, L& l) {
@@ -196,7 +200,7 @@ template <class Io, class C> void checkpoint_body(Io& io, C& c) {
     io.column(s.broad_phase.position_at_build);
     io.column(s.broad_phase.wall_point_at_build);
     io.column(s.broad_phase.wall_radius_at_build);
-    contact_columns(io, s.pair_contacts);
+    pair_contacts(io, s.pair_contacts);
     contact_columns(io, s.wall_contacts);
     io.maybe(s.membrane, [&](auto& m) { membrane(io, m); });
 

@@ -46,7 +46,7 @@ Vec3Column gather(const Vec3Column& c, const std::vector<std::size_t>& order) {
 ContactFrame touching_pairs(const Simulation& sim) {
     const Particles& p = sim.particles();
     const PairList& pairs = sim.broad_phase().pairs();
-    const ContactColumns& c = sim.pair_contacts();
+    const PairContacts& c = sim.pair_contacts();
     struct Row {
         std::uint64_t a, b;
         double fn;
@@ -54,9 +54,9 @@ ContactFrame touching_pairs(const Simulation& sim) {
     };
     std::vector<Row> rows;
     for (std::size_t k = 0; k < pairs.size(); ++k) {
-        if (!(c.overlap[k] > 0.0))
+        if (!(c.overlap(k) > 0.0))
             continue;
-        const Vec3 f = c.force.get(k), n = c.normal.get(k);
+        const Vec3 f = c.force(k), n = c.normal(k);
         const double fn = dot(f, n);
         Row r{p.id[pairs.first[k]], p.id[pairs.partner[k]], fn, f - fn * n};
         if (r.a > r.b)

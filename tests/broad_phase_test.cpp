@@ -158,7 +158,8 @@ PairSet within_cutoff_brute_force(const Particles& p, double skin) {
 
 PairList list_of(const Particles& p, double skin, GridKind grid) {
     BroadPhase bp(BroadPhaseSettings{skin, 0, grid});
-    ContactColumns pair_contacts, wall_contacts;
+    PairContacts pair_contacts;
+    ContactColumns wall_contacts;
     bp.rebuild(p, {}, pair_contacts, wall_contacts);
     return bp.pairs();
 }
@@ -204,7 +205,8 @@ TEST_CASE("The hierarchical grid puts each particle in the level of its cutoff",
     const Particles p = polydisperse_cloud(2000, 400.0, 5);
     const double skin = 1e-6;
     BroadPhase bp(BroadPhaseSettings{skin, 0, GridKind::hierarchical});
-    ContactColumns pair_contacts, wall_contacts;
+    PairContacts pair_contacts;
+    ContactColumns wall_contacts;
     bp.rebuild(p, {}, pair_contacts, wall_contacts);
     // Level h has cells (2 r_min + skin) 2^h wide and holds the cutoffs 2r + skin
     // above half that.

@@ -44,7 +44,7 @@ MaterialTable table(int materials) {
 struct Case {
     Particles p;
     PairList pairs;
-    ContactColumns contacts;
+    PairContacts contacts;
 };
 
 void add_particle(Particles& p, Vec3 x, double r, std::mt19937_64& rng, std::uint32_t material) {
@@ -172,55 +172,57 @@ void check_column(const std::vector<double>& simd, const std::vector<double>& sc
     }
 }
 
+// One field of every pair's load line.
+std::vector<double> load_field(const PairContacts& c, PairContacts::Load::Field f) {
+    std::vector<double> v(c.size());
+    for (std::size_t k = 0; k < c.size(); ++k)
+        v[k] = c.load(k)[f];
+    return v;
+}
+
 void compare(const Case& c, const MaterialTable& m, double dt, double& sliding_seen) {
-    ContactColumns simd = c.contacts, scalar = c.contacts;
+    PairContacts simd = c.contacts, scalar = c.contacts;
     PairPacking simd_packing, scalar_packing;
     compute_pair_forces(ParticleBlocks{}, c.p, m, c.pairs, simd, simd_packing, dt,
                         ForceKernel::simd);
     compute_pair_forces(ParticleBlocks{}, c.p, m, c.pairs, scalar, scalar_packing, dt,
                         ForceKernel::scalar);
-    // The loads handed to the force sum and the stress: each pair's force
-    // and normal as its columns hold them, and, touching, the arms R - overlap/2.
-    using R = PairPacking;
-    for (const PairPacking* packing : {&simd_packing, &scalar_packing}) {
-        const ContactColumns& cols = packing == &simd_packing ? simd : scalar;
-        REQUIRE(packing->loads.size() == c.pairs.size() * R::load_stride);
+    using Load = PairContacts::Load;
+    for (const PairContacts* pc : {&simd, &scalar}) {
+        REQUIRE(pc->loads.size() == c.pairs.size() * Load::stride);
         for (std::size_t k = 0; k < c.pairs.size(); ++k) {
             INFO("pair " << k);
-            const double* l = packing->loads.data() + k * R::load_stride;
-            CHECK(l[R::fx] == cols.force.x[k]);
-            CHECK(l[R::fy] == cols.force.y[k]);
-            CHECK(l[R::fz] == cols.force.z[k]);
-            CHECK(l[R::nx] == cols.normal.x[k]);
-            CHECK(l[R::ny] == cols.normal.y[k]);
-            CHECK(l[R::nz] == cols.normal.z[k]);
-            if (cols.overlap[k] > 0.0) { // an arm without a force moves nothing
-                CHECK(l[R::arm_first] == c.p.radius[c.pairs.first[k]] - 0.5 * cols.overlap[k]);
-                CHECK(l[R::arm_partner] == c.p.radius[c.pairs.partner[k]] - 0.5 * cols.overlap[k]);
-            }
+            CHECK(pc->load(k)[Load::stride - 1] == 0.0); // the padding
+            if (pc->overlap(k) > 0.0)
+                CHECK(norm(pc->normal(k)) == Approx(1.0).epsilon(1e-14));
+            else // open: nothing to hand over
+                CHECK((norm(pc->force(k)) == 0.0 && norm(pc->normal(k)) == 0.0));
         }
     }
-    check_column(simd.force.x, scalar.force.x, "force x");
-    check_column(simd.force.y, scalar.force.y, "force y");
-    check_column(simd.force.z, scalar.force.z, "force z");
+    const auto check_load = [&](Load::Field f, const char* what) {
+        check_column(load_field(simd, f), load_field(scalar, f), what);
+    };
+    check_load(Load::fx, "force x");
+    check_load(Load::fy, "force y");
+    check_load(Load::fz, "force z");
+    check_load(Load::nx, "normal x");
+    check_load(Load::ny, "normal y");
+    check_load(Load::nz, "normal z");
+    check_load(Load::overlap, "overlap");
     check_column(simd.shear.x, scalar.shear.x, "shear x");
     check_column(simd.shear.y, scalar.shear.y, "shear y");
     check_column(simd.shear.z, scalar.shear.z, "shear z");
-    check_column(simd.normal.x, scalar.normal.x, "normal x");
-    check_column(simd.normal.y, scalar.normal.y, "normal y");
-    check_column(simd.normal.z, scalar.normal.z, "normal z");
-    check_column(simd.overlap, scalar.overlap, "overlap");
     if (c.contacts.tracks_birth_overlap)
         check_column(simd.birth_overlap, scalar.birth_overlap, "birth overlap");
     // The edge cases did what they are for (pair k is case k for k < 8).
-    CHECK(scalar.overlap[1] == 0.0); // exactly touching: no contact
-    CHECK(scalar.overlap[2] == 0.0);
-    CHECK(scalar.overlap[3] == 0.0); // coincident centres: no normal, no force
-    CHECK(norm(scalar.force.get(3)) == 0.0);
+    CHECK(scalar.overlap(1) == 0.0); // exactly touching: no contact
+    CHECK(scalar.overlap(2) == 0.0);
+    CHECK(scalar.overlap(3) == 0.0); // coincident centres: no normal, no force
+    CHECK(norm(scalar.force(3)) == 0.0);
     CHECK(norm(scalar.shear.get(5)) == 0.0); // opened: spring forgotten
-    CHECK(scalar.overlap[4] > 0.0);
-    CHECK(scalar.overlap[7] > 0.0); // closed: pushes, and its spring starts
-    CHECK(scalar.force.get(7).x != 0.0);
+    CHECK(scalar.overlap(4) > 0.0);
+    CHECK(scalar.overlap(7) > 0.0); // closed: pushes, and its spring starts
+    CHECK(scalar.force(7).x != 0.0);
     // The spring of the sliding case, for the caller to see it truncated.
     sliding_seen = norm(scalar.shear.get(4));
 }

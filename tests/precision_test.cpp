@@ -67,8 +67,8 @@ TEST_CASE("Fragment overlaps at the specimen's coordinates come from double posi
                                    particle(pl.b));
         REQUIRE(sim->pair_contacts().size() == 1);
         // The engine's overlap and the evaluator's force from it.
-        const double engine_overlap = sim->pair_contacts().overlap[0];
-        const double engine_force = norm(sim->pair_contacts().force.get(0));
+        const double engine_overlap = sim->pair_contacts().overlap(0);
+        const double engine_force = norm(sim->pair_contacts().force(0));
         worst_engine = std::max({worst_engine, std::abs(engine_overlap / overlap - 1.0),
                                  std::abs(engine_force / hertz_force(overlap) - 1.0)});
 
