@@ -18,9 +18,12 @@
 
 using namespace crumble;
 
-TEST_CASE("dense-15 stages") {
+namespace {
+
+// Each stage of a step on its own, on a scene of SPEC §5 after 100 steps.
+void time_stages(const std::string& name) {
     Scene scene =
-        load_scene(CRUMBLE_SOURCE_DIR "/scenes/bench/dense-15.toml", {"output.fields=[\"q\"]"});
+        load_scene(CRUMBLE_SOURCE_DIR "/scenes/bench/" + name + ".toml", {"output.fields=[\"q\"]"});
     Simulation sim(scene.world);
     for (int s = 0; s < 100; ++s)
         sim.step();
@@ -38,13 +41,23 @@ TEST_CASE("dense-15 stages") {
     BENCHMARK("one step (flow graph)") {
         sim.step();
     };
+    // The pair stage apart from the packing of its partner records.
+    const auto pair_stage = [&](ForceKernel kernel) {
+        blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+            pair_forces(p, sim.materials(), bp.pairs(), pairs, packing, 2e-7, first, last, kernel);
+        });
+    };
+    size_pair_packing(packing, p.size());
+    BENCHMARK("partner records") {
+        blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+            pack_partners(p, first, last, 2e-7, packing);
+        });
+    };
     BENCHMARK("pair forces (SIMD kernel)") {
-        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, packing, 2e-7,
-                            ForceKernel::simd);
+        pair_stage(ForceKernel::simd);
     };
     BENCHMARK("pair forces (scalar reference)") {
-        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, packing, 2e-7,
-                            ForceKernel::scalar);
+        pair_stage(ForceKernel::scalar);
     };
     BENCHMARK("wall forces") {
         compute_wall_forces(blocks, p, sim.materials(), sim.walls(), bp.wall_pairs(), walls, 2e-7,
@@ -67,6 +80,17 @@ TEST_CASE("dense-15 stages") {
     };
 }
 
+} // namespace
+
+// dense-15 fits this machine's caches, dense-60 (216,000 grains) does not:
+// the two give each stage's size scaling.
+TEST_CASE("dense-15 stages") {
+    time_stages("dense-15");
+}
+TEST_CASE("dense-60 stages") {
+    time_stages("dense-60");
+}
+
 TEST_CASE("bed-27000 pair forces") {
     Scene scene = load_scene(CRUMBLE_SOURCE_DIR "/scenes/bench/bed-27000.toml");
     Simulation sim(scene.world);
@@ -79,12 +103,22 @@ TEST_CASE("bed-27000 pair forces") {
     blocks.split(p.size(), bp.pairs().offset.data());
     std::cout << p.size() << " particles, " << bp.pairs().size() << " candidate pairs, "
               << sim.touching_contacts() << " touching contacts (walls included)\n";
+    // The pair stage apart from the packing of its partner records.
+    const auto pair_stage = [&](ForceKernel kernel) {
+        blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+            pair_forces(p, sim.materials(), bp.pairs(), pairs, packing, 2e-7, first, last, kernel);
+        });
+    };
+    size_pair_packing(packing, p.size());
+    BENCHMARK("partner records") {
+        blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+            pack_partners(p, first, last, 2e-7, packing);
+        });
+    };
     BENCHMARK("pair forces (SIMD kernel)") {
-        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, packing, 2e-7,
-                            ForceKernel::simd);
+        pair_stage(ForceKernel::simd);
     };
     BENCHMARK("pair forces (scalar reference)") {
-        compute_pair_forces(blocks, p, sim.materials(), bp.pairs(), pairs, packing, 2e-7,
-                            ForceKernel::scalar);
+        pair_stage(ForceKernel::scalar);
     };
 }

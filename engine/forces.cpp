@@ -203,19 +203,26 @@ void pair_forces(const Particles& p, const MaterialTable& materials, const PairL
         return std::min(batched, (k + width - 1) / width * width);
     };
     const double* partners = packing.partners.data();
+    const bool several_materials = materials.size() > 1;
     const std::size_t end = aligned(pairs.offset[last]);
     for (std::size_t k = aligned(pairs.offset[first]); k < end; k += width) {
         // The partners' records are where the kernel misses cache when the
         // table outgrows it (27.6 MB on dense-60): ask for those of the pairs
-        // 32 ahead. Measured on dense-60 at 1 thread, 1.15-1.16x in three
-        // A/B runs; 16 and 64 ahead gave the same; no change on bed-27000.
+        // 32 ahead, and for the partners' entries of the columns the kernel
+        // still gathers (inverse mass; material when there are several).
+        // Measured on dense-60 at 1 thread: the records 1.15-1.16x in three
+        // A/B runs (16 and 64 ahead gave the same; no change on bed-27000),
+        // the inverse mass 1.23x more on the kernel alone.
         constexpr std::size_t ahead = 32;
         if (k + ahead + width <= total)
             for (std::size_t l = 0; l < width; ++l) {
-                const double* r = partners + std::size_t(pairs.partner[k + ahead + l]) *
-                                                 PairPacking::partner_stride;
+                const std::size_t j = pairs.partner[k + ahead + l];
+                const double* r = partners + j * PairPacking::partner_stride;
                 __builtin_prefetch(r);
                 __builtin_prefetch(r + 8);
+                __builtin_prefetch(&p.inv_mass[j]);
+                if (several_materials)
+                    __builtin_prefetch(&p.material[j]);
             }
         if (kernel == ForceKernel::simd)
             pair_lanes<SimdDouble>(p, materials, pairs, c, partners, dt, k);
