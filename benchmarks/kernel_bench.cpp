@@ -71,8 +71,10 @@ void time_stages(const std::string& name) {
         sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls,
                             {0, 0, -9.81}, {}, true);
     };
-    BENCHMARK("kick and drift") {
-        kick_and_drift(blocks, p, 0.0);
+    BENCHMARK("kick, drift and partner records") {
+        blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
+            kick_drift_and_pack(p, first, last, 0.0, packing);
+        });
     };
     BroadPhase rebuild_copy = bp;
     BENCHMARK("neighbour rebuild") {

@@ -160,33 +160,59 @@ void size_pair_packing(PairPacking& packing, std::size_t particles) {
     packing.partners.resize(particles * PairPacking::partner_stride);
 }
 
-void pack_partners(const Particles& p, std::size_t first, std::size_t last, double dt,
-                   PairPacking& packing) {
-    // The predicted end-of-step velocities use the last step's force and
-    // moment, as a full kick would.
+namespace {
+
+// Partner records of particles first ... last - 1 from their state; with
+// `drift`, the step's first half kick and drift come first, in the same
+// pass over the columns. The predicted end-of-step velocities use the last
+// step's force and moment, as a full kick would.
+template <bool drift, class P>
+void pack(P& p, std::size_t first, std::size_t last, double dt, PairPacking& packing) {
     using R = PairPacking;
     const bool spin = p.has_spin();
     const double half_dt = 0.5 * dt;
     for (std::size_t i = first; i != last; ++i) {
         double* r = packing.partners.data() + i * R::partner_stride;
         const double a = half_dt * p.inv_mass[i];
-        r[R::x] = p.position.x[i], r[R::y] = p.position.y[i], r[R::z] = p.position.z[i];
+        const Vec3 f = p.force.get(i);
+        Vec3 v = p.velocity.get(i), x = p.position.get(i);
+        if constexpr (drift) {
+            v += a * f;
+            x += dt * v;
+            p.velocity.set(i, v), p.position.set(i, x);
+        }
+        r[R::x] = x.x, r[R::y] = x.y, r[R::z] = x.z;
         r[R::radius] = p.radius[i];
-        r[R::vx] = p.velocity.x[i], r[R::vy] = p.velocity.y[i], r[R::vz] = p.velocity.z[i];
-        r[R::vx_end] = p.velocity.x[i] + a * p.force.x[i];
-        r[R::vy_end] = p.velocity.y[i] + a * p.force.y[i];
-        r[R::vz_end] = p.velocity.z[i] + a * p.force.z[i];
+        r[R::vx] = v.x, r[R::vy] = v.y, r[R::vz] = v.z;
+        r[R::vx_end] = v.x + a * f.x, r[R::vy_end] = v.y + a * f.y, r[R::vz_end] = v.z + a * f.z;
         if (spin) {
             const double b = half_dt * p.inv_inertia[i];
-            r[R::wx] = p.spin.x[i], r[R::wy] = p.spin.y[i], r[R::wz] = p.spin.z[i];
-            r[R::wx_end] = p.spin.x[i] + b * p.torque.x[i];
-            r[R::wy_end] = p.spin.y[i] + b * p.torque.y[i];
-            r[R::wz_end] = p.spin.z[i] + b * p.torque.z[i];
+            const Vec3 t = p.torque.get(i);
+            Vec3 w = p.spin.get(i);
+            if constexpr (drift) {
+                w += b * t;
+                p.spin.set(i, w);
+            }
+            r[R::wx] = w.x, r[R::wy] = w.y, r[R::wz] = w.z;
+            r[R::wx_end] = w.x + b * t.x, r[R::wy_end] = w.y + b * t.y;
+            r[R::wz_end] = w.z + b * t.z;
         } else {
-            for (std::size_t f = R::wx; f < R::partner_stride; ++f)
-                r[f] = 0.0;
+            for (std::size_t k = R::wx; k < R::partner_stride; ++k)
+                r[k] = 0.0;
         }
     }
+}
+
+} // namespace
+
+void pack_partners(const Particles& p, std::size_t first, std::size_t last, double dt,
+                   PairPacking& packing) {
+    pack<false>(p, first, last, dt, packing);
+}
+
+void kick_drift_and_pack(Particles& p, std::size_t first, std::size_t last, double dt,
+                         PairPacking& packing) {
+    pack<true>(p, first, last, dt, packing);
 }
 
 void pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,

@@ -48,6 +48,13 @@ void size_pair_packing(PairPacking& packing, std::size_t particles);
 // Partner records of the block, from its current state; dt is the step's.
 void pack_partners(const Particles& p, std::size_t first, std::size_t last, double dt,
                    PairPacking& packing);
+// The step's first half kick and drift of the block (velocity Verlet, as
+// engine/integrator.hpp), then its partner records from the new state, in
+// one pass over its columns, which the two passes read twice. Measured at
+// 1 thread against a pass for each: 1.05x (dense-15) and 1.06x (dense-60)
+// in one run of 6 alternating rounds, 0.95x and 0.95x in another.
+void kick_drift_and_pack(Particles& p, std::size_t first, std::size_t last, double dt,
+                         PairPacking& packing);
 // Hertz–Mindlin on the block's candidate pairs; every partner must be packed.
 // `dt` advances the springs (0 evaluates forces without advancing them).
 void pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,

@@ -224,8 +224,7 @@ Simulation::Simulation(WorldDef def)
     Node* drift = g.add([this] {
         std::atomic<double> moved2{0.0}; // the largest squared move since the lists' build
         blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
-            kick_and_drift(particles_, first, last, dt_);
-            pack_partners(particles_, first, last, dt_, pair_packing_);
+            kick_drift_and_pack(particles_, first, last, dt_, pair_packing_);
             const double m = broad_phase_.displacement2_since_build(particles_, first, last);
             double seen = moved2.load();
             while (m > seen && !moved2.compare_exchange_weak(seen, m)) {
