@@ -92,35 +92,6 @@ TEST_CASE("dense-15 stages") {
 TEST_CASE("dense-60 stages") {
     time_stages("dense-60");
 }
-
-TEST_CASE("bed-27000 pair forces") {
-    Scene scene = load_scene(CRUMBLE_SOURCE_DIR "/scenes/bench/bed-27000.toml");
-    Simulation sim(scene.world);
-    sim.step();
-    Particles p = sim.particles();
-    PairContacts pairs = sim.pair_contacts();
-    PairPacking packing;
-    const BroadPhase& bp = sim.broad_phase();
-    ParticleBlocks blocks;
-    blocks.split(p.size(), bp.pairs().offset.data());
-    std::cout << p.size() << " particles, " << bp.pairs().size() << " candidate pairs, "
-              << sim.touching_contacts() << " touching contacts (walls included)\n";
-    // The pair stage apart from the packing of its partner records.
-    const auto pair_stage = [&](ForceKernel kernel) {
-        blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-            pair_forces(p, sim.materials(), bp.pairs(), pairs, packing, 2e-7, first, last, kernel);
-        });
-    };
-    size_pair_packing(packing, p.size());
-    BENCHMARK("partner records") {
-        blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-            pack_partners(p, first, last, 2e-7, packing);
-        });
-    };
-    BENCHMARK("pair forces (SIMD kernel)") {
-        pair_stage(ForceKernel::simd);
-    };
-    BENCHMARK("pair forces (scalar reference)") {
-        pair_stage(ForceKernel::scalar);
-    };
+TEST_CASE("bed-27000 stages") {
+    time_stages("bed-27000");
 }
