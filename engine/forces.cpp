@@ -237,8 +237,10 @@ void pair_forces(const Particles& p, const MaterialTable& materials, const PairL
         // 32 ahead, and for the partners' entries of the columns the kernel
         // still gathers (inverse mass; material when there are several).
         // Measured on dense-60 at 1 thread: the records 1.15-1.16x in three
-        // A/B runs (16 and 64 ahead gave the same; no change on bed-27000),
-        // the inverse mass 1.23x more on the kernel alone.
+        // A/B runs (16 and 64 ahead gave the same; no change on bed-27000);
+        // the inverse mass besides, the kernel alone 9.1 ms a call against
+        // 11.3 ms (medians of three alternating runs, which spread 9.1-14.8
+        // and 10.0-15.7 ms).
         constexpr std::size_t ahead = 32;
         if (k + ahead + width <= total)
             for (std::size_t l = 0; l < width; ++l) {
