@@ -60,8 +60,8 @@ ContactConstantsT<T> pair_constants(const MaterialTable& materials, const Partic
     return {L::load(e), L::load(g), L::load(mu), L::load(visc)};
 }
 
-// Pairs k ... k + width - 1 of the list: geometry, Hertz–Mindlin, and the
-// contact's columns. Written once for a scalar (the reference) and a batch
+// Pairs k ... k + width - 1 of the list: geometry, Hertz–Mindlin, the
+// pairs' springs and their load lines. Written once for a scalar (the reference) and a batch
 // (the SIMD kernel); the lanes fetch their particles' partner records.
 template <class T>
 void pair_lanes(const Particles& p, const MaterialTable& materials, const PairList& pairs,
@@ -335,7 +335,6 @@ void sum_particle_forces(Particles& p, const MaterialTable& materials, const Pai
                          const PairContacts& pc, const WallPairList& wall_pairs,
                          const ContactColumns& wc, Vec3 gravity, BoundaryContacts membrane,
                          bool stress, std::size_t first, std::size_t last) {
-    using Load = PairContacts::Load;
     const bool spin = p.has_spin();
     const bool local = materials.any_local_damping();
     for (std::size_t i = first; i != last; ++i) {
@@ -353,9 +352,7 @@ void sum_particle_forces(Particles& p, const MaterialTable& materials, const Pai
                 sigma.add(arm, n, fk);
         };
         const auto add_pair = [&](std::uint32_t k, double sign) {
-            const double* l = pc.load(k);
-            add(ri - 0.5 * l[Load::overlap], {l[Load::nx], l[Load::ny], l[Load::nz]},
-                {l[Load::fx], l[Load::fy], l[Load::fz]}, sign);
+            add(ri - 0.5 * pc.overlap(k), pc.normal(k), pc.force(k), sign);
         };
         for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k)
             add_pair(k, 1.0);
