@@ -38,47 +38,55 @@ struct ContactColumns {
 };
 
 // Sphere pairs' contacts, in list order. The spring and the birth overlap
-// are history, kept from step to step and across rebuilds, in columns. What
-// a step computes of a pair, its load, fills one 64-byte line of its own,
-// which the pair kernel writes whole and the force sum reads whole: as seven
-// columns beside the loads the kernel wrote eleven streams a pair, and
-// dense-60 ran 1.18x slower (docs/performance.md).
+// are history, kept from step to step and across rebuilds, in double
+// columns. What a step computes of a pair, its load, fills a 32-byte line
+// of its own, which the pair kernel writes whole and the force sum reads
+// whole: as seven columns beside the loads the kernel wrote eleven streams a
+// pair, and dense-60 ran 1.18x slower (docs/performance.md).
+//
+// A load is float: it is recomputed every step from double positions, so
+// nothing accumulates in it, and a float keeps a contact's force, normal and
+// overlap to 6e-8 of themselves (the overlap is taken in double first, so a
+// fragment's 3e-8 m overlap keeps its 7 digits). The per-particle sums stay
+// double. Half the bytes of double lines: the pair kernel and the force sum
+// are bound by those bytes (docs/performance.md, session 7).
 struct PairContacts {
     // A load line: the force on the first particle, the unit normal from the
-    // partner to it, and the overlap (0 while the pair does not touch). The
-    // contact point lies R - overlap/2 from each centre.
+    // partner to it, the overlap (0 while the pair does not touch) and the
+    // part of it that pushes (less than the overlap for fragments born
+    // overlapping; taken in double, where it is a difference of two close
+    // numbers). The contact point lies R - overlap/2 from each centre.
     struct Load {
-        enum Field : std::size_t { fx, fy, fz, nx, ny, nz, overlap };
-        static constexpr std::size_t stride = 8; // a line; the last double is padding
+        // Two halves of four: force and overlap, normal and elastic overlap.
+        enum Field : std::size_t { fx, fy, fz, overlap, nx, ny, nz, elastic_overlap };
+        static constexpr std::size_t stride = 8; // 32 bytes
     };
     Vec3Column shear; // tangential spring displacement
     // Breakable scenes with relaxed sibling contacts: the overlap a pair of
     // fragments was born with, which exerts no force (engine/breakage.hpp).
     std::vector<double> birth_overlap;
     bool tracks_birth_overlap = false;
-    std::vector<double, xsimd::aligned_allocator<double, 64>> loads;
+    std::vector<float, xsimd::aligned_allocator<float, 64>> loads;
 
     void resize(std::size_t n) {
         shear.resize(n);
-        loads.assign(n * Load::stride, 0.0);
+        loads.assign(n * Load::stride, 0.0f);
         if (tracks_birth_overlap)
             birth_overlap.assign(n, 0.0);
     }
     std::size_t size() const { return shear.x.size(); }
-    const double* load(std::size_t k) const { return loads.data() + k * Load::stride; }
+    const float* load(std::size_t k) const { return loads.data() + k * Load::stride; }
     Vec3 force(std::size_t k) const {
-        const double* l = load(k);
+        const float* l = load(k);
         return {l[Load::fx], l[Load::fy], l[Load::fz]};
     }
     Vec3 normal(std::size_t k) const {
-        const double* l = load(k);
+        const float* l = load(k);
         return {l[Load::nx], l[Load::ny], l[Load::nz]};
     }
     double overlap(std::size_t k) const { return load(k)[Load::overlap]; }
     // The part of the overlap that stores energy and pushes.
-    double elastic_overlap(std::size_t k) const {
-        return tracks_birth_overlap ? overlap(k) - birth_overlap[k] : overlap(k);
-    }
+    double elastic_overlap(std::size_t k) const { return load(k)[Load::elastic_overlap]; }
 };
 
 // Candidate sphere pairs in compressed rows over the first particle i, with

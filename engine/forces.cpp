@@ -3,6 +3,9 @@
 #include "engine/stress.hpp"
 
 #include <cmath>
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
 
 namespace crumble {
 
@@ -70,7 +73,7 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
     using V = Vec3T<T>;
     using R = PairPacking;
     using Load = PairContacts::Load;
-    double* load_lines = c.loads.data() + k * Load::stride;
+    float* load_lines = c.loads.data() + k * Load::stride;
     const auto i = L::index(&pairs.first[k]);
     const auto j = L::index(&pairs.partner[k]);
     const auto at = [](const std::vector<double>& column, const auto& index) {
@@ -96,7 +99,7 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
         if (c.tracks_birth_overlap)
             L::store(&c.birth_overlap[k], zero);
         const T none[Load::stride] = {zero, zero, zero, zero, zero, zero, zero, zero};
-        L::store_lines(none, load_lines);
+        L::store_float_lines(none, load_lines);
         return;
     }
     using std::sqrt;
@@ -148,10 +151,12 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
     // A pair that no longer touches forgets its spring.
     store3(c.shear, select(touching, shear, V{}));
     const V normal = select(touching, n, V{});
-    const T load[Load::stride] = {
-        force.x, force.y, force.z, normal.x, normal.y, normal.z, select(touching, overlap, zero),
-        zero};
-    L::store_lines(load, load_lines);
+    T load[Load::stride];
+    load[Load::fx] = force.x, load[Load::fy] = force.y, load[Load::fz] = force.z;
+    load[Load::nx] = normal.x, load[Load::ny] = normal.y, load[Load::nz] = normal.z;
+    load[Load::overlap] = select(touching, overlap, zero);
+    load[Load::elastic_overlap] = select(touching, elastic_overlap, zero);
+    L::store_float_lines(load, load_lines);
 }
 
 } // namespace
@@ -331,42 +336,109 @@ void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
     sum_wall_loads(p, materials, walls, wall_pairs, c, wall_load);
 }
 
-void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
-                         const PairContacts& pc, const WallPairList& wall_pairs,
-                         const ContactColumns& wc, Vec3 gravity, BoundaryContacts membrane,
-                         bool stress, std::size_t first, std::size_t last) {
-    const bool spin = p.has_spin();
+namespace {
+
+// One particle's pair loads in list order, its own pairs then those it is
+// the partner in. With the two kinds of pair in accumulators of their own
+// the additions form two chains, not one; the scene's columns (spin,
+// stress) are template arguments, so the loops carry no tests.
+template <bool spin, bool stress> struct PairLoadSum {
+    Vec3 f_own{}, f_partner{}, t_own{}, t_partner{};
+    StressSum sigma;
+
+    void add(const PairList& pairs, const PairContacts& pc, std::size_t i, double ri) {
+        for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k)
+            add_line(pc, k, ri, f_own, t_own, 1.0);
+        for (std::uint32_t r = pairs.reverse_offset[i]; r < pairs.reverse_offset[i + 1]; ++r)
+            add_line(pc, pairs.reverse_pair[r], ri, f_partner, t_partner, -1.0);
+    }
+    // A contact's moment about the centre: the contact point lies at
+    // arm = R - overlap/2 from the centre, against the normal.
+    void add_line(const PairContacts& pc, std::uint32_t k, double ri, Vec3& f, Vec3& t,
+                  double sign) {
+        const Vec3 fk = pc.force(k), n = pc.normal(k);
+        const double arm = ri - 0.5 * pc.overlap(k);
+        f += sign * fk;
+        if constexpr (spin)
+            t -= arm * cross(n, fk);
+        if constexpr (stress)
+            sigma.add(arm, n, fk);
+    }
+    Vec3 force() const { return f_own + f_partner; }
+    Vec3 torque() const { return t_own + t_partner; }
+};
+
+#if defined(__AVX2__)
+// The same sum four doubles a register: a load line's two halves (force and
+// overlap; normal and elastic overlap) load as two registers, and the cross
+// product is two lane rotations of each. The scalar sum's operations in its
+// order, lane by lane, so the same bits. Measured on bed-27000 (docs/performance.md,
+// session 7); the stress sum stays scalar.
+template <bool spin> struct PairLoadQuadSum {
+    __m256d f_own = _mm256_setzero_pd(), f_partner = f_own, t_own = f_own, t_partner = f_own;
+
+    void add(const PairList& pairs, const PairContacts& pc, std::size_t i, double ri) {
+        const __m256d r = _mm256_set1_pd(ri);
+        for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k)
+            add_line<true>(pc.load(k), r, f_own, t_own);
+        for (std::uint32_t q = pairs.reverse_offset[i]; q < pairs.reverse_offset[i + 1]; ++q)
+            add_line<false>(pc.load(pairs.reverse_pair[q]), r, f_partner, t_partner);
+    }
+    template <bool own> static void add_line(const float* line, __m256d r, __m256d& f, __m256d& t) {
+        const __m256d fo = _mm256_cvtps_pd(_mm_load_ps(line)); // fx fy fz overlap
+        f = own ? _mm256_add_pd(f, fo) : _mm256_sub_pd(f, fo);
+        if constexpr (spin) {
+            const __m256d n = _mm256_cvtps_pd(_mm_load_ps(line + 4)); // nx ny nz elastic
+            const auto yzx = [](__m256d v) { return _mm256_permute4x64_pd(v, 0xC9); };
+            const auto zxy = [](__m256d v) { return _mm256_permute4x64_pd(v, 0xD2); };
+            const __m256d half_overlap =
+                _mm256_mul_pd(_mm256_set1_pd(0.5), _mm256_permute4x64_pd(fo, 0xFF));
+            const __m256d arm = _mm256_sub_pd(r, half_overlap);
+            const __m256d c =
+                _mm256_sub_pd(_mm256_mul_pd(yzx(n), zxy(fo)), _mm256_mul_pd(zxy(n), yzx(fo)));
+            t = _mm256_sub_pd(t, _mm256_mul_pd(arm, c));
+        }
+    }
+    static Vec3 sum(__m256d a, __m256d b) {
+        alignas(32) double x[4], y[4];
+        _mm256_store_pd(x, a), _mm256_store_pd(y, b);
+        return Vec3{x[0], x[1], x[2]} + Vec3{y[0], y[1], y[2]};
+    }
+    Vec3 force() const { return sum(f_own, f_partner); }
+    Vec3 torque() const { return sum(t_own, t_partner); }
+};
+#endif
+
+template <class PairSum, bool spin, bool stress>
+void sum_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
+                const PairContacts& pc, const WallPairList& wall_pairs, const ContactColumns& wc,
+                Vec3 gravity, BoundaryContacts membrane, std::size_t first, std::size_t last) {
     const bool local = materials.any_local_damping();
     for (std::size_t i = first; i != last; ++i) {
-        Vec3 f = p.mass[i] * gravity;
-        Vec3 t{};
-        StressSum sigma;
         const double ri = p.radius[i];
-        // A contact's moment about the centre: the contact point lies at
-        // arm = R - overlap/2 from the centre, against the normal.
-        const auto add = [&](double arm, Vec3 n, Vec3 fk, double sign) {
-            f += sign * fk;
-            if (spin)
+        PairSum pair_sum;
+        pair_sum.add(pairs, pc, i, ri);
+        Vec3 f = p.mass[i] * gravity + pair_sum.force();
+        Vec3 t = spin ? pair_sum.torque() : Vec3{};
+        StressSum sigma;
+        if constexpr (stress)
+            sigma = pair_sum.sigma;
+        for (std::uint32_t k = wall_pairs.offset[i]; k < wall_pairs.offset[i + 1]; ++k) {
+            const Vec3 n = wc.normal.get(k), fk = wc.force.get(k);
+            const double arm = ri - 0.5 * wc.overlap[k];
+            f += fk;
+            if constexpr (spin)
                 t -= arm * cross(n, fk);
-            if (stress)
+            if constexpr (stress)
                 sigma.add(arm, n, fk);
-        };
-        const auto add_pair = [&](std::uint32_t k, double sign) {
-            add(ri - 0.5 * pc.overlap(k), pc.normal(k), pc.force(k), sign);
-        };
-        for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k)
-            add_pair(k, 1.0);
-        for (std::uint32_t r2 = pairs.reverse_offset[i]; r2 < pairs.reverse_offset[i + 1]; ++r2)
-            add_pair(pairs.reverse_pair[r2], -1.0);
-        for (std::uint32_t k = wall_pairs.offset[i]; k < wall_pairs.offset[i + 1]; ++k)
-            add(ri - 0.5 * wc.overlap[k], wc.normal.get(k), wc.force.get(k), 1.0);
+        }
         // Membrane contacts are frictionless: their forces pass through the centre.
         if (membrane.pairs) {
             const ContactColumns& mc = *membrane.contacts;
             for (std::uint32_t k = membrane.pairs->offset[i]; k < membrane.pairs->offset[i + 1];
                  ++k) {
                 f += mc.force.get(k);
-                if (stress)
+                if constexpr (stress)
                     sigma.add(ri - 0.5 * mc.overlap[k], mc.normal.get(k), mc.force.get(k));
             }
         }
@@ -378,24 +450,48 @@ void sum_particle_forces(Particles& p, const MaterialTable& materials, const Pai
             };
             f = {damp(f.x, p.velocity.x[i]), damp(f.y, p.velocity.y[i]),
                  damp(f.z, p.velocity.z[i])};
-            if (spin)
+            if constexpr (spin)
                 t = {damp(t.x, p.spin.x[i]), damp(t.y, p.spin.y[i]), damp(t.z, p.spin.z[i])};
         }
         p.force.set(i, f);
-        if (spin)
+        if constexpr (spin)
             p.torque.set(i, t);
-        if (stress)
+        if constexpr (stress)
             sigma.store(p, i);
     }
+}
+
+} // namespace
+
+void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
+                         const PairContacts& pc, const WallPairList& wall_pairs,
+                         const ContactColumns& wc, Vec3 gravity, BoundaryContacts membrane,
+                         bool stress, std::size_t first, std::size_t last, ForceKernel kernel) {
+    const auto run = [&]<bool spin, bool with_stress>() {
+        const auto go = [&]<class PairSum>() {
+            sum_forces<PairSum, spin, with_stress>(p, materials, pairs, pc, wall_pairs, wc, gravity,
+                                                   membrane, first, last);
+        };
+#if defined(__AVX2__)
+        if constexpr (!with_stress)
+            if (kernel == ForceKernel::simd)
+                return go.template operator()<PairLoadQuadSum<spin>>();
+#endif
+        go.template operator()<PairLoadSum<spin, with_stress>>();
+    };
+    if (p.has_spin())
+        stress ? run.template operator()<true, true>() : run.template operator()<true, false>();
+    else
+        stress ? run.template operator()<false, true>() : run.template operator()<false, false>();
 }
 
 void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
                          const PairList& pairs, const PairContacts& pair_contacts,
                          const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
-                         Vec3 gravity, BoundaryContacts membrane, bool stress) {
+                         Vec3 gravity, BoundaryContacts membrane, bool stress, ForceKernel kernel) {
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
         sum_particle_forces(p, materials, pairs, pair_contacts, wall_pairs, wall_contacts, gravity,
-                            membrane, stress, first, last);
+                            membrane, stress, first, last, kernel);
     });
 }
 

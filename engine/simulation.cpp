@@ -275,7 +275,7 @@ Simulation::Simulation(WorldDef def)
         blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
             sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                                 broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane,
-                                needs_stress_, first, last);
+                                needs_stress_, first, last, force_kernel_);
             kick(particles_, first, last, dt_);
         });
         if (membrane_)
@@ -352,7 +352,7 @@ void Simulation::evaluate_forces(double spring_dt) {
         update_membrane(spring_dt);
     sum_particle_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                         broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane_contacts(),
-                        needs_stress_);
+                        needs_stress_, force_kernel_);
 }
 
 void Simulation::update_membrane(double spring_dt) {

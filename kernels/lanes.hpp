@@ -51,6 +51,10 @@ template <> struct Lanes<double> {
         for (std::size_t f = 0; f < 8; ++f)
             at[f] = in[f];
     }
+    static void store_float_lines(const double (&in)[8], float* at) {
+        for (std::size_t f = 0; f < 8; ++f)
+            at[f] = static_cast<float>(in[f]);
+    }
 };
 
 template <class A> struct Lanes<xsimd::batch<double, A>> {
@@ -144,6 +148,37 @@ template <class A> struct Lanes<xsimd::batch<double, A>> {
                 at[8 * l + f] = fields[f][l];
     }
 
+    // The same rounded to float: 8-float (32-byte) records of the lanes'
+    // consecutive entries, 32-byte aligned. (The conversion intrinsic draws
+    // GCC 12's false positive described at transpose.)
+#if !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+    static void store_float_lines(const Batch (&in)[8], float* at) {
+#if defined(__AVX512F__)
+        if constexpr (width == 8) {
+            __m256 fields[8], lanes[8];
+            for (std::size_t f = 0; f < 8; ++f)
+                fields[f] = _mm512_cvtpd_ps(in[f]);
+            transpose(fields, lanes);
+            for (std::size_t l = 0; l < 8; ++l)
+                _mm256_store_ps(at + 8 * l, lanes[l]);
+            return;
+        }
+#endif
+        alignas(A::alignment()) double fields[8][width];
+        for (std::size_t f = 0; f < 8; ++f)
+            in[f].store_aligned(fields[f]);
+        for (std::size_t l = 0; l < width; ++l)
+            for (std::size_t f = 0; f < 8; ++f)
+                at[8 * l + f] = static_cast<float>(fields[f][l]);
+    }
+#if !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
 private:
 #if defined(__AVX512F__)
     // An 8 x 8 transpose in 24 shuffles: out[f][l] = in[l][f]. (GCC 12
@@ -173,6 +208,24 @@ private:
         for (std::size_t f = 0; f < 4; ++f) {
             out[f] = _mm512_shuffle_f64x2(u[f], u[4 + f], 0x44);
             out[f + 4] = _mm512_shuffle_f64x2(u[f], u[4 + f], 0xEE);
+        }
+    }
+    // The same for floats, 8 x 8 in 24 shuffles.
+    static void transpose(const __m256 (&in)[8], __m256 (&out)[8]) {
+        __m256 t[8], u[8];
+        for (std::size_t l = 0; l < 8; l += 2) {
+            t[l] = _mm256_unpacklo_ps(in[l], in[l + 1]);
+            t[l + 1] = _mm256_unpackhi_ps(in[l], in[l + 1]);
+        }
+        for (std::size_t g = 0; g < 8; g += 4) {
+            u[g + 0] = _mm256_shuffle_ps(t[g], t[g + 2], _MM_SHUFFLE(1, 0, 1, 0));
+            u[g + 1] = _mm256_shuffle_ps(t[g], t[g + 2], _MM_SHUFFLE(3, 2, 3, 2));
+            u[g + 2] = _mm256_shuffle_ps(t[g + 1], t[g + 3], _MM_SHUFFLE(1, 0, 1, 0));
+            u[g + 3] = _mm256_shuffle_ps(t[g + 1], t[g + 3], _MM_SHUFFLE(3, 2, 3, 2));
+        }
+        for (std::size_t f = 0; f < 4; ++f) {
+            out[f] = _mm256_permute2f128_ps(u[f], u[4 + f], 0x20);
+            out[f + 4] = _mm256_permute2f128_ps(u[f], u[4 + f], 0x31);
         }
     }
 #if !defined(__clang__)

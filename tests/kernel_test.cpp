@@ -9,6 +9,7 @@
 // contraction on, a contact right on the Coulomb limit slid in one path
 // and stuck in the other: differences of 1e-6 N, far outside this bound.)
 
+#include "engine/broad_phase.hpp"
 #include "engine/forces.hpp"
 #include "engine/materials.hpp"
 #include "kernels/lanes.hpp"
@@ -159,8 +160,11 @@ Case make_case(std::uint64_t seed, int materials, bool birth_overlap) {
     return c;
 }
 
+// Within 1e-12 of the column's largest value, and, for a column stored as
+// float (`rounding` 2^-24), besides one rounding of the value itself: the
+// two kernels' doubles may fall either side of a float's rounding boundary.
 void check_column(const std::vector<double>& simd, const std::vector<double>& scalar,
-                  const char* what) {
+                  const char* what, double rounding = 0.0) {
     double scale = 0.0;
     for (double v : scalar)
         scale = std::max(scale, std::abs(v));
@@ -168,7 +172,8 @@ void check_column(const std::vector<double>& simd, const std::vector<double>& sc
     for (std::size_t k = 0; k < simd.size(); ++k) {
         INFO("pair " << k << ": " << simd[k] << " against " << scalar[k]);
         REQUIRE(std::isfinite(simd[k]));
-        CHECK(std::abs(simd[k] - scalar[k]) <= 1e-12 * scale);
+        CHECK(std::abs(simd[k] - scalar[k]) <=
+              1e-12 * scale + 2.0 * rounding * std::abs(scalar[k]));
     }
 }
 
@@ -192,15 +197,19 @@ void compare(const Case& c, const MaterialTable& m, double dt, double& sliding_s
         REQUIRE(pc->loads.size() == c.pairs.size() * Load::stride);
         for (std::size_t k = 0; k < c.pairs.size(); ++k) {
             INFO("pair " << k);
-            CHECK(pc->load(k)[Load::stride - 1] == 0.0); // the padding
-            if (pc->overlap(k) > 0.0)
-                CHECK(norm(pc->normal(k)) == Approx(1.0).epsilon(1e-14));
+            const double elastic = pc->elastic_overlap(k);
+            CHECK(elastic >= 0.0);
+            CHECK(elastic <= pc->overlap(k));
+            if (!c.contacts.tracks_birth_overlap)
+                CHECK(elastic == pc->overlap(k));
+            if (pc->overlap(k) > 0.0) // a float's three components
+                CHECK(norm(pc->normal(k)) == Approx(1.0).epsilon(3e-7));
             else // open: nothing to hand over
                 CHECK((norm(pc->force(k)) == 0.0 && norm(pc->normal(k)) == 0.0));
         }
     }
     const auto check_load = [&](Load::Field f, const char* what) {
-        check_column(load_field(simd, f), load_field(scalar, f), what);
+        check_column(load_field(simd, f), load_field(scalar, f), what, 0x1p-24);
     };
     check_load(Load::fx, "force x");
     check_load(Load::fy, "force y");
@@ -209,6 +218,7 @@ void compare(const Case& c, const MaterialTable& m, double dt, double& sliding_s
     check_load(Load::ny, "normal y");
     check_load(Load::nz, "normal z");
     check_load(Load::overlap, "overlap");
+    check_load(Load::elastic_overlap, "elastic overlap");
     check_column(simd.shear.x, scalar.shear.x, "shear x");
     check_column(simd.shear.y, scalar.shear.y, "shear y");
     check_column(simd.shear.z, scalar.shear.z, "shear z");
@@ -234,6 +244,7 @@ TEST_CASE("Record lanes: a gathered line is the lanes' records transposed, and s
     using L = Lanes<SimdDouble>;
     constexpr std::size_t stride = 16, width = L::width;
     std::vector<double, xsimd::aligned_allocator<double, 64>> records(40 * stride), out(width * 8);
+    std::vector<float, xsimd::aligned_allocator<float, 64>> float_out(width * 8);
     for (std::size_t i = 0; i < records.size(); ++i)
         records[i] = 1000.0 * double(i / stride) + double(i % stride); // particle, field
     // Repeated and out-of-order particles, as a pair list has them.
@@ -247,10 +258,22 @@ TEST_CASE("Record lanes: a gathered line is the lanes' records transposed, and s
                 CHECK(fields[f].get(l) == 1000.0 * index[l] + double(line * 8 + f));
             }
         L::store_lines(fields, out.data());
+        L::store_float_lines(fields, float_out.data());
         for (std::size_t l = 0; l < width; ++l)
-            for (std::size_t f = 0; f < 8; ++f)
-                CHECK(out[8 * l + f] == 1000.0 * index[l] + double(line * 8 + f));
+            for (std::size_t f = 0; f < 8; ++f) {
+                const double field = 1000.0 * index[l] + double(line * 8 + f);
+                CHECK(out[8 * l + f] == field);
+                CHECK(float_out[8 * l + f] == float(field)); // all exact in a float
+            }
     }
+    // Rounding: to nearest, as a scalar conversion rounds.
+    SimdDouble fields[8];
+    for (std::size_t f = 0; f < 8; ++f)
+        fields[f] = SimdDouble(1.0 + (double(f) + 0.49) * 0x1p-23);
+    L::store_float_lines(fields, float_out.data());
+    for (std::size_t l = 0; l < width; ++l)
+        for (std::size_t f = 0; f < 8; ++f)
+            CHECK(float_out[8 * l + f] == float(1.0 + (double(f) + 0.49) * 0x1p-23));
 }
 
 TEST_CASE("SIMD pair kernel equals the scalar reference on random and edge-case pairs",
@@ -276,4 +299,68 @@ TEST_CASE("SIMD pair kernel equals the scalar reference without spin", "[kernel]
     c.p.spin.clear(), c.p.torque.clear(), c.p.inv_inertia.clear();
     double unused = 0.0;
     compare(c, table(1), 2e-7, unused);
+}
+
+TEST_CASE("SIMD force sum equals the scalar sum bit for bit, and conserves momentum", "[kernel]") {
+    // A jittered lattice of grains pressed together, each in pairs on both
+    // sides of the list, and no walls.
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
+    Particles p;
+    for (int x = 0; x < 9; ++x)
+        for (int y = 0; y < 9; ++y)
+            for (int z = 0; z < 8; ++z)
+                add_particle(p,
+                             Vec3{2e-3 * x + 2e-5 * u(rng), 2e-3 * y + 2e-5 * u(rng),
+                                  2e-3 * z + 2e-5 * u(rng)},
+                             1e-3 * (1.0 + 0.02 * u01(rng)), rng, 0);
+    BroadPhase bp(BroadPhaseSettings{2e-4});
+    PairContacts contacts;
+    ContactColumns no_walls;
+    bp.rebuild(p, {}, contacts, no_walls);
+    REQUIRE(bp.pairs().size() > 1500);
+    const MaterialTable m = table(1);
+    PairPacking packing;
+    compute_pair_forces(ParticleBlocks{}, p, m, bp.pairs(), contacts, packing, 2e-7);
+    std::size_t touching = 0;
+    for (std::size_t k = 0; k < contacts.size(); ++k)
+        touching += contacts.overlap(k) > 0.0;
+    REQUIRE(touching > 1000);
+
+    const Vec3 g{0.0, 0.0, -9.81};
+    for (bool spin : {true, false}) {
+        INFO("spin " << spin);
+        Particles simd = p, scalar = p;
+        if (!spin)
+            simd.spin = simd.torque = scalar.spin = scalar.torque = {};
+        REQUIRE(simd.has_spin() == spin);
+        sum_particle_forces(ParticleBlocks{}, simd, m, bp.pairs(), contacts, bp.wall_pairs(),
+                            no_walls, g, {}, false, ForceKernel::simd);
+        sum_particle_forces(ParticleBlocks{}, scalar, m, bp.pairs(), contacts, bp.wall_pairs(),
+                            no_walls, g, {}, false, ForceKernel::scalar);
+        Vec3 total_force{}, total_moment{}, weight{}, weight_moment{};
+        double force_scale = 0.0;
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            INFO("particle " << i);
+            REQUIRE(simd.force.get(i).x == scalar.force.get(i).x);
+            REQUIRE(simd.force.get(i).y == scalar.force.get(i).y);
+            REQUIRE(simd.force.get(i).z == scalar.force.get(i).z);
+            if (spin) {
+                REQUIRE(simd.torque.get(i).x == scalar.torque.get(i).x);
+                REQUIRE(simd.torque.get(i).y == scalar.torque.get(i).y);
+                REQUIRE(simd.torque.get(i).z == scalar.torque.get(i).z);
+                total_moment += cross(p.position.get(i), simd.force.get(i)) + simd.torque.get(i);
+            }
+            total_force += simd.force.get(i);
+            weight += p.mass[i] * g;
+            weight_moment += cross(p.position.get(i), p.mass[i] * g);
+            force_scale += norm(simd.force.get(i));
+        }
+        // The pairs' forces cancel (each line is added to one side and
+        // taken from the other), and so do their moments about the origin:
+        // both sides' arms end at the same contact point.
+        CHECK(norm(total_force - weight) <= 1e-12 * force_scale);
+        if (spin)
+            CHECK(norm(total_moment - weight_moment) <= 1e-12 * 0.02 * force_scale);
+    }
 }
