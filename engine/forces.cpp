@@ -11,35 +11,11 @@ namespace crumble {
 
 namespace {
 
-struct PointVelocity {
-    Vec3 mid, end;
-};
-
-// Velocity of the material point at `arm` from particle i's centre: at
-// mid-step (what the integrator holds during the force stages) and predicted
-// at the end of the step from the last step's force and moment.
-inline PointVelocity point_velocity(const Particles& p, std::size_t i, Vec3 arm, double half_dt) {
-    const Vec3 v = p.velocity.get(i);
-    const Vec3 v_end = v + half_dt * p.inv_mass[i] * p.force.get(i);
-    if (!p.has_spin())
-        return {v, v_end};
-    const Vec3 w = p.spin.get(i);
-    const Vec3 w_end = w + half_dt * p.inv_inertia[i] * p.torque.get(i);
-    return {v + cross(w, arm), v_end + cross(w_end, arm)};
-}
-
 // Two fixed particles (inverse masses 0, a rigid core) have no reduced
 // mass to damp.
 template <class T> T reduced_mass(T inv_a, T inv_b) {
     const T sum = inv_a + inv_b;
     return select(sum > T(0.0), T(1.0) / sum, T(0.0));
-}
-
-inline void clear_contact(ContactColumns& c, std::size_t k) {
-    c.overlap[k] = 0.0;
-    c.force.set(k, {});
-    c.shear.set(k, {});
-    c.normal.set(k, {});
 }
 
 // The material constants of each lane's pair: one broadcast in a
@@ -263,7 +239,7 @@ void pair_forces(const Particles& p, const MaterialTable& materials, const PairL
             pair_lanes<double>(p, materials, pairs, c, partners, dt, k);
     }
     // The pairs after the last full batch take the scalar lane.
-    if (last == p.size())
+    if (last == p.size() && first != last)
         for (std::size_t k = batched; k < total; ++k)
             pair_lanes<double>(p, materials, pairs, c, partners, dt, k);
 }
@@ -280,30 +256,136 @@ void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
     });
 }
 
+namespace {
+
+// The walls' geometry as columns, for the wall lanes' gathers by wall index.
+struct WallColumns {
+    std::vector<double> px, py, pz, nx, ny, nz, vx, vy, vz, radius, height, cylinder;
+
+    explicit WallColumns(const std::vector<WallDef>& walls) {
+        for (const WallDef& w : walls) {
+            px.push_back(w.point.x), py.push_back(w.point.y), pz.push_back(w.point.z);
+            nx.push_back(w.normal.x), ny.push_back(w.normal.y), nz.push_back(w.normal.z);
+            vx.push_back(w.velocity.x), vy.push_back(w.velocity.y), vz.push_back(w.velocity.z);
+            radius.push_back(w.radius), height.push_back(w.height);
+            cylinder.push_back(w.kind == WallKind::cylinder ? 1.0 : 0.0);
+        }
+    }
+};
+
+// Wall contacts k ... k + width - 1 of the list: each lane's sphere against
+// its wall (a plane, or a cylinder's mantle from inside; both are computed
+// and each lane keeps its own), Hertz–Mindlin, the spring and the contact's
+// columns. Written once for a scalar (the reference) and a batch.
+template <class T>
+void wall_lanes(const Particles& p, const MaterialTable& materials,
+                const std::vector<WallDef>& walls, const WallColumns& wc,
+                const WallPairList& wall_pairs, ContactColumns& c, double dt, std::size_t k) {
+    using L = Lanes<T>;
+    using V = Vec3T<T>;
+    const auto i = L::index(&wall_pairs.particle[k]);
+    const auto w = L::index(&wall_pairs.wall[k]);
+    const auto at = [](const std::vector<double>& column, const auto& index) {
+        return L::gather(column.data(), index);
+    };
+    const auto at3 = [&](const Vec3Column& column, const auto& index) {
+        return V{at(column.x, index), at(column.y, index), at(column.z, index)};
+    };
+    const auto store3 = [k](Vec3Column& column, const V& v) {
+        L::store(&column.x[k], v.x), L::store(&column.y[k], v.y), L::store(&column.z[k], v.z);
+    };
+    const T zero(0.0), one(1.0);
+    const V x = at3(p.position, i);
+    const T radius = at(p.radius, i);
+    const V point{at(wc.px, w), at(wc.py, w), at(wc.pz, w)};
+    const V axis{at(wc.nx, w), at(wc.ny, w), at(wc.nz, w)}; // a plane's normal
+    const auto cylinder = at(wc.cylinder, w) > zero;
+    // A plane: the gap along its normal. A cylinder: the gap to the mantle,
+    // for centres between its ends; on the axis any direction will do.
+    const V rel = x - point;
+    const T along = dot(rel, axis);
+    const V radial = rel - along * axis;
+    const T r2 = dot(radial, radial);
+    using std::abs, std::sqrt;
+    const T r = sqrt(r2);
+    const auto on_axis = !(r > zero);
+    const V helper = select(abs(axis.x) < T(0.9), V{one, zero, zero}, V{zero, one, zero});
+    const V perpendicular = cross(axis, helper);
+    const V outward =
+        select(on_axis, (one / sqrt(dot(perpendicular, perpendicular))) * perpendicular,
+               (one / select(on_axis, one, r)) * radial);
+    const V n = select(cylinder, -outward, axis);
+    const T gap = select(cylinder, at(wc.radius, w) - r - radius, along - radius);
+    const auto within = !cylinder || (along >= zero && along <= at(wc.height, w));
+    const auto touching = within && (gap < zero);
+    if (!L::any(touching)) {
+        store3(c.shear, {}), store3(c.force, {}), store3(c.normal, {});
+        L::store(&c.overlap[k], zero);
+        return;
+    }
+    const T overlap = select(touching, -gap, zero);
+    // The contact point's velocity: at mid-step, and predicted at the end of
+    // the step from the last step's force and moment.
+    const T half_dt(0.5 * dt);
+    V v_mid = at3(p.velocity, i);
+    V v_end = v_mid + (half_dt * at(p.inv_mass, i)) * at3(p.force, i);
+    if (p.has_spin()) {
+        const V arm = -(radius - T(0.5) * overlap) * n;
+        const V spin = at3(p.spin, i);
+        const V spin_end = spin + (half_dt * at(p.inv_inertia, i)) * at3(p.torque, i);
+        v_mid = v_mid + cross(spin, arm), v_end = v_end + cross(spin_end, arm);
+    }
+    const V wall_velocity{at(wc.vx, w), at(wc.vy, w), at(wc.vz, w)};
+    const ContactStateT<T> s{
+        n, overlap, radius, at(p.mass, i), v_mid - wall_velocity, v_end - wall_velocity};
+    ContactConstantsT<T> constants;
+    if (materials.size() == 1 || L::width == 1) {
+        const ContactConstants& cc =
+            materials.pair(p.material[L::lane(i, 0)], walls[L::lane(w, 0)].material);
+        constants = {T(cc.e_star), T(cc.g_star), T(cc.friction), T(cc.viscous)};
+    } else {
+        alignas(64) double e[L::width], g[L::width], mu[L::width], visc[L::width];
+        for (std::size_t l = 0; l < L::width; ++l) {
+            const ContactConstants& cc =
+                materials.pair(p.material[L::lane(i, l)], walls[L::lane(w, l)].material);
+            e[l] = cc.e_star, g[l] = cc.g_star, mu[l] = cc.friction, visc[l] = cc.viscous;
+        }
+        constants = {L::load(e), L::load(g), L::load(mu), L::load(visc)};
+    }
+    V shear{L::load(&c.shear.x[k]), L::load(&c.shear.y[k]), L::load(&c.shear.z[k])};
+    const ContactForceT<T> f = hertz_mindlin(constants, s, shear, dt);
+    // A contact that no longer touches forgets its spring.
+    store3(c.shear, select(touching, shear, V{}));
+    store3(c.force, select(touching, f.force, V{}));
+    store3(c.normal, select(touching, n, V{}));
+    L::store(&c.overlap[k], overlap);
+}
+
+} // namespace
+
 void wall_forces(const Particles& p, const MaterialTable& materials,
                  const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
-                 ContactColumns& c, double dt, std::size_t first, std::size_t last) {
-    for (std::size_t k = wall_pairs.offset[first]; k != wall_pairs.offset[last]; ++k) {
-        const std::size_t i = wall_pairs.particle[k];
-        const WallDef& w = walls[wall_pairs.wall[k]];
-        WallTouch t;
-        if (!wall_touch(w, p.position.get(i), p.radius[i], 0.0, t) || t.gap >= 0.0) {
-            clear_contact(c, k);
-            continue;
-        }
-        const double overlap = -t.gap;
-        const double r_i = p.radius[i];
-        const PointVelocity vi = point_velocity(p, i, -(r_i - 0.5 * overlap) * t.normal, 0.5 * dt);
-        const ContactState s{t.normal,           overlap, r_i, p.mass[i], vi.mid - w.velocity,
-                             vi.end - w.velocity};
-        Vec3 shear = c.shear.get(k);
-        const ContactForce f =
-            hertz_mindlin(materials.pair(p.material[i], w.material), s, shear, dt);
-        c.shear.set(k, shear);
-        c.force.set(k, f.force);
-        c.normal.set(k, t.normal);
-        c.overlap[k] = overlap;
+                 ContactColumns& c, double dt, std::size_t first, std::size_t last,
+                 ForceKernel kernel) {
+    const WallColumns wc(walls);
+    // Batches along the whole list, as in pair_forces: the same lanes, and
+    // bits, at any split into blocks.
+    const std::size_t width = kernel == ForceKernel::simd ? Lanes<SimdDouble>::width : 1;
+    const std::size_t total = wall_pairs.offset[p.size()];
+    const std::size_t batched = total - total % width;
+    const auto aligned = [&](std::size_t k) {
+        return std::min(batched, (k + width - 1) / width * width);
+    };
+    const std::size_t end = aligned(wall_pairs.offset[last]);
+    for (std::size_t k = aligned(wall_pairs.offset[first]); k < end; k += width) {
+        if (kernel == ForceKernel::simd)
+            wall_lanes<SimdDouble>(p, materials, walls, wc, wall_pairs, c, dt, k);
+        else
+            wall_lanes<double>(p, materials, walls, wc, wall_pairs, c, dt, k);
     }
+    if (last == p.size() && first != last)
+        for (std::size_t k = batched; k < total; ++k)
+            wall_lanes<double>(p, materials, walls, wc, wall_pairs, c, dt, k);
 }
 
 void sum_wall_loads(const Particles& p, const MaterialTable& materials,
@@ -329,9 +411,9 @@ void sum_wall_loads(const Particles& p, const MaterialTable& materials,
 void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
                          const MaterialTable& materials, const std::vector<WallDef>& walls,
                          const WallPairList& wall_pairs, ContactColumns& c, double dt,
-                         std::vector<WallLoad>& wall_load) {
+                         std::vector<WallLoad>& wall_load, ForceKernel kernel) {
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        wall_forces(p, materials, walls, wall_pairs, c, dt, first, last);
+        wall_forces(p, materials, walls, wall_pairs, c, dt, first, last, kernel);
     });
     sum_wall_loads(p, materials, walls, wall_pairs, c, wall_load);
 }

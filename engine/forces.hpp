@@ -15,9 +15,10 @@
 
 namespace crumble {
 
-// How the pair stage runs: the xsimd kernel over batches of pairs, or the
-// scalar reference loop (the same code, one pair a lane), kept selectable so
-// that tests and `crumble bench` can compare the two in one process.
+// How the contact stages (pairs, walls) and the force sum run: the xsimd
+// kernels over batches, or the scalar reference loops (the same code, one
+// contact a lane), kept selectable so that tests and `crumble bench` can
+// compare the two in one process.
 enum class ForceKernel { simd, scalar };
 
 // The pair stage's partner records, packed for its SIMD lanes after the
@@ -63,7 +64,8 @@ void pair_forces(const Particles& p, const MaterialTable& materials, const PairL
 // Hertz–Mindlin on the block's candidate sphere–wall pairs.
 void wall_forces(const Particles& p, const MaterialTable& materials,
                  const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
-                 ContactColumns& contacts, double dt, std::size_t first, std::size_t last);
+                 ContactColumns& contacts, double dt, std::size_t first, std::size_t last,
+                 ForceKernel kernel = ForceKernel::simd);
 // Per particle: gravity plus its contacts' forces and moments, then local
 // damping for materials that use it; with `stress`, the particle's average
 // stress and q too (engine/stress.hpp), from the same pass over its contacts.
@@ -95,7 +97,7 @@ void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
 void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
                          const MaterialTable& materials, const std::vector<WallDef>& walls,
                          const WallPairList& wall_pairs, ContactColumns& contacts, double dt,
-                         std::vector<WallLoad>& wall_load);
+                         std::vector<WallLoad>& wall_load, ForceKernel kernel = ForceKernel::simd);
 void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
                          const PairList& pairs, const PairContacts& pair_contacts,
                          const WallPairList& wall_pairs, const ContactColumns& wall_contacts,

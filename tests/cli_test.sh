@@ -169,8 +169,11 @@ printf '[run]\nsteps = 20000\n[material.sand]\nshear_modulus = 28e9\npoisson = 0
 check "the checkpointed run completes" '[ $? -eq 0 ] && [ ! -e "$work/whole/checkpoint.bin" ]'
 "$crumble" run "$work/ck.toml" -o "$work/killed" --threads 2 > /dev/null 2>&1 &
 pid=$!
-for _ in $(seq 1 200); do [ -e "$work/killed/checkpoint.bin" ] && break; sleep 0.05; done
-sleep 0.3
+# Killed as soon as its first checkpoint is seen: the whole run takes 0.3 s
+# on a Release build, and checkpoints every 250 steps, so the kill falls
+# between checkpoints, long before the end. (A 0.3 s wait here let the run
+# finish first once the kernels got faster.)
+for _ in $(seq 1 1000); do [ -e "$work/killed/checkpoint.bin" ] && break; sleep 0.01; done
 kill -9 $pid 2> /dev/null; wait $pid 2> /dev/null
 check "the killed run left a checkpoint and no summary" '[ -e "$work/killed/checkpoint.bin" ] && [ ! -e "$work/killed/summary.json" ]'
 "$crumble" run "$work/ck.toml" -o "$work/killed" 2> "$work/err"
@@ -194,9 +197,10 @@ killed_and_resumed() { # name, scene, crumble run options
   check "$name: the checkpointed run completes" '[ $? -eq 0 ] && [ ! -e "$work/$name-whole/checkpoint.bin" ]'
   "$crumble" run "$scene" -o "$work/$name-killed" "$@" > /dev/null 2>&1 &
   local pid=$!
-  # Long enough for a sanitizer build to reach the first checkpoint.
-  for _ in $(seq 1 6000); do [ -e "$work/$name-killed/checkpoint.bin" ] && break; sleep 0.05; done
-  sleep 0.5
+  # Long enough for a sanitizer build to reach the first checkpoint; then
+  # killed at once, as above: the oedometer takes 0.8 s in all on a Release
+  # build, and a 0.5 s wait let it finish before the kill.
+  for _ in $(seq 1 12000); do [ -e "$work/$name-killed/checkpoint.bin" ] && break; sleep 0.01; done
   kill -9 $pid 2> /dev/null; wait $pid 2> /dev/null
   check "$name: the killed run left a checkpoint and no summary" '[ -e "$work/$name-killed/checkpoint.bin" ] && [ ! -e "$work/$name-killed/summary.json" ]'
   "$crumble" run "$scene" -o "$work/$name-killed" --resume "$@" --threads 1 > /dev/null 2> "$work/err"

@@ -364,3 +364,134 @@ TEST_CASE("SIMD force sum equals the scalar sum bit for bit, and conserves momen
             CHECK(norm(total_moment - weight_moment) <= 1e-12 * 0.02 * force_scale);
     }
 }
+
+namespace {
+
+// Grains against a floor, a tilted plane and a cylinder's mantle (a wide
+// one, and one narrower than a grain for centres on its axis), one wall
+// contact each, with the wall kernel's edge cases among random contacts.
+struct WallCase {
+    Particles p;
+    std::vector<WallDef> walls;
+    WallPairList pairs;
+    ContactColumns contacts;
+};
+
+WallCase make_wall_case(std::uint64_t seed, int materials) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
+    WallCase c;
+    WallDef floor{.name = "floor", .material = 0};
+    WallDef tilted{.name = "tilted", .material = std::uint32_t(materials - 1)};
+    tilted.point = {0.0, 0.0, 0.01};
+    tilted.normal = (1.0 / std::sqrt(3.0)) * Vec3{1.0, 1.0, 1.0};
+    tilted.velocity = {0.01, 0.0, -0.02};
+    WallDef mould{.name = "mould", .kind = WallKind::cylinder, .material = 0};
+    mould.radius = 0.02, mould.height = 0.05, mould.velocity = {0.0, 0.0, 0.03};
+    WallDef needle = mould;
+    needle.name = "needle", needle.radius = 0.0015;
+    c.walls = {floor, tilted, mould, needle};
+    std::vector<std::uint32_t> wall_of;
+    std::vector<Vec3> springs;
+    for (int k = 0; k < 203; ++k) {
+        const double r = 0.002 * (0.5 + u01(rng));
+        const double overlap = r * 1e-3 * u01(rng);
+        Vec3 spring{1e-7 * u(rng), 1e-7 * u(rng), 1e-7 * u(rng)};
+        std::uint32_t w = static_cast<std::uint32_t>(rng() % 3);
+        Vec3 x{0.01 * u(rng), 0.01 * u(rng), 0.005 + 0.04 * u01(rng)};
+        const int edge = k < 8 ? k : static_cast<int>(rng() % 16);
+        if (edge == 1) // exactly touching the floor: no contact
+            w = 0, x = {0.0, 0.0, r};
+        else if (edge == 2) // on the needle's axis: some direction, and a push
+            w = 3, x.x = x.y = 0.0;
+        else if (edge == 3) // beyond the mould's top: not in contact
+            w = 2, x = {0.02 - 0.5 * r, 0.0, 0.05 + 1e-4};
+        else if (edge == 4) // a spring far past the Coulomb limit: sliding
+            spring = {1e-4, -2e-4, 1e-4};
+        else if (edge == 5) // just apart: the spring is forgotten
+            w = 0, x.z = r * (1.0 + 1e-6);
+        if (edge != 1 && edge != 2 && edge != 3 && edge != 5) {
+            // Touching its wall by `overlap`.
+            if (w == 0)
+                x.z = r - overlap;
+            else if (w == 1)
+                x = x - (dot(x - tilted.point, tilted.normal) - r + overlap) * tilted.normal;
+            else {
+                const double a = 2.0 * 3.14159265358979 * u01(rng);
+                const double out = mould.radius - r + overlap;
+                x.x = out * std::cos(a), x.y = out * std::sin(a);
+            }
+        }
+        add_particle(c.p, x, r, rng, static_cast<std::uint32_t>(rng() % materials));
+        wall_of.push_back(w);
+        springs.push_back(spring);
+    }
+    // Five grains far from every wall close the list, with no wall contact.
+    const std::size_t walled = c.p.size();
+    for (int k = 0; k < 5; ++k)
+        add_particle(c.p, {0.0, 0.0, 0.02 + 0.005 * k}, 0.001, rng, 0);
+    c.pairs.offset.push_back(0);
+    for (std::uint32_t i = 0; i < c.p.size(); ++i) {
+        if (i < walled) {
+            c.pairs.particle.push_back(i);
+            c.pairs.wall.push_back(wall_of[i]);
+        }
+        c.pairs.offset.push_back(static_cast<std::uint32_t>(c.pairs.particle.size()));
+    }
+    c.contacts.resize(c.pairs.size());
+    for (std::size_t k = 0; k < springs.size(); ++k)
+        c.contacts.shear.set(k, springs[k]);
+    return c;
+}
+
+} // namespace
+
+TEST_CASE("SIMD wall kernel equals the scalar reference, at any split into blocks", "[kernel]") {
+    for (int materials : {1, 3})
+        for (std::uint64_t seed : {1u, 2u}) {
+            INFO("materials " << materials << ", seed " << seed);
+            const WallCase c = make_wall_case(seed, materials);
+            const MaterialTable m = table(materials);
+            const std::size_t n = c.p.size();
+            ContactColumns simd = c.contacts, scalar = c.contacts;
+            wall_forces(c.p, m, c.walls, c.pairs, simd, 2e-7, 0, n, ForceKernel::simd);
+            wall_forces(c.p, m, c.walls, c.pairs, scalar, 2e-7, 0, n, ForceKernel::scalar);
+            check_column(simd.force.x, scalar.force.x, "force x");
+            check_column(simd.force.y, scalar.force.y, "force y");
+            check_column(simd.force.z, scalar.force.z, "force z");
+            check_column(simd.normal.x, scalar.normal.x, "normal x");
+            check_column(simd.normal.z, scalar.normal.z, "normal z");
+            check_column(simd.shear.x, scalar.shear.x, "shear x");
+            check_column(simd.shear.z, scalar.shear.z, "shear z");
+            check_column(simd.overlap, scalar.overlap, "overlap");
+            // The edge cases did what they are for (grain k is case k for k < 8).
+            CHECK(scalar.overlap[1] == 0.0);
+            CHECK(scalar.overlap[2] > 0.0);
+            CHECK(norm(scalar.normal.get(2)) == Approx(1.0));
+            CHECK(scalar.normal.get(2).z == 0.0);
+            CHECK(scalar.overlap[3] == 0.0);
+            CHECK(norm(scalar.force.get(3)) == 0.0);
+            CHECK(norm(scalar.shear.get(5)) == 0.0);
+            CHECK(scalar.overlap[0] > 0.0);
+            CHECK(scalar.overlap[6] > 0.0);
+            // Sliding: the tangential force sits on the Coulomb limit, mu
+            // times the elastic Hertz force.
+            const Vec3 f4 = scalar.force.get(4), n4 = scalar.normal.get(4);
+            const ContactConstants& cc = m.pair(c.p.material[4], c.walls[c.pairs.wall[4]].material);
+            const double d4 = scalar.overlap[4], r4 = c.p.radius[4];
+            const double hertz = 4.0 / 3.0 * cc.e_star * std::sqrt(r4 * d4) * d4;
+            CHECK(norm(scalar.shear.get(4)) < norm(Vec3{1e-4, -2e-4, 1e-4}));
+            CHECK(norm(f4 - dot(f4, n4) * n4) == Approx(cc.friction * hertz).epsilon(1e-9));
+            // Blocks that split the list anywhere, and a last one with no
+            // wall contact of its own, give the same bits as one block.
+            for (std::size_t split : {std::size_t(1), std::size_t(13), n - 7, n - 5, n - 1}) {
+                INFO("split at " << split);
+                ContactColumns blocks = c.contacts;
+                wall_forces(c.p, m, c.walls, c.pairs, blocks, 2e-7, 0, split, ForceKernel::simd);
+                wall_forces(c.p, m, c.walls, c.pairs, blocks, 2e-7, split, n, ForceKernel::simd);
+                CHECK(blocks.force.x == simd.force.x);
+                CHECK(blocks.shear.y == simd.shear.y);
+                CHECK(blocks.overlap == simd.overlap);
+            }
+        }
+}
