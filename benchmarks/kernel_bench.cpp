@@ -95,3 +95,45 @@ TEST_CASE("dense-60 stages") {
 TEST_CASE("bed-27000 stages") {
     time_stages("bed-27000");
 }
+
+namespace {
+
+// What one core's vector units deliver, the ceiling for the kernels above:
+// eight independent chains of one operation on full batches, so that the
+// units, not the latency, set the pace. Divide a mean by 8 x 4,096 for the
+// time of one batch operation.
+template <class Op> double chains(Op op) {
+    SimdDouble x[8];
+    for (int c = 0; c < 8; ++c)
+        x[c] = SimdDouble(1.0 + 0.1 * c);
+    for (int r = 0; r < 4096; ++r)
+        for (int c = 0; c < 8; ++c)
+            x[c] = op(x[c]);
+    double sum = 0.0;
+    for (int c = 0; c < 8; ++c)
+        sum += xsimd::hadd(x[c]);
+    return sum;
+}
+
+} // namespace
+
+TEST_CASE("machine limits") {
+    std::cout << "one batch = " << SimdDouble::size
+              << " doubles; a mean / 32,768 is the time of one batch operation\n";
+    const SimdDouble a(1.0000001), b(0.9999999);
+    BENCHMARK("multiply") {
+        return chains([&](SimdDouble v) { return v * a; });
+    };
+    BENCHMARK("add") {
+        return chains([&](SimdDouble v) { return v + b; });
+    };
+    BENCHMARK("fused multiply-add") {
+        return chains([&](SimdDouble v) { return xsimd::fma(v, a, b); });
+    };
+    BENCHMARK("square root (and a multiply)") {
+        return chains([&](SimdDouble v) { return xsimd::sqrt(v * a); });
+    };
+    BENCHMARK("division (and an add)") {
+        return chains([&](SimdDouble v) { return a / (v + b); });
+    };
+}

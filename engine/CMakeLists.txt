@@ -20,3 +20,6 @@ target_link_libraries(crumble_engine PUBLIC crumble::kernels TBB::tbb Eigen3::Ei
 # intrinsic inside xsimd's sqrt and gathers) "may be used uninitialized": a
 # false report on code that reads nothing uninitialised.
 set_source_files_properties(forces.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized;-ffp-contract=off")
+# The kick's batches and single lanes must round alike, wherever a block's
+# bounds fall: no multiply-add is fused in one and not the other.
+set_source_files_properties(integrator.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")

@@ -11,6 +11,7 @@
 
 #include "engine/broad_phase.hpp"
 #include "engine/forces.hpp"
+#include "engine/integrator.hpp"
 #include "engine/materials.hpp"
 #include "kernels/lanes.hpp"
 
@@ -494,4 +495,31 @@ TEST_CASE("SIMD wall kernel equals the scalar reference, at any split into block
                 CHECK(blocks.overlap == simd.overlap);
             }
         }
+}
+
+TEST_CASE("The kick's batches and single lanes agree to the bit, at any split", "[kernel]") {
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    Particles p;
+    for (int i = 0; i < 203; ++i)
+        add_particle(p, {u(rng), u(rng), u(rng)}, 0.001 * (1.5 + u(rng)), rng, 0);
+    const double dt = 2e-7;
+    Particles whole = p;
+    kick(whole, 0, p.size(), dt);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        // Velocity Verlet's half kick: v + dt/2 F/m, w + dt/2 M/I.
+        const Vec3 v = p.velocity.get(i) + (0.5 * dt * p.inv_mass[i]) * p.force.get(i);
+        const Vec3 w = p.spin.get(i) + (0.5 * dt * p.inv_inertia[i]) * p.torque.get(i);
+        CHECK(norm(whole.velocity.get(i) - v) <= 1e-15 * norm(v));
+        CHECK(norm(whole.spin.get(i) - w) <= 1e-15 * norm(w));
+    }
+    for (std::size_t split : {std::size_t(1), std::size_t(5), std::size_t(77)}) {
+        INFO("split at " << split);
+        Particles parts = p;
+        kick(parts, 0, split, dt);
+        kick(parts, split, p.size(), dt);
+        CHECK(parts.velocity.x == whole.velocity.x);
+        CHECK(parts.velocity.z == whole.velocity.z);
+        CHECK(parts.spin.y == whole.spin.y);
+    }
 }
