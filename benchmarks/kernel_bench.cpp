@@ -60,8 +60,8 @@ void time_stages(const std::string& name) {
         pair_stage(ForceKernel::scalar);
     };
     BENCHMARK("wall forces") {
-        compute_wall_forces(blocks, p, sim.materials(), sim.walls(), bp.wall_pairs(), walls, 2e-7,
-                            wall_load);
+        compute_wall_forces(blocks, p, sim.materials(), sim.walls(), bp.wall_pairs(), walls,
+                            packing, 2e-7, wall_load);
     };
     BENCHMARK("force sum") {
         sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls,

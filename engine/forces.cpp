@@ -280,23 +280,29 @@ struct WallColumns {
 template <class T>
 void wall_lanes(const Particles& p, const MaterialTable& materials,
                 const std::vector<WallDef>& walls, const WallColumns& wc,
-                const WallPairList& wall_pairs, ContactColumns& c, double dt, std::size_t k) {
+                const WallPairList& wall_pairs, ContactColumns& c, const double* partners,
+                double dt, std::size_t k) {
     using L = Lanes<T>;
     using V = Vec3T<T>;
+    using R = PairPacking;
     const auto i = L::index(&wall_pairs.particle[k]);
     const auto w = L::index(&wall_pairs.wall[k]);
     const auto at = [](const std::vector<double>& column, const auto& index) {
         return L::gather(column.data(), index);
     };
-    const auto at3 = [&](const Vec3Column& column, const auto& index) {
-        return V{at(column.x, index), at(column.y, index), at(column.z, index)};
-    };
     const auto store3 = [k](Vec3Column& column, const V& v) {
         L::store(&column.x[k], v.x), L::store(&column.y[k], v.y), L::store(&column.z[k], v.z);
     };
+    const auto vec = [](const T* record, std::size_t f) {
+        return V{record[f], record[f + 1], record[f + 2]};
+    };
+    // The grains' partner records, as the pair stage reads them: line 0
+    // now, line 1 only if a lane touches.
+    T a[R::partner_stride];
+    L::template gather_line<R::partner_stride>(partners, i, 0, a);
     const T zero(0.0), one(1.0);
-    const V x = at3(p.position, i);
-    const T radius = at(p.radius, i);
+    const V x = vec(a, R::x);
+    const T radius = a[R::radius];
     const V point{at(wc.px, w), at(wc.py, w), at(wc.pz, w)};
     const V axis{at(wc.nx, w), at(wc.ny, w), at(wc.nz, w)}; // a plane's normal
     const auto cylinder = at(wc.cylinder, w) > zero;
@@ -325,15 +331,12 @@ void wall_lanes(const Particles& p, const MaterialTable& materials,
     }
     const T overlap = select(touching, -gap, zero);
     // The contact point's velocity: at mid-step, and predicted at the end of
-    // the step from the last step's force and moment.
-    const T half_dt(0.5 * dt);
-    V v_mid = at3(p.velocity, i);
-    V v_end = v_mid + (half_dt * at(p.inv_mass, i)) * at3(p.force, i);
+    // the step from the last step's force and moment (both in the record).
+    L::template gather_line<R::partner_stride>(partners, i, 1, a + 8);
+    V v_mid = vec(a, R::vx), v_end = vec(a, R::vx_end);
     if (p.has_spin()) {
         const V arm = -(radius - T(0.5) * overlap) * n;
-        const V spin = at3(p.spin, i);
-        const V spin_end = spin + (half_dt * at(p.inv_inertia, i)) * at3(p.torque, i);
-        v_mid = v_mid + cross(spin, arm), v_end = v_end + cross(spin_end, arm);
+        v_mid = v_mid + cross(vec(a, R::wx), arm), v_end = v_end + cross(vec(a, R::wx_end), arm);
     }
     const V wall_velocity{at(wc.vx, w), at(wc.vy, w), at(wc.vz, w)};
     const ContactStateT<T> s{
@@ -365,8 +368,9 @@ void wall_lanes(const Particles& p, const MaterialTable& materials,
 
 void wall_forces(const Particles& p, const MaterialTable& materials,
                  const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
-                 ContactColumns& c, double dt, std::size_t first, std::size_t last,
-                 ForceKernel kernel) {
+                 ContactColumns& c, const PairPacking& packing, double dt, std::size_t first,
+                 std::size_t last, ForceKernel kernel) {
+    const double* partners = packing.partners.data();
     const WallColumns wc(walls);
     // Batches along the whole list, as in pair_forces: the same lanes, and
     // bits, at any split into blocks.
@@ -379,13 +383,13 @@ void wall_forces(const Particles& p, const MaterialTable& materials,
     const std::size_t end = aligned(wall_pairs.offset[last]);
     for (std::size_t k = aligned(wall_pairs.offset[first]); k < end; k += width) {
         if (kernel == ForceKernel::simd)
-            wall_lanes<SimdDouble>(p, materials, walls, wc, wall_pairs, c, dt, k);
+            wall_lanes<SimdDouble>(p, materials, walls, wc, wall_pairs, c, partners, dt, k);
         else
-            wall_lanes<double>(p, materials, walls, wc, wall_pairs, c, dt, k);
+            wall_lanes<double>(p, materials, walls, wc, wall_pairs, c, partners, dt, k);
     }
     if (last == p.size() && first != last)
         for (std::size_t k = batched; k < total; ++k)
-            wall_lanes<double>(p, materials, walls, wc, wall_pairs, c, dt, k);
+            wall_lanes<double>(p, materials, walls, wc, wall_pairs, c, partners, dt, k);
 }
 
 void sum_wall_loads(const Particles& p, const MaterialTable& materials,
@@ -410,10 +414,11 @@ void sum_wall_loads(const Particles& p, const MaterialTable& materials,
 
 void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
                          const MaterialTable& materials, const std::vector<WallDef>& walls,
-                         const WallPairList& wall_pairs, ContactColumns& c, double dt,
-                         std::vector<WallLoad>& wall_load, ForceKernel kernel) {
+                         const WallPairList& wall_pairs, ContactColumns& c,
+                         const PairPacking& packing, double dt, std::vector<WallLoad>& wall_load,
+                         ForceKernel kernel) {
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        wall_forces(p, materials, walls, wall_pairs, c, dt, first, last, kernel);
+        wall_forces(p, materials, walls, wall_pairs, c, packing, dt, first, last, kernel);
     });
     sum_wall_loads(p, materials, walls, wall_pairs, c, wall_load);
 }

@@ -61,11 +61,12 @@ void kick_drift_and_pack(Particles& p, std::size_t first, std::size_t last, doub
 void pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
                  PairContacts& contacts, const PairPacking& packing, double dt, std::size_t first,
                  std::size_t last, ForceKernel kernel = ForceKernel::simd);
-// Hertz–Mindlin on the block's candidate sphere–wall pairs.
+// Hertz–Mindlin on the block's candidate sphere–wall pairs; the walled
+// particles must be packed, as for the pair stage.
 void wall_forces(const Particles& p, const MaterialTable& materials,
                  const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
-                 ContactColumns& contacts, double dt, std::size_t first, std::size_t last,
-                 ForceKernel kernel = ForceKernel::simd);
+                 ContactColumns& contacts, const PairPacking& packing, double dt, std::size_t first,
+                 std::size_t last, ForceKernel kernel = ForceKernel::simd);
 // Per particle: gravity plus its contacts' forces and moments, then local
 // damping for materials that use it; with `stress`, the particle's average
 // stress and q too (engine/stress.hpp), from the same pass over its contacts.
@@ -96,8 +97,9 @@ void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
                          ForceKernel kernel = ForceKernel::simd);
 void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
                          const MaterialTable& materials, const std::vector<WallDef>& walls,
-                         const WallPairList& wall_pairs, ContactColumns& contacts, double dt,
-                         std::vector<WallLoad>& wall_load, ForceKernel kernel = ForceKernel::simd);
+                         const WallPairList& wall_pairs, ContactColumns& contacts,
+                         const PairPacking& packing, double dt, std::vector<WallLoad>& wall_load,
+                         ForceKernel kernel = ForceKernel::simd);
 void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
                          const PairList& pairs, const PairContacts& pair_contacts,
                          const WallPairList& wall_pairs, const ContactColumns& wall_contacts,

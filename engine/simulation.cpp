@@ -264,7 +264,7 @@ Simulation::Simulation(WorldDef def)
                         dt_, first, last, force_kernel_);
             if (walls)
                 wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(),
-                            wall_contacts_, dt_, first, last, force_kernel_);
+                            wall_contacts_, pair_packing_, dt_, first, last, force_kernel_);
         });
         if (walls)
             sum_wall_loads(particles_, materials_, walls_, broad_phase_.wall_pairs(),
@@ -347,7 +347,7 @@ void Simulation::evaluate_forces(double spring_dt) {
     compute_pair_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                         pair_packing_, spring_dt, force_kernel_);
     compute_wall_forces(blocks_, particles_, materials_, walls_, broad_phase_.wall_pairs(),
-                        wall_contacts_, spring_dt, wall_load_, force_kernel_);
+                        wall_contacts_, pair_packing_, spring_dt, wall_load_, force_kernel_);
     if (membrane_)
         update_membrane(spring_dt);
     sum_particle_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,

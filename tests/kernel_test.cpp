@@ -454,9 +454,12 @@ TEST_CASE("SIMD wall kernel equals the scalar reference, at any split into block
             const WallCase c = make_wall_case(seed, materials);
             const MaterialTable m = table(materials);
             const std::size_t n = c.p.size();
+            PairPacking packing;
+            size_pair_packing(packing, n);
+            pack_partners(c.p, 0, n, 2e-7, packing);
             ContactColumns simd = c.contacts, scalar = c.contacts;
-            wall_forces(c.p, m, c.walls, c.pairs, simd, 2e-7, 0, n, ForceKernel::simd);
-            wall_forces(c.p, m, c.walls, c.pairs, scalar, 2e-7, 0, n, ForceKernel::scalar);
+            wall_forces(c.p, m, c.walls, c.pairs, simd, packing, 2e-7, 0, n, ForceKernel::simd);
+            wall_forces(c.p, m, c.walls, c.pairs, scalar, packing, 2e-7, 0, n, ForceKernel::scalar);
             check_column(simd.force.x, scalar.force.x, "force x");
             check_column(simd.force.y, scalar.force.y, "force y");
             check_column(simd.force.z, scalar.force.z, "force z");
@@ -488,8 +491,10 @@ TEST_CASE("SIMD wall kernel equals the scalar reference, at any split into block
             for (std::size_t split : {std::size_t(1), std::size_t(13), n - 7, n - 5, n - 1}) {
                 INFO("split at " << split);
                 ContactColumns blocks = c.contacts;
-                wall_forces(c.p, m, c.walls, c.pairs, blocks, 2e-7, 0, split, ForceKernel::simd);
-                wall_forces(c.p, m, c.walls, c.pairs, blocks, 2e-7, split, n, ForceKernel::simd);
+                wall_forces(c.p, m, c.walls, c.pairs, blocks, packing, 2e-7, 0, split,
+                            ForceKernel::simd);
+                wall_forces(c.p, m, c.walls, c.pairs, blocks, packing, 2e-7, split, n,
+                            ForceKernel::simd);
                 CHECK(blocks.force.x == simd.force.x);
                 CHECK(blocks.shear.y == simd.shear.y);
                 CHECK(blocks.overlap == simd.overlap);
