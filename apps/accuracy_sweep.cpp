@@ -18,6 +18,7 @@
 #include "apps/build_info.hpp"
 #include "engine/errors.hpp"
 #include "engine/simulation.hpp"
+#include "engine/stability.hpp"
 #include "io/scene.hpp"
 #include "io/svg_chart.hpp"
 
@@ -75,7 +76,11 @@ ImpactResult impact(double fraction, const std::string& damping) {
     double deepest = 0.0;
     bool touched = false;
     for (int s = 0; s < 1000000; ++s) {
-        sim.step();
+        try {
+            sim.step();
+        } catch (const InstabilityError&) {
+            return {}; // no error to chart: the run did not survive the step
+        }
         // The storage may be re-sorted: the distance does not care which is which.
         const double gap =
             std::abs(sim.particles().position.z[1] - sim.particles().position.z[0]) - 2 * r;
@@ -133,9 +138,21 @@ BedRun bed(double fraction, const std::string& damping, const std::vector<std::s
     std::uint64_t steps = 0;
     for (int k = 1; k <= samples; ++k) {
         const double until = bed_duration * k / samples;
-        while (sim.time() + 0.5 * sim.dt() < until) {
-            sim.step();
-            ++steps;
+        // An unstable step is a result here, not an error: the engine's own
+        // monitor (energy growth without work, non-finite state, escape)
+        // stops the run, as it would stop a user's, and checks at each
+        // sample as a run does before each output (a large step may take
+        // fewer than its check_every steps in all).
+        try {
+            while (sim.time() + 0.5 * sim.dt() < until) {
+                sim.step();
+                ++steps;
+            }
+            sim.check_stability();
+        } catch (const InstabilityError& e) {
+            std::printf("  (%s)\n", e.what());
+            out.stable = false;
+            return out;
         }
         if (!std::isfinite(sim.wall_loads()[top].normal_load) || sim.max_overlap_ratio() > 0.05) {
             out.stable = false;
@@ -236,6 +253,7 @@ int accuracy_command(const BenchOptions& o) {
     for (const std::string damping : {"viscous", "local", "none"}) {
         const BedRun reference = bed(0.02, damping, {});
         ChartSeries line{"dt sweep, " + damping + " damping", {}, {}, true};
+        double unstable_from = 0.0; // the smallest unstable fraction of this damping
         for (double f : fractions) {
             if (f == 0.02)
                 continue; // the reference itself
@@ -253,8 +271,8 @@ int accuracy_command(const BenchOptions& o) {
                         run.psteps);
             std::fflush(stdout);
             if (!run.stable) {
-                if (first_unstable == 0.0 || f < first_unstable)
-                    first_unstable = f;
+                if (unstable_from == 0.0 || f < unstable_from)
+                    unstable_from = f;
                 continue;
             }
             if (damping == "viscous")
@@ -265,6 +283,13 @@ int accuracy_command(const BenchOptions& o) {
             if (damping == "viscous" && f == default_fraction)
                 default_speed = run.speed;
         }
+        if (unstable_from > 0.0) {
+            char from[48];
+            std::snprintf(from, sizeof from, " (unstable from %.2g T_R)", unstable_from);
+            line.label += from;
+        }
+        if (damping == "viscous")
+            first_unstable = unstable_from;
         bed_chart.series.push_back(line);
         if (damping != "viscous")
             continue;
@@ -301,8 +326,12 @@ int accuracy_command(const BenchOptions& o) {
     bed_chart.series.push_back(
         marker("default: dt = 0.2 T_R, viscous, SIMD", default_speed, lowest, highest));
     // The stability limit as a legend entry: unstable runs have no point to draw.
+    char limit[96];
+    std::snprintf(limit, sizeof limit,
+                  "viscous: stable up to dt = %.2g T_R, unstable from %.2g (energy monitor)",
+                  stability_limit, first_unstable);
     bed_chart.series.push_back({first_unstable > 0.0
-                                    ? "unstable from dt = " + num(first_unstable) + " T_R"
+                                    ? std::string(limit)
                                     : "no run unstable up to dt = 1 T_R (the largest accepted)",
                                 {},
                                 {},
