@@ -233,6 +233,18 @@ for x in r:
         assert k in x, k
     assert x["particles"] == 3375 and 2.5 < x["contacts_per_particle"] < 3.5
 PY'
+# The speed-accuracy sweep runs through an unstable step (the engine's
+# monitor stops that run, not the sweep) and marks where it failed.
+"$crumble" bench --accuracy --quick -o "$work/accuracy" > "$work/out" 2> "$work/err"
+check "the quick accuracy sweep exits 0 and draws both charts" '[ $? -eq 0 ] && [ -s "$work/accuracy/accuracy-bed.png" ] && [ -s "$work/accuracy/accuracy-impact.svg" ]'
+check "the sweep records the viscous bed stable at 0.2 T_R and unstable at 0.4" 'python3 - "$work/accuracy/accuracy.json" <<PY
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["first_unstable_dt_fraction"] == 0.4 and r["stability_limit_dt_fraction"] == 0.2
+runs = {(x["damping"], x["dt_fraction"]): x for x in r["bed"] if x["knob"] == "dt_fraction"}
+assert runs[("viscous", 0.2)]["stable"] and 0 < runs[("viscous", 0.2)]["error"] < 1e-3
+assert not runs[("viscous", 0.4)]["stable"]
+PY'
 "$crumble" bench --scene no-such-scene 2> "$work/err"
 check "bench of an unknown scene exits 2 naming it" '[ $? -eq 2 ] && grep -q "no-such-scene" "$work/err"'
 
