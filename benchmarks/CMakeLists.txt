@@ -4,6 +4,10 @@ find_package(Catch2 REQUIRED)
 add_executable(crumble_kernel_bench kernel_bench.cpp)
 target_link_libraries(crumble_kernel_bench PRIVATE crumble::io Catch2::Catch2)
 target_compile_definitions(crumble_kernel_bench PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# The kernels' own false "uninitialized" reports from xsimd's AVX-512 sqrt
+# and reductions (engine/CMakeLists.txt), from the machine-limits cases.
+set_source_files_properties(kernel_bench.cpp PROPERTIES COMPILE_OPTIONS
+                            "-Wno-maybe-uninitialized;-Wno-uninitialized")
 
 # Broad phase against the size ratio (docs/performance.md).
 add_executable(crumble_broad_phase_bench broad_phase_bench.cpp)

@@ -18,8 +18,9 @@ add_library(crumble::engine ALIAS crumble_engine)
 target_link_libraries(crumble_engine PUBLIC crumble::kernels TBB::tbb Eigen3::Eigen)
 # GCC 12 warns that _mm512_undefined_pd (the unused source of a masked
 # intrinsic inside xsimd's sqrt and gathers) "may be used uninitialized": a
-# false report on code that reads nothing uninitialised.
-set_source_files_properties(forces.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized;-ffp-contract=off")
+# false report on code that reads nothing uninitialised (inlined into the
+# wall kernel, GCC says "is used uninitialized" of the same operand).
+set_source_files_properties(forces.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized;-Wno-uninitialized;-ffp-contract=off")
 # The kick's batches and single lanes must round alike, wherever a block's
 # bounds fall: no multiply-add is fused in one and not the other.
 set_source_files_properties(integrator.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")

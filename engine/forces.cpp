@@ -18,25 +18,27 @@ template <class T> T reduced_mass(T inv_a, T inv_b) {
     return select(sum > T(0.0), T(1.0) / sum, T(0.0));
 }
 
-// The material constants of each lane's pair: one broadcast in a
-// single-material scene, else looked up lane by lane.
-template <class T>
-ContactConstantsT<T> pair_constants(const MaterialTable& materials, const Particles& p,
-                                    const typename Lanes<T>::Index& i,
-                                    const typename Lanes<T>::Index& j) {
+// The material constants of each lane's contact, `of(l)` giving lane l's
+// (MaterialTable::pair): one broadcast in a single-material scene, else
+// looked up lane by lane. The pair and wall stages both take them so.
+template <class T, class Of>
+ContactConstantsT<T> lane_constants(const MaterialTable& materials, Of of) {
     using L = Lanes<T>;
     if (materials.size() == 1 || L::width == 1) {
-        const ContactConstants& c =
-            materials.pair(p.material[L::lane(i, 0)], p.material[L::lane(j, 0)]);
+        const ContactConstants& c = of(0);
         return {T(c.e_star), T(c.g_star), T(c.friction), T(c.viscous)};
     }
     alignas(64) double e[L::width], g[L::width], mu[L::width], visc[L::width];
     for (std::size_t l = 0; l < L::width; ++l) {
-        const ContactConstants& c =
-            materials.pair(p.material[L::lane(i, l)], p.material[L::lane(j, l)]);
+        const ContactConstants& c = of(l);
         e[l] = c.e_star, g[l] = c.g_star, mu[l] = c.friction, visc[l] = c.viscous;
     }
     return {L::load(e), L::load(g), L::load(mu), L::load(visc)};
+}
+
+// Fields f ... f + 2 of a lane's partner record, as a vector.
+template <class T> Vec3T<T> record_vec(const T* record, std::size_t f) {
+    return {record[f], record[f + 1], record[f + 2]};
 }
 
 // Pairs k ... k + width - 1 of the list: geometry, Hertz–Mindlin, the
@@ -99,18 +101,16 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
     if (L::any(pushing)) {
         L::template gather_line<R::partner_stride>(partners, i, 1, a + 8);
         L::template gather_line<R::partner_stride>(partners, j, 1, b + 8);
-        const auto vec = [](const T* record, std::size_t f) {
-            return V{record[f], record[f + 1], record[f + 2]};
-        };
-        V vi = vec(a, R::vx), vj = vec(b, R::vx);
-        V vi_end = vec(a, R::vx_end), vj_end = vec(b, R::vx_end);
+        V vi = record_vec(a, R::vx), vj = record_vec(b, R::vx);
+        V vi_end = record_vec(a, R::vx_end), vj_end = record_vec(b, R::vx_end);
         if (p.has_spin()) {
             // The contact point lies (R - overlap/2) from each centre.
             const V arm_i = -(ri - T(0.5) * overlap) * n;
             const V arm_j = (rj - T(0.5) * overlap) * n;
-            vi_end = vi_end + cross(vec(a, R::wx_end), arm_i);
-            vj_end = vj_end + cross(vec(b, R::wx_end), arm_j);
-            vi = vi + cross(vec(a, R::wx), arm_i), vj = vj + cross(vec(b, R::wx), arm_j);
+            vi_end = vi_end + cross(record_vec(a, R::wx_end), arm_i);
+            vj_end = vj_end + cross(record_vec(b, R::wx_end), arm_j);
+            vi = vi + cross(record_vec(a, R::wx), arm_i),
+            vj = vj + cross(record_vec(b, R::wx), arm_j);
         }
         const ContactStateT<T> s{n,
                                  select(pushing, elastic_overlap, zero),
@@ -120,7 +120,12 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
                                  vi_end - vj_end};
         V advanced = shear;
         const ContactForceT<T> f =
-            hertz_mindlin(pair_constants<T>(materials, p, i, j), s, advanced, dt);
+            hertz_mindlin(lane_constants<T>(materials,
+                                            [&](std::size_t l) -> const ContactConstants& {
+                                                return materials.pair(p.material[L::lane(i, l)],
+                                                                      p.material[L::lane(j, l)]);
+                                            }),
+                          s, advanced, dt);
         force = select(pushing, f.force, V{});
         shear = select(pushing, advanced, shear);
     }
@@ -293,15 +298,12 @@ void wall_lanes(const Particles& p, const MaterialTable& materials,
     const auto store3 = [k](Vec3Column& column, const V& v) {
         L::store(&column.x[k], v.x), L::store(&column.y[k], v.y), L::store(&column.z[k], v.z);
     };
-    const auto vec = [](const T* record, std::size_t f) {
-        return V{record[f], record[f + 1], record[f + 2]};
-    };
     // The grains' partner records, as the pair stage reads them: line 0
     // now, line 1 only if a lane touches.
     T a[R::partner_stride];
     L::template gather_line<R::partner_stride>(partners, i, 0, a);
     const T zero(0.0), one(1.0);
-    const V x = vec(a, R::x);
+    const V x = record_vec(a, R::x);
     const T radius = a[R::radius];
     const V point{at(wc.px, w), at(wc.py, w), at(wc.pz, w)};
     const V axis{at(wc.nx, w), at(wc.ny, w), at(wc.nz, w)}; // a plane's normal
@@ -333,28 +335,19 @@ void wall_lanes(const Particles& p, const MaterialTable& materials,
     // The contact point's velocity: at mid-step, and predicted at the end of
     // the step from the last step's force and moment (both in the record).
     L::template gather_line<R::partner_stride>(partners, i, 1, a + 8);
-    V v_mid = vec(a, R::vx), v_end = vec(a, R::vx_end);
+    V v_mid = record_vec(a, R::vx), v_end = record_vec(a, R::vx_end);
     if (p.has_spin()) {
         const V arm = -(radius - T(0.5) * overlap) * n;
-        v_mid = v_mid + cross(vec(a, R::wx), arm), v_end = v_end + cross(vec(a, R::wx_end), arm);
+        v_mid = v_mid + cross(record_vec(a, R::wx), arm),
+        v_end = v_end + cross(record_vec(a, R::wx_end), arm);
     }
     const V wall_velocity{at(wc.vx, w), at(wc.vy, w), at(wc.vz, w)};
     const ContactStateT<T> s{
         n, overlap, radius, at(p.mass, i), v_mid - wall_velocity, v_end - wall_velocity};
-    ContactConstantsT<T> constants;
-    if (materials.size() == 1 || L::width == 1) {
-        const ContactConstants& cc =
-            materials.pair(p.material[L::lane(i, 0)], walls[L::lane(w, 0)].material);
-        constants = {T(cc.e_star), T(cc.g_star), T(cc.friction), T(cc.viscous)};
-    } else {
-        alignas(64) double e[L::width], g[L::width], mu[L::width], visc[L::width];
-        for (std::size_t l = 0; l < L::width; ++l) {
-            const ContactConstants& cc =
-                materials.pair(p.material[L::lane(i, l)], walls[L::lane(w, l)].material);
-            e[l] = cc.e_star, g[l] = cc.g_star, mu[l] = cc.friction, visc[l] = cc.viscous;
-        }
-        constants = {L::load(e), L::load(g), L::load(mu), L::load(visc)};
-    }
+    const ContactConstantsT<T> constants =
+        lane_constants<T>(materials, [&](std::size_t l) -> const ContactConstants& {
+            return materials.pair(p.material[L::lane(i, l)], walls[L::lane(w, l)].material);
+        });
     V shear{L::load(&c.shear.x[k]), L::load(&c.shear.y[k]), L::load(&c.shear.z[k])};
     const ContactForceT<T> f = hertz_mindlin(constants, s, shear, dt);
     // A contact that no longer touches forgets its spring.

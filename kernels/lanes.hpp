@@ -47,10 +47,6 @@ template <> struct Lanes<double> {
         for (std::size_t f = 0; f < 8; ++f)
             out[f] = r[f];
     }
-    static void store_lines(const double (&in)[8], double* at) {
-        for (std::size_t f = 0; f < 8; ++f)
-            at[f] = in[f];
-    }
     static void store_float_lines(const double (&in)[8], float* at) {
         for (std::size_t f = 0; f < 8; ++f)
             at[f] = static_cast<float>(in[f]);
@@ -126,31 +122,10 @@ template <class A> struct Lanes<xsimd::batch<double, A>> {
         for (std::size_t f = 0; f < 8; ++f)
             out[f] = Batch::load_aligned(lanes[f]);
     }
-    // The inverse: eight batches become the 8-double records of the lanes'
-    // consecutive entries `at` ... `at + width - 1` (64-byte aligned).
-    static void store_lines(const Batch (&in)[8], double* at) {
-#if defined(__AVX512F__)
-        if constexpr (width == 8) {
-            __m512d fields[8], lanes[8];
-            for (std::size_t f = 0; f < 8; ++f)
-                fields[f] = in[f];
-            transpose(fields, lanes);
-            for (std::size_t l = 0; l < 8; ++l)
-                _mm512_store_pd(at + 8 * l, lanes[l]);
-            return;
-        }
-#endif
-        alignas(A::alignment()) double fields[8][width];
-        for (std::size_t f = 0; f < 8; ++f)
-            in[f].store_aligned(fields[f]);
-        for (std::size_t l = 0; l < width; ++l)
-            for (std::size_t f = 0; f < 8; ++f)
-                at[8 * l + f] = fields[f][l];
-    }
-
-    // The same rounded to float: 8-float (32-byte) records of the lanes'
-    // consecutive entries, 32-byte aligned. (The conversion intrinsic draws
-    // GCC 12's false positive described at transpose.)
+    // The inverse, rounded to float: eight batches become the 8-float
+    // (32-byte) records of the lanes' consecutive entries `at` ... `at +
+    // width - 1`, 32-byte aligned. (The conversion intrinsic draws GCC 12's
+    // false positive described at transpose.)
 #if !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"

@@ -244,7 +244,7 @@ TEST_CASE("Record lanes: a gathered line is the lanes' records transposed, and s
           "[kernel]") {
     using L = Lanes<SimdDouble>;
     constexpr std::size_t stride = 16, width = L::width;
-    std::vector<double, xsimd::aligned_allocator<double, 64>> records(40 * stride), out(width * 8);
+    std::vector<double, xsimd::aligned_allocator<double, 64>> records(40 * stride);
     std::vector<float, xsimd::aligned_allocator<float, 64>> float_out(width * 8);
     for (std::size_t i = 0; i < records.size(); ++i)
         records[i] = 1000.0 * double(i / stride) + double(i % stride); // particle, field
@@ -258,12 +258,10 @@ TEST_CASE("Record lanes: a gathered line is the lanes' records transposed, and s
                 INFO("line " << line << ", field " << f << ", lane " << l);
                 CHECK(fields[f].get(l) == 1000.0 * index[l] + double(line * 8 + f));
             }
-        L::store_lines(fields, out.data());
         L::store_float_lines(fields, float_out.data());
         for (std::size_t l = 0; l < width; ++l)
             for (std::size_t f = 0; f < 8; ++f) {
                 const double field = 1000.0 * index[l] + double(line * 8 + f);
-                CHECK(out[8 * l + f] == field);
                 CHECK(float_out[8 * l + f] == float(field)); // all exact in a float
             }
     }
@@ -382,12 +380,15 @@ WallCase make_wall_case(std::uint64_t seed, int materials) {
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
     WallCase c;
-    WallDef floor{.name = "floor", .material = 0};
-    WallDef tilted{.name = "tilted", .material = std::uint32_t(materials - 1)};
+    WallDef floor;
+    floor.name = "floor";
+    WallDef tilted;
+    tilted.name = "tilted", tilted.material = std::uint32_t(materials - 1);
     tilted.point = {0.0, 0.0, 0.01};
     tilted.normal = (1.0 / std::sqrt(3.0)) * Vec3{1.0, 1.0, 1.0};
     tilted.velocity = {0.01, 0.0, -0.02};
-    WallDef mould{.name = "mould", .kind = WallKind::cylinder, .material = 0};
+    WallDef mould;
+    mould.name = "mould", mould.kind = WallKind::cylinder;
     mould.radius = 0.02, mould.height = 0.05, mould.velocity = {0.0, 0.0, 0.03};
     WallDef needle = mould;
     needle.name = "needle", needle.radius = 0.0015;
