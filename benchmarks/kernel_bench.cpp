@@ -15,6 +15,7 @@
 #include "io/scene.hpp"
 
 #include <iostream>
+#include <vector>
 
 using namespace crumble;
 
@@ -67,9 +68,13 @@ void time_stages(const std::string& name) {
         sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls,
                             {0, 0, -9.81});
     };
-    BENCHMARK("force sum with stress") {
-        sum_particle_forces(blocks, p, sim.materials(), bp.pairs(), pairs, bp.wall_pairs(), walls,
-                            {0, 0, -9.81}, {}, true);
+    BENCHMARK("particle stress (SIMD kernel)") {
+        sum_particle_stress(blocks, p, bp.pairs(), pairs, bp.wall_pairs(), walls, {},
+                            ForceKernel::simd);
+    };
+    BENCHMARK("particle stress (scalar reference)") {
+        sum_particle_stress(blocks, p, bp.pairs(), pairs, bp.wall_pairs(), walls, {},
+                            ForceKernel::scalar);
     };
     BENCHMARK("kick, drift and partner records") {
         blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
@@ -135,5 +140,21 @@ TEST_CASE("machine limits") {
     };
     BENCHMARK("division (and an add)") {
         return chains([&](SimdDouble v) { return a / (v + b); });
+    };
+    // Memory, far out of cache (256 MB a buffer): one read stream, and a
+    // read and a write stream as the step's passes mostly are. Divide 2^28
+    // bytes (read) or 2^29 (read and write) by a mean for the bandwidth.
+    constexpr std::size_t doubles = std::size_t{1} << 25;
+    std::vector<double, xsimd::aligned_allocator<double, 64>> from(doubles, 1.0), to(doubles, 0.0);
+    BENCHMARK("memory: read 256 MB") {
+        SimdDouble sum(0.0);
+        for (std::size_t k = 0; k < doubles; k += SimdDouble::size)
+            sum += xsimd::load_aligned(&from[k]);
+        return xsimd::hadd(sum);
+    };
+    BENCHMARK("memory: read 256 MB, write 256 MB") {
+        for (std::size_t k = 0; k < doubles; k += SimdDouble::size)
+            (xsimd::load_aligned(&from[k]) * a).store_aligned(&to[k]);
+        return to[doubles / 2];
     };
 }

@@ -12,6 +12,7 @@ add_library(crumble_engine
   simulation.cpp
   stability.cpp
   stress.cpp
+  stress_sum.cpp
   triaxial.cpp
 )
 add_library(crumble::engine ALIAS crumble_engine)
@@ -21,6 +22,7 @@ target_link_libraries(crumble_engine PUBLIC crumble::kernels TBB::tbb Eigen3::Ei
 # false report on code that reads nothing uninitialised (inlined into the
 # wall kernel, GCC says "is used uninitialized" of the same operand).
 set_source_files_properties(forces.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized;-Wno-uninitialized;-ffp-contract=off")
-# The kick's batches and single lanes must round alike, wherever a block's
-# bounds fall: no multiply-add is fused in one and not the other.
-set_source_files_properties(integrator.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+# The kick's batches and single lanes, and the stress sum's registers and
+# its scalar reference, must round alike: no multiply-add is fused in one
+# and not the other.
+set_source_files_properties(integrator.cpp stress_sum.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")

@@ -1,7 +1,5 @@
 #include "engine/forces.hpp"
 
-#include "engine/stress.hpp"
-
 #include <cmath>
 #if defined(__AVX2__)
 #include <immintrin.h>
@@ -420,11 +418,10 @@ namespace {
 
 // One particle's pair loads in list order, its own pairs then those it is
 // the partner in. With the two kinds of pair in accumulators of their own
-// the additions form two chains, not one; the scene's columns (spin,
-// stress) are template arguments, so the loops carry no tests.
-template <bool spin, bool stress> struct PairLoadSum {
+// the additions form two chains, not one; spin is a template argument, so
+// the loops carry no tests.
+template <bool spin> struct PairLoadSum {
     Vec3 f_own{}, f_partner{}, t_own{}, t_partner{};
-    StressSum sigma;
 
     void add(const PairList& pairs, const PairContacts& pc, std::size_t i, double ri) {
         for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k)
@@ -436,13 +433,10 @@ template <bool spin, bool stress> struct PairLoadSum {
     // arm = R - overlap/2 from the centre, against the normal.
     void add_line(const PairContacts& pc, std::uint32_t k, double ri, Vec3& f, Vec3& t,
                   double sign) {
-        const Vec3 fk = pc.force(k), n = pc.normal(k);
-        const double arm = ri - 0.5 * pc.overlap(k);
+        const Vec3 fk = pc.force(k);
         f += sign * fk;
         if constexpr (spin)
-            t -= arm * cross(n, fk);
-        if constexpr (stress)
-            sigma.add(arm, n, fk);
+            t -= (ri - 0.5 * pc.overlap(k)) * cross(pc.normal(k), fk);
     }
     Vec3 force() const { return f_own + f_partner; }
     Vec3 torque() const { return t_own + t_partner; }
@@ -453,7 +447,7 @@ template <bool spin, bool stress> struct PairLoadSum {
 // overlap; normal and elastic overlap) load as two registers, and the cross
 // product is two lane rotations of each. The scalar sum's operations in its
 // order, lane by lane, so the same bits. Measured on bed-27000 (docs/performance.md,
-// session 7); the stress sum stays scalar.
+// session 7).
 template <bool spin> struct PairLoadQuadSum {
     __m256d f_own = _mm256_setzero_pd(), f_partner = f_own, t_own = f_own, t_partner = f_own;
 
@@ -489,7 +483,7 @@ template <bool spin> struct PairLoadQuadSum {
 };
 #endif
 
-template <class PairSum, bool spin, bool stress>
+template <class PairSum, bool spin>
 void sum_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
                 const PairContacts& pc, const WallPairList& wall_pairs, const ContactColumns& wc,
                 Vec3 gravity, BoundaryContacts membrane, std::size_t first, std::size_t last) {
@@ -500,27 +494,19 @@ void sum_forces(Particles& p, const MaterialTable& materials, const PairList& pa
         pair_sum.add(pairs, pc, i, ri);
         Vec3 f = p.mass[i] * gravity + pair_sum.force();
         Vec3 t = spin ? pair_sum.torque() : Vec3{};
-        StressSum sigma;
-        if constexpr (stress)
-            sigma = pair_sum.sigma;
         for (std::uint32_t k = wall_pairs.offset[i]; k < wall_pairs.offset[i + 1]; ++k) {
             const Vec3 n = wc.normal.get(k), fk = wc.force.get(k);
             const double arm = ri - 0.5 * wc.overlap[k];
             f += fk;
             if constexpr (spin)
                 t -= arm * cross(n, fk);
-            if constexpr (stress)
-                sigma.add(arm, n, fk);
         }
         // Membrane contacts are frictionless: their forces pass through the centre.
         if (membrane.pairs) {
             const ContactColumns& mc = *membrane.contacts;
             for (std::uint32_t k = membrane.pairs->offset[i]; k < membrane.pairs->offset[i + 1];
-                 ++k) {
+                 ++k)
                 f += mc.force.get(k);
-                if constexpr (stress)
-                    sigma.add(ri - 0.5 * mc.overlap[k], mc.normal.get(k), mc.force.get(k));
-            }
         }
         if (local) {
             // PFC local damping: each component loses alpha |F| against its velocity.
@@ -536,8 +522,6 @@ void sum_forces(Particles& p, const MaterialTable& materials, const PairList& pa
         p.force.set(i, f);
         if constexpr (spin)
             p.torque.set(i, t);
-        if constexpr (stress)
-            sigma.store(p, i);
     }
 }
 
@@ -546,32 +530,28 @@ void sum_forces(Particles& p, const MaterialTable& materials, const PairList& pa
 void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
                          const PairContacts& pc, const WallPairList& wall_pairs,
                          const ContactColumns& wc, Vec3 gravity, BoundaryContacts membrane,
-                         bool stress, std::size_t first, std::size_t last, ForceKernel kernel) {
-    const auto run = [&]<bool spin, bool with_stress>() {
+                         std::size_t first, std::size_t last, ForceKernel kernel) {
+    const auto run = [&]<bool spin>() {
         const auto go = [&]<class PairSum>() {
-            sum_forces<PairSum, spin, with_stress>(p, materials, pairs, pc, wall_pairs, wc, gravity,
-                                                   membrane, first, last);
+            sum_forces<PairSum, spin>(p, materials, pairs, pc, wall_pairs, wc, gravity, membrane,
+                                      first, last);
         };
 #if defined(__AVX2__)
-        if constexpr (!with_stress)
-            if (kernel == ForceKernel::simd)
-                return go.template operator()<PairLoadQuadSum<spin>>();
+        if (kernel == ForceKernel::simd)
+            return go.template operator()<PairLoadQuadSum<spin>>();
 #endif
-        go.template operator()<PairLoadSum<spin, with_stress>>();
+        go.template operator()<PairLoadSum<spin>>();
     };
-    if (p.has_spin())
-        stress ? run.template operator()<true, true>() : run.template operator()<true, false>();
-    else
-        stress ? run.template operator()<false, true>() : run.template operator()<false, false>();
+    p.has_spin() ? run.template operator()<true>() : run.template operator()<false>();
 }
 
 void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
                          const PairList& pairs, const PairContacts& pair_contacts,
                          const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
-                         Vec3 gravity, BoundaryContacts membrane, bool stress, ForceKernel kernel) {
+                         Vec3 gravity, BoundaryContacts membrane, ForceKernel kernel) {
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
         sum_particle_forces(p, materials, pairs, pair_contacts, wall_pairs, wall_contacts, gravity,
-                            membrane, stress, first, last, kernel);
+                            membrane, first, last, kernel);
     });
 }
 

@@ -68,14 +68,13 @@ void wall_forces(const Particles& p, const MaterialTable& materials,
                  ContactColumns& contacts, const PairPacking& packing, double dt, std::size_t first,
                  std::size_t last, ForceKernel kernel = ForceKernel::simd);
 // Per particle: gravity plus its contacts' forces and moments, then local
-// damping for materials that use it; with `stress`, the particle's average
-// stress and q too (engine/stress.hpp), from the same pass over its contacts.
-// The SIMD and scalar kernels give the same bits.
+// damping for materials that use it (the particles' stress is its own pass,
+// engine/stress.hpp). The SIMD and scalar kernels give the same bits.
 void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
                          const PairContacts& pair_contacts, const WallPairList& wall_pairs,
                          const ContactColumns& wall_contacts, Vec3 gravity,
-                         BoundaryContacts membrane, bool stress, std::size_t first,
-                         std::size_t last, ForceKernel kernel = ForceKernel::simd);
+                         BoundaryContacts membrane, std::size_t first, std::size_t last,
+                         ForceKernel kernel = ForceKernel::simd);
 
 // What the particles do to each wall: the total force it receives, and the
 // summed normal tangent stiffness of its contacts (what a servo needs).
@@ -103,7 +102,7 @@ void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
 void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
                          const PairList& pairs, const PairContacts& pair_contacts,
                          const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
-                         Vec3 gravity, BoundaryContacts membrane = {}, bool stress = false,
+                         Vec3 gravity, BoundaryContacts membrane = {},
                          ForceKernel kernel = ForceKernel::simd);
 
 } // namespace crumble

@@ -220,7 +220,7 @@ Simulation::Simulation(WorldDef def)
     Graph& g = *graph_;
     // Stages that touch only a block's own particles run in that block's
     // loop, so a step has three parallel loops (barriers), not seven:
-    // kick, drift and packing; the contact forces; sum, stress and kick.
+    // kick, drift and packing; the contact forces; sum and kick.
     Node* drift = g.add([this] {
         std::atomic<double> moved2{0.0}; // the largest squared move since the lists' build
         blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
@@ -275,13 +275,14 @@ Simulation::Simulation(WorldDef def)
         blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
             sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                                 broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane,
-                                needs_stress_, first, last, force_kernel_);
+                                first, last, force_kernel_);
             kick(particles_, first, last, dt_);
         });
         if (membrane_)
             membrane_->kick(dt_);
         time_ += dt_;
         ++steps_;
+        stress_current_ = false;
         blocks_.end_step();
     });
     // The stages run one after another, each a parallel loop over the
@@ -352,7 +353,23 @@ void Simulation::evaluate_forces(double spring_dt) {
         update_membrane(spring_dt);
     sum_particle_forces(blocks_, particles_, materials_, broad_phase_.pairs(), pair_contacts_,
                         broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane_contacts(),
-                        needs_stress_, force_kernel_);
+                        force_kernel_);
+    stress_current_ = false;
+}
+
+void Simulation::update_stress() {
+    if (!needs_stress_ || stress_current_)
+        return;
+    sum_particle_stress(blocks_, particles_, broad_phase_.pairs(), pair_contacts_,
+                        broad_phase_.wall_pairs(), wall_contacts_, membrane_contacts(),
+                        force_kernel_);
+    stress_current_ = true;
+}
+
+const Particles& Simulation::particles_with_stress() const {
+    // A Simulation is never const itself; only its readers' view of it is.
+    const_cast<Simulation*>(this)->update_stress();
+    return particles_;
 }
 
 void Simulation::update_membrane(double spring_dt) {
@@ -391,7 +408,7 @@ void Simulation::step() {
 }
 
 SimulationState Simulation::state() const {
-    return {particles_,
+    return {particles_with_stress(),
             walls_,
             wall_load_,
             broad_phase_.state(),
@@ -446,9 +463,11 @@ void Simulation::restore(SimulationState s) {
     automatic_breakage_ = s.automatic_breakage;
     stability_.set_budget(s.energy_budget);
     breakage_events_.clear();
+    stress_current_ = true; // saved by state(), which brings it up to date
 }
 
 std::size_t Simulation::check_breakage() {
+    update_stress();
     Particles& p = particles_;
     const BreakageSettings& b = *breakage_;
     // Candidates in id order, so that new ids (and the strengths keyed by

@@ -108,7 +108,14 @@ public:
     void check_stability() const { stability_.check(*this); }
     const StabilityMonitor& stability() const { return stability_; }
 
+    // The particles. Their stress and q (scenes that have them) are as of
+    // the last breakage check or particles_with_stress(): a step does not
+    // sum them, since only the check and the outputs read them.
     const Particles& particles() const { return particles_; }
+    // The particles with their stress and q summed from the current contact
+    // loads, if a step or a rebuild has changed those since. Logically
+    // const: the stress is a function of the state, cached.
+    const Particles& particles_with_stress() const;
     const std::vector<WallDef>& walls() const { return walls_; }
     const std::vector<WallLoad>& wall_loads() const { return wall_load_; }
     Vec3 wall_force(std::size_t w) const { return wall_load_[w].force; }
@@ -178,6 +185,8 @@ private:
     struct Graph;
 
     void evaluate_forces(double spring_dt);
+    // Stress and q from the current loads, unless they are already.
+    void update_stress();
     // The membrane's candidates are rebuilt with the particles' list (the
     // storage may have changed) and whenever it has moved half the skin.
     void update_membrane(double spring_dt);
@@ -216,6 +225,7 @@ private:
     double time_ = 0.0;
     std::uint64_t steps_ = 0;
     bool needs_stress_ = false;
+    bool stress_current_ = false; // the stress columns follow the current loads
     ForceKernel force_kernel_ = ForceKernel::simd;
     bool spatial_sort_ = true;
     std::uint64_t spatial_sorts_ = 0;

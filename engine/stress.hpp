@@ -2,10 +2,13 @@
 // Particle stress: the average stress tensor of each particle from its
 // contacts (walls included), sigma_ij = (1/V) sum_c (x_c - x_p)_i f_c,j,
 // symmetrised and signed compression-positive, and its octahedral shear
-// stress q (paper Eq. 1). Present only in scenes that read it; the force
-// sum accumulates it in the same pass over the contacts.
+// stress q (paper Eq. 1). Present only in scenes that read it, and summed
+// only when something reads it (Simulation::particles_with_stress): the
+// breakage check, an output, a checkpoint.
 
-#include "engine/particles.hpp"
+#include "engine/contacts.hpp"
+#include "engine/forces.hpp"
+#include "engine/particle_blocks.hpp"
 
 #include <array>
 #include <numbers>
@@ -24,8 +27,9 @@ PrincipalStresses principal_stresses(const Particles& p, std::size_t i);
 // differences) = sqrt(2 J2 / 3), with no eigen solve.
 double octahedral_shear_stress(double xx, double yy, double zz, double xy, double xz, double yz);
 
-// One particle's stress, summed contact by contact as the force sum visits
-// them (engine/forces.cpp). Every contact adds arm sym(n (x) f), arm = R -
+// One particle's stress, summed contact by contact in the force sum's order
+// (engine/forces.cpp): its pairs, the pairs it is the partner in, its wall
+// contacts, its membrane contacts. Every contact adds arm sym(n (x) f), arm = R -
 // overlap/2: the branch vector is -arm n for the first particle of a pair
 // with force f, and +arm n for the partner with force -f; the minus of
 // compression-positive cancels either sign, so both sides add the pair's
@@ -52,5 +56,18 @@ struct StressSum {
         p.octahedral_shear[i] = octahedral_shear_stress(v[0], v[1], v[2], v[3], v[4], v[5]);
     }
 };
+
+// Every particle's stress and q from the loads of the last force evaluation
+// (pair load lines, wall and membrane contacts), which must be current. The
+// SIMD kernel (four doubles a register) and the scalar reference give the
+// same bits.
+void sum_particle_stress(Particles& p, const PairList& pairs, const PairContacts& pair_contacts,
+                         const WallPairList& wall_pairs, const ContactColumns& wall_contacts,
+                         BoundaryContacts membrane, std::size_t first, std::size_t last,
+                         ForceKernel kernel = ForceKernel::simd);
+void sum_particle_stress(const ParticleBlocks& blocks, Particles& p, const PairList& pairs,
+                         const PairContacts& pair_contacts, const WallPairList& wall_pairs,
+                         const ContactColumns& wall_contacts, BoundaryContacts membrane = {},
+                         ForceKernel kernel = ForceKernel::simd);
 
 } // namespace crumble

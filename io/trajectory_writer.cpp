@@ -97,7 +97,7 @@ std::optional<std::size_t> Frame::find(std::uint64_t particle_id) const {
 }
 
 Frame capture_frame(const Simulation& sim, const FrameFields& fields) {
-    const Particles& p = sim.particles();
+    const Particles& p = fields.stress || fields.q ? sim.particles_with_stress() : sim.particles();
     std::vector<std::size_t> order(p.size());
     std::iota(order.begin(), order.end(), std::size_t{0});
     if (!std::is_sorted(p.id.begin(), p.id.end()))

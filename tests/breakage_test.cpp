@@ -112,7 +112,7 @@ TEST_CASE("Grains below the comminution limit do not break", "[breakage]") {
         "min_diameter = 0.0041\n"));
     for (int s = 0; s < 8000; ++s)
         sim->step();
-    CHECK(sim->particles().octahedral_shear[0] > 3e6); // loaded past its strength
+    CHECK(sim->particles_with_stress().octahedral_shear[0] > 3e6); // loaded past its strength
     CHECK(sim->breakages() == 0);
 }
 

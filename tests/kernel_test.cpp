@@ -13,12 +13,15 @@
 #include "engine/forces.hpp"
 #include "engine/integrator.hpp"
 #include "engine/materials.hpp"
+#include "engine/stress.hpp"
 #include "kernels/lanes.hpp"
 
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <numbers>
 #include <random>
 
 using namespace crumble;
@@ -300,12 +303,22 @@ TEST_CASE("SIMD pair kernel equals the scalar reference without spin", "[kernel]
     compare(c, table(1), 2e-7, unused);
 }
 
-TEST_CASE("SIMD force sum equals the scalar sum bit for bit, and conserves momentum", "[kernel]") {
-    // A jittered lattice of grains pressed together, each in pairs on both
-    // sides of the list, and no walls.
+namespace {
+
+// A jittered lattice of grains pressed together, each in pairs on both
+// sides of the list, and no walls, with the loads of one pair stage.
+struct PressedLattice {
+    Particles p;
+    BroadPhase bp{BroadPhaseSettings{2e-4}};
+    PairContacts contacts;
+    ContactColumns no_walls;
+};
+
+PressedLattice pressed_lattice() {
+    PressedLattice c;
+    Particles& p = c.p;
     std::mt19937_64 rng(7);
     std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
-    Particles p;
     for (int x = 0; x < 9; ++x)
         for (int y = 0; y < 9; ++y)
             for (int z = 0; z < 8; ++z)
@@ -313,18 +326,26 @@ TEST_CASE("SIMD force sum equals the scalar sum bit for bit, and conserves momen
                              Vec3{2e-3 * x + 2e-5 * u(rng), 2e-3 * y + 2e-5 * u(rng),
                                   2e-3 * z + 2e-5 * u(rng)},
                              1e-3 * (1.0 + 0.02 * u01(rng)), rng, 0);
-    BroadPhase bp(BroadPhaseSettings{2e-4});
-    PairContacts contacts;
-    ContactColumns no_walls;
-    bp.rebuild(p, {}, contacts, no_walls);
-    REQUIRE(bp.pairs().size() > 1500);
-    const MaterialTable m = table(1);
+    c.bp.rebuild(p, {}, c.contacts, c.no_walls);
+    REQUIRE(c.bp.pairs().size() > 1500);
     PairPacking packing;
-    compute_pair_forces(ParticleBlocks{}, p, m, bp.pairs(), contacts, packing, 2e-7);
+    compute_pair_forces(ParticleBlocks{}, p, table(1), c.bp.pairs(), c.contacts, packing, 2e-7);
     std::size_t touching = 0;
-    for (std::size_t k = 0; k < contacts.size(); ++k)
-        touching += contacts.overlap(k) > 0.0;
+    for (std::size_t k = 0; k < c.contacts.size(); ++k)
+        touching += c.contacts.overlap(k) > 0.0;
     REQUIRE(touching > 1000);
+    return c;
+}
+
+} // namespace
+
+TEST_CASE("SIMD force sum equals the scalar sum bit for bit, and conserves momentum", "[kernel]") {
+    const PressedLattice c = pressed_lattice();
+    const Particles& p = c.p;
+    const BroadPhase& bp = c.bp;
+    const PairContacts& contacts = c.contacts;
+    const ContactColumns& no_walls = c.no_walls;
+    const MaterialTable m = table(1);
 
     const Vec3 g{0.0, 0.0, -9.81};
     for (bool spin : {true, false}) {
@@ -334,9 +355,9 @@ TEST_CASE("SIMD force sum equals the scalar sum bit for bit, and conserves momen
             simd.spin = simd.torque = scalar.spin = scalar.torque = {};
         REQUIRE(simd.has_spin() == spin);
         sum_particle_forces(ParticleBlocks{}, simd, m, bp.pairs(), contacts, bp.wall_pairs(),
-                            no_walls, g, {}, false, ForceKernel::simd);
+                            no_walls, g, {}, ForceKernel::simd);
         sum_particle_forces(ParticleBlocks{}, scalar, m, bp.pairs(), contacts, bp.wall_pairs(),
-                            no_walls, g, {}, false, ForceKernel::scalar);
+                            no_walls, g, {}, ForceKernel::scalar);
         Vec3 total_force{}, total_moment{}, weight{}, weight_moment{};
         double force_scale = 0.0;
         for (std::size_t i = 0; i < p.size(); ++i) {
@@ -362,6 +383,59 @@ TEST_CASE("SIMD force sum equals the scalar sum bit for bit, and conserves momen
         if (spin)
             CHECK(norm(total_moment - weight_moment) <= 1e-12 * 0.02 * force_scale);
     }
+}
+
+TEST_CASE("SIMD particle stress equals the scalar sum bit for bit, and adds up to the contacts'",
+          "[kernel][stress]") {
+    const PressedLattice c = pressed_lattice();
+    const PairList& pairs = c.bp.pairs();
+    Particles simd = c.p, scalar = c.p;
+    simd.stress.resize(c.p.size()), scalar.stress.resize(c.p.size());
+    simd.octahedral_shear.assign(c.p.size(), 0.0), scalar.octahedral_shear = simd.octahedral_shear;
+    sum_particle_stress(ParticleBlocks{}, simd, pairs, c.contacts, c.bp.wall_pairs(), c.no_walls,
+                        {}, ForceKernel::simd);
+    sum_particle_stress(ParticleBlocks{}, scalar, pairs, c.contacts, c.bp.wall_pairs(), c.no_walls,
+                        {}, ForceKernel::scalar);
+    const auto columns = [](const Particles& p) {
+        return std::array{&p.stress.xx, &p.stress.yy, &p.stress.zz,       &p.stress.xy,
+                          &p.stress.xz, &p.stress.yz, &p.octahedral_shear};
+    };
+    for (std::size_t col = 0; col < 7; ++col)
+        for (std::size_t i = 0; i < c.p.size(); ++i) {
+            INFO("column " << col << ", particle " << i);
+            REQUIRE((*columns(simd)[col])[i] == (*columns(scalar)[col])[i]);
+        }
+    // Summed over the grains, volume times stress is sym(d (x) f) over the
+    // pairs, d the centre-to-centre vector from the partner (both arms end
+    // at the contact point): the positions give d, not the lines' overlaps.
+    double total[6] = {}, expected[6] = {}, scale = 0.0;
+    for (std::size_t i = 0; i < c.p.size(); ++i) {
+        const double r = c.p.radius[i], v = 4.0 / 3.0 * std::numbers::pi * r * r * r;
+        const double s[6] = {simd.stress.xx[i], simd.stress.yy[i], simd.stress.zz[i],
+                             simd.stress.xy[i], simd.stress.xz[i], simd.stress.yz[i]};
+        for (int e = 0; e < 6; ++e)
+            total[e] += v * s[e];
+    }
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+        const Vec3 d = c.p.position.get(pairs.first[k]) - c.p.position.get(pairs.partner[k]);
+        const Vec3 f = c.contacts.force(k);
+        const double dxf[6] = {d.x * f.x,
+                               d.y * f.y,
+                               d.z * f.z,
+                               0.5 * (d.x * f.y + d.y * f.x),
+                               0.5 * (d.x * f.z + d.z * f.x),
+                               0.5 * (d.y * f.z + d.z * f.y)};
+        for (int e = 0; e < 6; ++e)
+            expected[e] += dxf[e];
+        scale += norm(d) * norm(f);
+    }
+    REQUIRE(scale > 0.0);
+    for (int e = 0; e < 6; ++e) {
+        INFO("component " << e);
+        CHECK(std::abs(total[e] - expected[e]) <= 1e-6 * scale);
+    }
+    // Compressed on every axis: compression is positive.
+    CHECK(expected[0] > 0.1 * scale / 3.0);
 }
 
 namespace {

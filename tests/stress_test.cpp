@@ -40,7 +40,7 @@ TEST_CASE("A sphere between two platens has q = 0.900 F / d^2", "[stress]") {
         auto sim = simulation_from(squeezed_sphere(d, 2e-3 * d, false));
         const double f = sim->wall_force(1).z; // the top platen is pushed up
         REQUIRE(f > 0.0);
-        const double q = sim->particles().octahedral_shear[0];
+        const double q = sim->particles_with_stress().octahedral_shear[0];
         CHECK(q ==
               Approx(std::sqrt(2.0) / 3.0 * 6.0 / std::numbers::pi * f / (d * d)).epsilon(0.01));
         CHECK(q == Approx(0.900 * f / (d * d)).epsilon(0.01));
@@ -52,9 +52,30 @@ TEST_CASE("A sphere between two platens has q = 0.900 F / d^2", "[stress]") {
     }
 }
 
+TEST_CASE("The stress is summed when read, from the loads of the last step", "[stress]") {
+    const double d = 0.004;
+    auto sim = simulation_from(squeezed_sphere(d, 2e-3 * d, false));
+    const double q0 = sim->particles_with_stress().octahedral_shear[0];
+    // The top platen presses on: each read gives the q of the platen's
+    // load at that step, while the steps between sum no stress.
+    sim->set_wall_velocity(1, {0.0, 0.0, -1e-3});
+    double q_before = q0;
+    for (int round = 0; round < 3; ++round) {
+        for (int s = 0; s < 200; ++s)
+            sim->step();
+        // Unread, the columns still hold the last read's values.
+        CHECK(sim->particles().octahedral_shear[0] == q_before);
+        const double f = sim->wall_force(1).z;
+        const double q = sim->particles_with_stress().octahedral_shear[0];
+        CHECK(q > q_before);
+        CHECK(q == Approx(0.900 * f / (d * d)).epsilon(0.01));
+        q_before = q;
+    }
+}
+
 TEST_CASE("Equal loads on three axes give q close to zero", "[stress]") {
     auto sim = simulation_from(squeezed_sphere(0.004, 8e-6, true));
-    const Particles& p = sim->particles();
+    const Particles& p = sim->particles_with_stress();
     const double mean = (p.stress.xx[0] + p.stress.yy[0] + p.stress.zz[0]) / 3.0;
     REQUIRE(mean > 0.0); // compression positive
     CHECK(p.octahedral_shear[0] < 1e-9 * mean);
