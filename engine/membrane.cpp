@@ -3,9 +3,6 @@
 #include "engine/errors.hpp"
 #include "kernels/hertz_mindlin.hpp"
 
-#include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
-
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -147,10 +144,37 @@ Membrane::Membrane(const MembraneDef& def) : def_(def), around_(def.nodes_around
     std::sort(edges_.begin(), edges_.end(), [&](const auto& a, const auto& b) {
         return std::pair(family(a), a) < std::pair(family(b), b);
     });
+    edge_length_.resize(edges_.size());
+    edge_tension_.resize(edges_.size());
+    edge_delta_.resize(edges_.size());
     family_start_.push_back(0);
     for (std::size_t e = 1; e <= edges_.size(); ++e)
         if (e == edges_.size() || family(edges_[e]) != family(edges_[e - 1]))
             family_start_.push_back(static_cast<std::uint32_t>(e));
+
+    // Each node's faces and edges, by index (an edge's low bit: the node is its second).
+    node_face_start_.assign(node_count() + 1, 0);
+    node_edge_start_.assign(node_count() + 1, 0);
+    for (const auto& t : triangles_)
+        for (std::uint32_t k : t)
+            ++node_face_start_[k + 1];
+    for (const auto& e : edges_)
+        for (std::uint32_t k : e)
+            ++node_edge_start_[k + 1];
+    for (std::size_t k = 0; k < node_count(); ++k) {
+        node_face_start_[k + 1] += node_face_start_[k];
+        node_edge_start_[k + 1] += node_edge_start_[k];
+    }
+    node_faces_.resize(node_face_start_.back());
+    node_edges_.resize(node_edge_start_.back());
+    std::vector<std::uint32_t> face_fill(node_face_start_.begin(), node_face_start_.end() - 1);
+    std::vector<std::uint32_t> edge_fill(node_edge_start_.begin(), node_edge_start_.end() - 1);
+    for (std::uint32_t t = 0; t < triangles_.size(); ++t)
+        for (std::uint32_t k : triangles_[t])
+            node_faces_[face_fill[k]++] = t;
+    for (std::uint32_t e = 0; e < edges_.size(); ++e)
+        for (std::uint32_t end = 0; end < 2; ++end)
+            node_edges_[edge_fill[edges_[e][end]]++] = 2 * e + end;
 }
 
 Vec3 Membrane::outward_area(std::size_t t) const {
@@ -299,39 +323,66 @@ void Membrane::rebuild(const Particles& p, double skin) {
     node_at_build_ = node_position_;
 }
 
+void Membrane::update_faces() {
+    face_area_.resize(triangles_.size());
+    face_inward_.resize(triangles_.size());
+    for (std::size_t t = 0; t < triangles_.size(); ++t) {
+        const Vec3 area = outward_area(t);
+        face_area_.set(t, area);
+        face_inward_.set(t, (-1.0 / norm(area)) * area);
+    }
+}
+
 void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
                               const MaterialTable& materials, double dt) {
     struct Near {
         TrianglePoint at;
-        double distance; // from the nearest point
+        double distance; // from the nearest point; infinite for a candidate not looked at
         double side;     // of that point's offset along the triangle's inward normal
-        Vec3 inward;
     };
-    tbb::enumerable_thread_specific<std::vector<Near>> scratch;
+    update_faces();
     blocks.for_each(p.size(), [&](std::size_t first_particle, std::size_t last_particle) {
-        std::vector<Near>& near = scratch.local();
+        static thread_local std::vector<Near> near;
         for (std::size_t i = first_particle; i != last_particle; ++i) {
             const std::uint32_t first = candidates_.offset[i], last = candidates_.offset[i + 1];
             if (first == last)
                 continue;
             const Vec3 x = p.position.get(i);
-            near.clear();
+            const double radius = p.radius[i];
+            near.resize(last - first);
+            // A triangle is no nearer than its plane. One whose plane the
+            // sphere clears (by a margin far above rounding) neither touches
+            // it nor, once a nearer candidate touches, is the nearest, nor
+            // holds the edge or vertex a touching neighbour shares with it
+            // (that point would be nearer): its nearest point is not needed.
+            const double clear = radius * (1.0 + 1e-6);
             double nearest = INFINITY;
-            for (std::uint32_t k = first; k < last; ++k) {
-                const std::uint32_t t = candidates_.wall[k];
-                const auto& tri = triangles_[t];
+            const auto look_at = [&](std::uint32_t k) {
+                const auto& tri = triangles_[candidates_.wall[k]];
                 const TrianglePoint at =
                     closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2]));
-                const Vec3 area = outward_area(t);
-                const Vec3 inward = (-1.0 / norm(area)) * area;
                 const Vec3 d = x - at.point;
-                near.push_back({at, norm(d), dot(d, inward), inward});
-                nearest = std::min(nearest, near.back().distance);
+                near[k - first] = {at, norm(d), dot(d, face_inward_.get(candidates_.wall[k]))};
+                nearest = std::min(nearest, near[k - first].distance);
+            };
+            bool passed_over = false;
+            for (std::uint32_t k = first; k < last; ++k) {
+                const std::uint32_t t = candidates_.wall[k];
+                if (dot(x - node(triangles_[t][0]), face_inward_.get(t)) > clear) {
+                    near[k - first].distance = INFINITY;
+                    passed_over = true;
+                } else {
+                    look_at(k);
+                }
             }
+            if (passed_over && !(nearest <= radius))
+                for (std::uint32_t k = first; k < last; ++k)
+                    if (near[k - first].distance == INFINITY)
+                        look_at(k);
             // A centre that has got outside (its nearest points all see it
             // on their outer side) is pushed back by the nearest triangle's
             // plane, with the whole depth as overlap: no leak is stable.
-            const double tie = 1e-9 * p.radius[i];
+            const double tie = 1e-9 * radius;
             bool escaped = true;
             std::uint32_t escape_through = last;
             for (std::uint32_t k = first; k < last; ++k) {
@@ -375,7 +426,8 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
                 const auto f = feature_nodes(k);
                 const bool vertex = f[0] == f[1];
                 for (std::uint32_t o = first; o < last; ++o) {
-                    if (o == k || !contains(o, f[0]) || !contains(o, f[1]))
+                    if (o == k || near[o - first].distance == INFINITY || !contains(o, f[0]) ||
+                        !contains(o, f[1]))
                         continue;
                     const auto g = feature_nodes(o);
                     if (near[o - first].at.feature == TriangleFeature::face ||
@@ -388,14 +440,17 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
             const Vec3 v_end = v + (0.5 * dt * p.inv_mass[i]) * p.force.get(i);
             for (std::uint32_t k = first; k < last; ++k) {
                 const Near& n = near[k - first];
+                const Vec3 inward = face_inward_.get(candidates_.wall[k]);
                 Vec3 normal;
-                double overlap;
-                if (escaped) {
-                    normal = n.inward;
-                    overlap = p.radius[i] - n.side;
-                } else {
-                    normal = n.distance > 0.0 ? (1.0 / n.distance) * (x - n.at.point) : n.inward;
-                    overlap = p.radius[i] - n.distance;
+                double overlap = 0.0; // a candidate passed over is clear of the sphere
+                if (n.distance < INFINITY) {
+                    if (escaped) {
+                        normal = inward;
+                        overlap = radius - n.side;
+                    } else {
+                        normal = n.distance > 0.0 ? (1.0 / n.distance) * (x - n.at.point) : inward;
+                        overlap = radius - n.distance;
+                    }
                 }
                 if ((escaped && k != escape_through) || overlap <= 0.0 ||
                     (!escaped && !accepted(k))) {
@@ -425,14 +480,6 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
         }
     });
 
-    // The nodes' forces, summed in a fixed order.
-    node_force_.resize(node_count());
-    const double third = -def_.pressure / 3.0;
-    for (std::size_t t = 0; t < triangles_.size(); ++t) {
-        const Vec3 f = third * outward_area(t);
-        for (std::uint32_t k : triangles_[t])
-            node_force_.add(k, f);
-    }
     // Each edge resists stretching unlike its family: the even part, a
     // bulge or a shortening, is relieved (no hoop tension), the uneven
     // part, a node sinking into a pore, is not. A triangular lattice of
@@ -441,16 +488,30 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
     for (std::size_t f = 0; f + 1 < family_start_.size(); ++f) {
         const std::uint32_t first = family_start_[f], last = family_start_[f + 1];
         double mean = 0.0;
-        for (std::uint32_t e = first; e < last; ++e)
-            mean += norm(node(edges_[e][1]) - node(edges_[e][0]));
-        mean /= static_cast<double>(last - first);
         for (std::uint32_t e = first; e < last; ++e) {
-            const Vec3 d = node(edges_[e][1]) - node(edges_[e][0]);
-            const double length = norm(d);
-            const Vec3 force = (k_edge * (length - mean) / length) * d;
-            node_force_.add(edges_[e][0], force);
-            node_force_.add(edges_[e][1], -force);
+            edge_delta_.set(e, node(edges_[e][1]) - node(edges_[e][0]));
+            edge_length_[e] = norm(edge_delta_.get(e));
+            mean += edge_length_[e];
         }
+        mean /= static_cast<double>(last - first);
+        for (std::uint32_t e = first; e < last; ++e)
+            edge_tension_[e] = k_edge * (edge_length_[e] - mean) / edge_length_[e];
+    }
+    // Each node sums its faces' pressure, then its edges' springs, in a
+    // fixed order (faces and edges by index) in registers: a scatter from
+    // the faces and edges would chain every add through memory.
+    const double third = -def_.pressure / 3.0;
+    node_force_.resize(node_count());
+    for (std::size_t k = 0; k < node_count(); ++k) {
+        Vec3 f{};
+        for (std::uint32_t s = node_face_start_[k]; s < node_face_start_[k + 1]; ++s)
+            f += third * face_area_.get(node_faces_[s]);
+        for (std::uint32_t s = node_edge_start_[k]; s < node_edge_start_[k + 1]; ++s) {
+            const std::uint32_t e = node_edges_[s] >> 1;
+            const double tension = (node_edges_[s] & 1) != 0 ? -edge_tension_[e] : edge_tension_[e];
+            f += tension * edge_delta_.get(e);
+        }
+        node_force_.set(k, f);
     }
     for (std::size_t k = 0; k < candidates_.size(); ++k) {
         if (contacts_.overlap[k] <= 0.0)

@@ -138,6 +138,7 @@ private:
                node >= node_count() - static_cast<std::size_t>(around_);
     }
     Vec3 outward_area(std::size_t t) const; // area x outward normal
+    void update_faces();                    // face_area_ and face_inward_ from the nodes
     // The nearest of the triangles considered to a point, and the point's
     // distance from it, positive inside (signed_distance, find_escape).
     struct Nearest {
@@ -158,6 +159,15 @@ private:
     Vec3Column weight_; // barycentric weights of each contact on its triangle's nodes
     std::size_t built_with_ = ~std::size_t{0};
     Vec3Column node_at_build_;
+
+    // This step's faces: area x outward normal, and the unit inward normal.
+    Vec3Column face_area_, face_inward_;
+    // Scratch of the edge springs: the edge (second node less first), its
+    // length, and its force on the first node over the edge.
+    Vec3Column edge_delta_;
+    std::vector<double> edge_length_, edge_tension_;
+    // Each node's faces, and its edges (2 e + 1 where it is the edge's second node).
+    std::vector<std::uint32_t> node_face_start_, node_faces_, node_edge_start_, node_edges_;
 
     // Triangle grid scratch.
     std::vector<std::uint32_t> cell_start_, cell_triangles_;

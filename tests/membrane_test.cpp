@@ -152,6 +152,71 @@ TEST_CASE("the membrane passes sigma3 to a rigid core and measures its volume", 
     REQUIRE(m.volume() == Approx(cylinder).epsilon(0.001));
 }
 
+TEST_CASE("a grain's membrane contact is at its nearest point on the whole sheet", "[membrane]") {
+    // Fixed grains of 1 to 4 mm scattered just inside an unpressed sheet
+    // of 16 or 64 nodes a ring: each one's deepest contact must be its
+    // distance from the nearest point of every triangle (a search of the
+    // whole mesh), and a grain clear of the sheet has none. With 16 nodes a
+    // ring neighbouring faces turn by 22.5 degrees, so many candidates'
+    // planes clear the grain and are passed over (membrane.cpp): counted
+    // here, so that the test covers that path.
+    const int around = GENERATE(16, 64);
+    WorldDef w = cored_membrane(0.005, 0.025, 0.0, 0.05);
+    w.membrane->nodes_around = around;
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int k = 0; k < 200; ++k) {
+        ParticleDef d;
+        d.radius = 1e-3 + 3e-3 * u(rng);
+        const double t = 2.0 * pi * u(rng), r = 0.025 - d.radius * (0.6 + 0.8 * u(rng));
+        d.position = {r * std::cos(t), r * std::sin(t), 0.008 + 0.034 * u(rng)};
+        d.fixed = true;
+        d.origin = "grain";
+        w.particles.push_back(d);
+    }
+    w.max_initial_overlap = 1e3; // fixed, they may overlap each other
+    w.skin = 1e-3;
+    Simulation sim(w);
+    sim.step();
+    const Membrane& m = *sim.membrane();
+    const Particles& p = sim.particles();
+    const auto& candidates = m.candidates();
+    std::size_t touching = 0, clear = 0, passed_over = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const Vec3 x = p.position.get(i);
+        if (p.radius[i] == 0.005 || m.signed_distance(x) <= 0.0) // a core sphere, or outside
+            continue;
+        double nearest = INFINITY;
+        for (std::size_t t = 0; t < m.triangle_count(); ++t) {
+            const auto& tri = m.triangle(t);
+            nearest =
+                std::min(nearest, norm(x - closest_point_on_triangle(x, m.node(tri[0]),
+                                                                     m.node(tri[1]), m.node(tri[2]))
+                                               .point));
+        }
+        double deepest = 0.0;
+        for (std::uint32_t k = candidates.offset[i]; k < candidates.offset[i + 1]; ++k) {
+            deepest = std::max(deepest, m.contacts().overlap[k]);
+            const auto& tri = m.triangle(candidates.wall[k]);
+            const Vec3 a = m.node(tri[0]);
+            const Vec3 outward = cross(m.node(tri[1]) - a, m.node(tri[2]) - a);
+            passed_over += dot(x - a, outward) < -p.radius[i] * 1.01 * norm(outward);
+        }
+        INFO("grain " << i << " of radius " << p.radius[i] << ", nearest point " << nearest);
+        if (nearest < p.radius[i]) {
+            ++touching;
+            CHECK(deepest == Approx(p.radius[i] - nearest).epsilon(1e-12));
+        } else {
+            ++clear;
+            CHECK(deepest == 0.0);
+        }
+    }
+    CHECK(touching > 20);
+    CHECK(clear > 20);
+    if (around == 16)
+        CHECK(passed_over > 20);
+}
+
 TEST_CASE("fragments pressed against the membrane do not pass it", "[membrane]") {
     const double pressure = GENERATE(1e6, 2e6, 3e6, 4e6);
     // The membrane starts 0.2 mm off the core; fragments of 0.02 to 0.16 mm
