@@ -144,6 +144,8 @@ Membrane::Membrane(const MembraneDef& def) : def_(def), around_(def.nodes_around
     std::sort(edges_.begin(), edges_.end(), [&](const auto& a, const auto& b) {
         return std::pair(family(a), a) < std::pair(family(b), b);
     });
+    face_area_.resize(triangles_.size());
+    face_inward_.resize(triangles_.size());
     edge_length_.resize(edges_.size());
     edge_tension_.resize(edges_.size());
     edge_delta_.resize(edges_.size());
@@ -324,8 +326,6 @@ void Membrane::rebuild(const Particles& p, double skin) {
 }
 
 void Membrane::update_faces() {
-    face_area_.resize(triangles_.size());
-    face_inward_.resize(triangles_.size());
     for (std::size_t t = 0; t < triangles_.size(); ++t) {
         const Vec3 area = outward_area(t);
         face_area_.set(t, area);
@@ -501,7 +501,6 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
     // fixed order (faces and edges by index) in registers: a scatter from
     // the faces and edges would chain every add through memory.
     const double third = -def_.pressure / 3.0;
-    node_force_.resize(node_count());
     for (std::size_t k = 0; k < node_count(); ++k) {
         Vec3 f{};
         for (std::uint32_t s = node_face_start_[k]; s < node_face_start_[k + 1]; ++s)

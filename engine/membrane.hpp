@@ -163,7 +163,8 @@ private:
     // This step's faces: area x outward normal, and the unit inward normal.
     Vec3Column face_area_, face_inward_;
     // Scratch of the edge springs: the edge (second node less first), its
-    // length, and its force on the first node over the edge.
+    // length, and its tension: the spring's force on the first node is the
+    // tension times the edge.
     Vec3Column edge_delta_;
     std::vector<double> edge_length_, edge_tension_;
     // Each node's faces, and its edges (2 e + 1 where it is the edge's second node).
