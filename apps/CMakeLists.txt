@@ -1,4 +1,5 @@
-add_executable(crumble main.cpp run_command.cpp bench_command.cpp accuracy_sweep.cpp plot_command.cpp build_info.cpp replay_info.cpp replay_export.cpp
+add_executable(crumble main.cpp run_command.cpp sweep_definition.cpp sweep_command.cpp
+               sweep_collect.cpp bench_command.cpp accuracy_sweep.cpp plot_command.cpp build_info.cpp replay_info.cpp replay_export.cpp
                replay_render.cpp replay_lineage.cpp replay_stats.cpp)
 target_link_libraries(crumble PRIVATE crumble::io CLI11::CLI11 xsimd)
 target_compile_definitions(crumble PRIVATE

@@ -5,6 +5,7 @@
 #include "apps/plot_command.hpp"
 #include "apps/replay.hpp"
 #include "apps/run_command.hpp"
+#include "apps/sweep.hpp"
 #include "engine/errors.hpp"
 
 #include <CLI/CLI.hpp>
@@ -35,6 +36,57 @@ int main(int argc, char** argv) {
     run_cmd->add_flag("--force", run.force, "replace a previous run in the output directory");
     run_cmd->add_flag("--resume", run.resume,
                       "continue the killed run in the output directory from its checkpoint");
+
+    crumble::SweepOptions sweep;
+    CLI::App* sweep_cmd = app.add_subcommand(
+        "sweep", "run many realisations of a scene (seeds, parameter grids), here or on Slurm");
+    sweep_cmd->add_option("scene", sweep.scene, "scene file (TOML)");
+    sweep_cmd->add_option("-o,--output", sweep.output, "sweep directory");
+    sweep_cmd->add_option("--seeds", sweep.seeds, "seeds 1..N, or A..B")->type_name("N|A..B");
+    sweep_cmd
+        ->add_option("--vary", sweep.vary,
+                     "a key and its values, one realisation each: "
+                     "--vary triaxial.confining_pressure=1e6,2e6")
+        ->type_name("KEY=V1,V2,...");
+    sweep_cmd->add_option("--set", sweep.overrides, "override a scene key in every realisation")
+        ->type_name("KEY=VALUE");
+    sweep_cmd
+        ->add_option("--jobs", sweep.jobs,
+                     "realisations at once (default: cores / threads per job)")
+        ->check(CLI::Range(1, 4096));
+    sweep_cmd
+        ->add_option("--threads-per-job", sweep.threads_per_job,
+                     "worker threads of each realisation (default 1)")
+        ->check(CLI::Range(1, 4096));
+    sweep_cmd->add_flag("--resume", sweep.resume,
+                        "continue the sweep in the directory: finished realisations stay, "
+                        "killed ones continue from their checkpoints");
+    sweep_cmd->add_flag("--slurm", sweep.slurm,
+                        "write a Slurm job array (sweep.sbatch) and its collect job "
+                        "(collect.sbatch) instead of running, and print the sbatch command");
+    sweep_cmd->add_option("--partition", sweep.partition, "Slurm partition");
+    sweep_cmd->add_option("--time", sweep.time_limit, "Slurm time limit of each task")
+        ->type_name("HH:MM:SS");
+    sweep_cmd
+        ->add_option("--cpus-per-task", sweep.cpus_per_task,
+                     "Slurm CPUs of each task (default: threads per job)")
+        ->check(CLI::Range(1, 4096));
+    sweep_cmd->add_option("--throttle", sweep.throttle, "Slurm array tasks at once")
+        ->check(CLI::Range(1, 1000000));
+    std::filesystem::path sweep_dir;
+    CLI::App* collect_cmd = sweep_cmd->add_subcommand(
+        "collect", "the bands per group (bands/) and summary.csv of a sweep's completed runs");
+    collect_cmd->add_option("dir", sweep_dir, "sweep directory")->required();
+    std::size_t sweep_index = 0;
+    int sweep_threads = 0;
+    CLI::App* run_one_cmd = sweep_cmd->add_subcommand(
+        "run-one", "run one realisation of a sweep (what a Slurm array task runs)");
+    run_one_cmd->add_option("dir", sweep_dir, "sweep directory")->required();
+    run_one_cmd->add_option("--index", sweep_index, "realisation index (0-based)")->required();
+    run_one_cmd
+        ->add_option("--threads", sweep_threads,
+                     "worker threads (default: SLURM_CPUS_PER_TASK, else the sweep's)")
+        ->check(CLI::Range(1, 4096));
 
     std::filesystem::path replay_file;
     CLI::App* replay_cmd = app.add_subcommand("replay", "read a trajectory (trajectory.crumble)");
@@ -139,6 +191,17 @@ int main(int argc, char** argv) {
     try {
         if (*run_cmd)
             return crumble::run_command(run);
+        if (*collect_cmd)
+            return crumble::sweep_collect(sweep_dir);
+        if (*run_one_cmd)
+            return crumble::sweep_run_one(sweep_dir, sweep_index, sweep_threads);
+        if (*sweep_cmd) {
+            if (sweep.scene.empty() || sweep.output.empty())
+                throw crumble::InputError("sweep: give a scene and -o DIR (crumble sweep SCENE -o "
+                                          "DIR), or a subcommand (collect, run-one)");
+            sweep.command.assign(argv, argv + argc);
+            return crumble::sweep_command(sweep);
+        }
         if (*bench_cmd)
             return crumble::bench_command(bench);
         if (*plot_cmd)

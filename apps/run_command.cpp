@@ -392,6 +392,15 @@ Checkpoint checkpoint_to_resume(const std::filesystem::path& dir, const Scene& s
 
 } // namespace
 
+void check_runnable(const Scene& scene) {
+    if (scene.triaxial) {
+        check_triaxial(scene.world, *scene.triaxial);
+        return;
+    }
+    const Simulation sim(scene.world);
+    trajectory_header(scene, sim);
+}
+
 int run_command(const RunOptions& o) {
     const Scene scene = load_scene(o.scene, o.overrides);
     const int threads = o.threads > 0 ? o.threads : tbb::info::default_concurrency();

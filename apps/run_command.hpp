@@ -5,6 +5,8 @@
 
 namespace crumble {
 
+struct Scene;
+
 struct RunOptions {
     std::filesystem::path scene;
     std::filesystem::path output; // empty: out/<scene stem>
@@ -16,5 +18,10 @@ struct RunOptions {
 
 // `crumble run`: returns the process exit status.
 int run_command(const RunOptions& options);
+
+// Everything `crumble run` checks before it touches the output directory
+// (InputError): the protocol's definition, the particles, the time step,
+// the output fields.
+void check_runnable(const Scene& scene);
 
 } // namespace crumble

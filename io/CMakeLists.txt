@@ -2,6 +2,8 @@ add_library(crumble_io
   checkpoint.cpp
   particle_files.cpp
   scene.cpp
+  series_table.cpp
+  ensemble.cpp
   svg_chart.cpp
   toml_reader.cpp
   run_outputs.cpp
