@@ -134,13 +134,16 @@ fs::path self_executable() {
     return p;
 }
 
-void write_slurm_scripts(const fs::path& dir, const SweepDefinition& d, const SweepOptions& o) {
+void check_slurm_options(const SweepOptions& o) {
     if (!o.partition.empty() && !std::regex_match(o.partition, std::regex("[A-Za-z0-9_.,-]+")))
         throw InputError("--partition " + o.partition + ": not a partition name");
     if (!o.time_limit.empty() &&
         !std::regex_match(o.time_limit, std::regex("([0-9]+-)?[0-9]+(:[0-9]{1,2}){0,2}")))
         throw InputError("--time " + o.time_limit +
                          ": expected minutes, HH:MM:SS or D-HH:MM:SS, as sbatch takes it");
+}
+
+void write_slurm_scripts(const fs::path& dir, const SweepDefinition& d, const SweepOptions& o) {
     const std::string exe = shell_quoted(self_executable().string());
     const fs::path abs = fs::absolute(dir);
     const std::string at = shell_quoted(abs.string());
@@ -362,6 +365,8 @@ int sweep_command(const SweepOptions& o) {
     if (o.threads_per_job < 1)
         throw InputError("--threads-per-job " + std::to_string(o.threads_per_job) +
                          ": must be at least 1");
+    if (o.slurm)
+        check_slurm_options(o);
     const SweepDefinition d = define_sweep(o);
     check_realisations(d);
     const fs::path dir = o.output;

@@ -18,6 +18,7 @@ add_executable(crumble_tests
   stability_test.cpp
   checkpoint_test.cpp
   kernel_test.cpp
+  ensemble_test.cpp
 )
 target_link_libraries(crumble_tests PRIVATE crumble::io Catch2::Catch2)
 target_compile_definitions(crumble_tests PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
@@ -28,4 +29,8 @@ catch_discover_tests(crumble_tests EXTRA_ARGS --warn NoTests)
 
 # The command-line contract: exit codes, messages, nothing overwritten.
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:crumble>
+         ${CMAKE_SOURCE_DIR})
+
+# crumble sweep: seeds, kill and resume, failures, the Slurm scripts, bad input.
+add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_test.sh $<TARGET_FILE:crumble>
          ${CMAKE_SOURCE_DIR})
