@@ -183,12 +183,8 @@ void write_chart(const Chart& chart, const std::filesystem::path& dir, const std
                  bool png) {
     const std::filesystem::path svg = dir / (stem + ".svg");
     std::ofstream(svg) << chart_svg(chart);
-    if (png) {
-        const std::string cmd = "rsvg-convert -f png -o '" + (dir / (stem + ".png")).string() +
-                                "' '" + svg.string() + "'";
-        if (std::system(cmd.c_str()) != 0)
-            throw std::runtime_error("rsvg-convert failed on " + svg.string());
-    }
+    if (png)
+        svg_to_png(svg, dir / (stem + ".png"));
 }
 
 // A vertical marker line at x over [lo, hi] of the y axis.
@@ -202,7 +198,7 @@ int accuracy_command(const BenchOptions& o) {
     tbb::global_control control(tbb::global_control::max_allowed_parallelism,
                                 static_cast<std::size_t>(o.threads.empty() ? 1 : o.threads[0]));
     std::filesystem::create_directories(o.output);
-    const bool png = std::system("command -v rsvg-convert > /dev/null 2>&1") == 0;
+    const bool png = svg_to_png_available();
     // Up to the largest step the engine accepts (1 T_R), to find where it fails.
     std::vector<double> fractions = {0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4,
                                      0.5,  0.6,  0.7, 0.8,  0.9, 1.0};

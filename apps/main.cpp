@@ -147,9 +147,14 @@ int main(int argc, char** argv) {
     crumble::PlotOptions plot;
     CLI::App* plot_cmd =
         app.add_subcommand("plot", "the paper's charts (SVG, optionally PNG) from triaxial runs");
-    plot_cmd->add_option("runs", plot.runs, "run directories (each with a triaxial series.csv)")
+    plot_cmd
+        ->add_option("runs", plot.runs,
+                     "run directories (each with a triaxial series.csv), or one sweep directory")
         ->required();
-    plot_cmd->add_option("-o,--output", plot.output, "directory for the charts")->required();
+    plot_cmd->add_option("-o,--output", plot.output,
+                         "directory for the charts (a sweep's default: DIR/charts)");
+    plot_cmd->add_option("--y", plot.columns, "also chart this series column against axial strain")
+        ->type_name("COLUMN");
     plot_cmd->add_option("--label", plot.labels,
                          "a legend label per run (default: directory names)");
     plot_cmd->add_flag("--png", plot.png,

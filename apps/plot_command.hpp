@@ -6,13 +6,17 @@
 namespace crumble {
 
 struct PlotOptions {
-    std::vector<std::filesystem::path> runs; // run directories with a triaxial series.csv
-    std::vector<std::string> labels;         // one per run; default the directory name
-    std::filesystem::path output;            // directory for the charts
-    bool png = false;                        // also PNG, through rsvg-convert
+    // Run directories with a triaxial series.csv, or one sweep directory.
+    std::vector<std::filesystem::path> runs;
+    std::vector<std::string> labels; // one per run; default the directory name
+    std::filesystem::path output;    // directory for the charts (a sweep's: DIR/charts)
+    std::vector<std::string> columns; // --y: more charts, these columns against axial strain
+    bool png = false;                 // also PNG, through rsvg-convert
 };
 
-// `crumble plot`: the paper's figures from triaxial series. Returns the exit status.
+// `crumble plot`: the paper's figures from triaxial series, or from a
+// sweep's bands (a mean line and a min-max band per group). Returns the
+// exit status.
 int plot_command(const PlotOptions& options);
 
 } // namespace crumble

@@ -278,7 +278,11 @@ private:
             ::_exit(127);
         }
         running_[pid] = index;
-        say("started " + name + " (" + std::to_string(finished_ + already_ + running_.size()) +
+        std::error_code exists;
+        const bool resumed =
+            fs::exists(dir_ / "runs" / name / "checkpoint.bin", exists) &&
+            !fs::exists(dir_ / "runs" / name / "summary.json", exists);
+        say((resumed ? "continued " : "started ") + name + " (" + std::to_string(finished_ + already_ + running_.size()) +
             " of " + std::to_string(total_) + ")");
     }
 

@@ -150,10 +150,11 @@ void write_chart(const Chart& chart, const std::filesystem::path& svg) {
     std::ofstream(svg) << chart_svg(chart);
     std::filesystem::path png = svg;
     png.replace_extension(".png");
-    const std::string command =
-        "rsvg-convert -f png -o '" + png.string() + "' '" + svg.string() + "'";
-    if (std::system(command.c_str()) != 0)
-        std::cerr << "rsvg-convert failed; " << svg << " written without a PNG\n";
+    try {
+        svg_to_png(svg, png);
+    } catch (const std::exception& e) {
+        std::cerr << e.what() << "; " << svg << " written without a PNG\n";
+    }
 }
 
 Options parse(int argc, char** argv) {

@@ -193,10 +193,10 @@ int main(int argc, char** argv) {
     const std::filesystem::path svg = out / "stability.svg";
     std::ofstream(svg) << chart_svg(chart);
     if (png) {
-        const std::string command = "rsvg-convert -f png -o '" + (out / "stability.png").string() +
-                                    "' '" + svg.string() + "'";
-        if (std::system(command.c_str()) != 0) {
-            std::fprintf(stderr, "rsvg-convert failed (Debian package librsvg2-bin)\n");
+        try {
+            svg_to_png(svg, out / "stability.png");
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "%s\n", e.what());
             return 1;
         }
     }
