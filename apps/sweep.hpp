@@ -84,6 +84,8 @@ int sweep_command(const SweepOptions& options);
 // SLURM_CPUS_PER_TASK, else the sweep's threads per job.
 int sweep_run_one(const std::filesystem::path& dir, std::size_t index, int threads);
 // DIR/bands/<group>.csv and DIR/summary.csv from the completed realisations.
+// Exit status 0 when all completed, 3 when some did not (unstable, failed,
+// or, after a Slurm array, cancelled while "running" or never started).
 int sweep_collect(const std::filesystem::path& dir);
 
 } // namespace crumble

@@ -200,9 +200,21 @@ int sweep_collect(const fs::path& dir) {
             out << '\n';
         }
     });
-    std::fprintf(stderr, "crumble sweep collect: %zu group%s banded, %zu realisations in %s\n",
-                 written, written == 1 ? "" : "s", rows.size(), (dir / "summary.csv").c_str());
-    return 0;
+    std::map<std::string, std::size_t> count;
+    for (const Row& r : rows)
+        ++count[r.status];
+    std::string others;
+    for (const auto& [status, n] : count)
+        if (status != status_completed)
+            others += ", " + std::to_string(n) + " " + status;
+    std::fprintf(stderr,
+                 "crumble sweep collect: %zu of %zu realisations completed%s; %zu group%s "
+                 "banded; %s\n",
+                 count[status_completed], rows.size(), others.c_str(), written,
+                 written == 1 ? "" : "s", (dir / "summary.csv").c_str());
+    // A collect job runs after every array task has ended, so a realisation
+    // still "running" or "pending" then was cancelled or never started.
+    return count[status_completed] == rows.size() ? 0 : 3;
 }
 
 } // namespace crumble

@@ -279,11 +279,11 @@ private:
         }
         running_[pid] = index;
         std::error_code exists;
-        const bool resumed =
-            fs::exists(dir_ / "runs" / name / "checkpoint.bin", exists) &&
-            !fs::exists(dir_ / "runs" / name / "summary.json", exists);
-        say((resumed ? "continued " : "started ") + name + " (" + std::to_string(finished_ + already_ + running_.size()) +
-            " of " + std::to_string(total_) + ")");
+        const bool resumed = fs::exists(dir_ / "runs" / name / "checkpoint.bin", exists) &&
+                             !fs::exists(dir_ / "runs" / name / "summary.json", exists);
+        say((resumed ? "continued " : "started ") + name + " (" +
+            std::to_string(finished_ + already_ + running_.size()) + " of " +
+            std::to_string(total_) + ")");
     }
 
     void finish(std::size_t index, int code) {
@@ -371,6 +371,9 @@ int sweep_command(const SweepOptions& o) {
                          ": must be at least 1");
     if (o.slurm)
         check_slurm_options(o);
+    else if (!o.partition.empty() || !o.time_limit.empty() || o.cpus_per_task > 0 || o.throttle > 0)
+        throw InputError("--partition, --time, --cpus-per-task and --throttle are for a Slurm "
+                         "array: give --slurm too");
     const SweepDefinition d = define_sweep(o);
     check_realisations(d);
     const fs::path dir = o.output;

@@ -20,6 +20,11 @@ enum class SiblingContact {
     // The halves feel their whole birth overlap (about 1.18 r): the literal
     // reading, with the "pressure spike" of the paper. See docs/breakage.md.
     full,
+    // The halves feel as much of their birth overlap as stores, at their own
+    // Hertz stiffness, the normal elastic energy the parent's contacts held
+    // when it broke: a spike of the parent's own energy, released as they
+    // separate; the rest of the overlap is inert as with `relaxed`.
+    energy,
 };
 
 struct BreakageSettings {

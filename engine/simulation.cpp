@@ -99,7 +99,7 @@ Simulation::Simulation(WorldDef def)
         p.parent.assign(n, no_parent);
         p.generation.assign(n, 0);
         p.strength.resize(n);
-        pair_contacts_.tracks_birth_overlap = breakage_->sibling_contact == SiblingContact::relaxed;
+        pair_contacts_.tracks_birth_overlap = breakage_->sibling_contact != SiblingContact::full;
     }
 
     rayleigh_min_ = INFINITY;
@@ -487,13 +487,17 @@ std::size_t Simulation::check_breakage() {
     std::vector<Vec3> minor(breaking.size());
     for (std::size_t k = 0; k < breaking.size(); ++k)
         minor[k] = principal_stresses(p, breaking[k].second).direction[2];
+    std::vector<double> held; // by each breaking grain's contacts, for sibling_contact = "energy"
+    if (b.sibling_contact == SiblingContact::energy)
+        held = contact_energy(breaking);
     const std::size_t events_before = breakage_events_.size();
     for (std::size_t k = 0; k < breaking.size(); ++k)
         split(breaking[k].second, minor[k], p.octahedral_shear[breaking[k].second]);
 
     rebuild_lists();
     if (pair_contacts_.tracks_birth_overlap) {
-        // The halves of each split start with their birth overlap inert.
+        // The halves of each split start with their birth overlap inert, or
+        // with the part of it that stores their parent's contact energy.
         const auto& pairs = broad_phase_.pairs();
         std::unordered_map<std::uint64_t, std::size_t> where;
         for (std::size_t e = events_before; e < breakage_events_.size(); ++e)
@@ -507,10 +511,20 @@ std::size_t Simulation::check_breakage() {
             std::size_t c = where[breakage_events_[e].children[1]];
             if (a > c)
                 std::swap(a, c);
+            const double overlap =
+                p.radius[a] + p.radius[c] - norm(p.position.get(a) - p.position.get(c));
+            double inert = overlap;
+            if (!held.empty()) {
+                // Hertz energy (8/15) E* sqrt(R*) d^(5/2) = held, solved for d.
+                const double r_eff = p.radius[a] * p.radius[c] / (p.radius[a] + p.radius[c]);
+                const double e_star = materials_.pair(p.material[a], p.material[c]).e_star;
+                const double elastic = std::pow(
+                    15.0 * held[e - events_before] / (8.0 * e_star * std::sqrt(r_eff)), 0.4);
+                inert = overlap - std::min(elastic, overlap);
+            }
             for (std::uint32_t k = pairs.offset[a]; k < pairs.offset[a + 1]; ++k)
                 if (pairs.partner[k] == c)
-                    pair_contacts_.birth_overlap[k] =
-                        p.radius[a] + p.radius[c] - norm(p.position.get(a) - p.position.get(c));
+                    pair_contacts_.birth_overlap[k] = inert;
         }
     }
 
@@ -558,6 +572,47 @@ void Simulation::scale_radii(double factor) {
     }
     rebuild_lists();
     refresh();
+}
+
+std::vector<double>
+Simulation::contact_energy(const std::vector<std::pair<std::uint64_t, std::size_t>>& grains) const {
+    const Particles& p = particles_;
+    std::vector<std::size_t> slot(p.size(), grains.size());
+    for (std::size_t k = 0; k < grains.size(); ++k)
+        slot[grains[k].second] = k;
+    std::vector<double> held(grains.size(), 0.0);
+    const auto& pairs = broad_phase_.pairs();
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+        const double overlap = pair_contacts_.elastic_overlap(k);
+        const std::size_t i = pairs.first[k], j = pairs.partner[k];
+        if (overlap <= 0.0 || (slot[i] == grains.size() && slot[j] == grains.size()))
+            continue;
+        const double r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+        const double u =
+            hertz_energy(materials_.pair(p.material[i], p.material[j]).e_star, r_eff, overlap);
+        for (std::size_t g : {i, j})
+            if (slot[g] < grains.size())
+                held[slot[g]] += u;
+    }
+    const auto& wp = broad_phase_.wall_pairs();
+    for (std::size_t k = 0; k < wp.size(); ++k) {
+        const std::size_t i = wp.particle[k];
+        if (wall_contacts_.overlap[k] > 0.0 && slot[i] < grains.size())
+            held[slot[i]] +=
+                hertz_energy(materials_.pair(p.material[i], walls_[wp.wall[k]].material).e_star,
+                             p.radius[i], wall_contacts_.overlap[k]);
+    }
+    if (membrane_) {
+        // A Hertz contact holds 2/5 of its normal force times its overlap.
+        const auto& mp = membrane_->candidates();
+        const ContactColumns& mc = membrane_->contacts();
+        for (std::size_t k = 0; k < mp.size(); ++k) {
+            const std::size_t i = mp.particle[k];
+            if (mc.overlap[k] > 0.0 && slot[i] < grains.size())
+                held[slot[i]] += 0.4 * mc.overlap[k] * dot(mc.force.get(k), mc.normal.get(k));
+        }
+    }
+    return held;
 }
 
 void Simulation::split(std::size_t i, Vec3 minor_direction, double q) {

@@ -203,6 +203,10 @@ private:
     // After the storage or the sizes changed: lists, time step, forces, stresses.
     void refresh();
     void split(std::size_t i, Vec3 minor_direction, double q);
+    // The normal elastic energy each of `grains` (id, index) holds in its
+    // contacts with grains, walls and the membrane.
+    std::vector<double>
+    contact_energy(const std::vector<std::pair<std::uint64_t, std::size_t>>& grains) const;
     double current_smallest_rayleigh_time() const;
 
     MaterialTable materials_;

@@ -294,10 +294,11 @@ Scene parse_scene(const std::string& text, const std::string& source,
         if (relax < 0)
             br->fail("relax_steps", "must not be negative");
         b.relax_steps = static_cast<std::uint64_t>(relax);
-        b.sibling_contact =
-            br->choice("sibling_contact",
-                       {{"relaxed", SiblingContact::relaxed}, {"full", SiblingContact::full}},
-                       SiblingContact::relaxed);
+        b.sibling_contact = br->choice("sibling_contact",
+                                       {{"relaxed", SiblingContact::relaxed},
+                                        {"full", SiblingContact::full},
+                                        {"energy", SiblingContact::energy}},
+                                       SiblingContact::relaxed);
         b.density_scaling = br->boolean("density_scaling").value_or(false);
         b.density_scaling_below = br->number("density_scaling_below", 0.0);
         if (!(b.density_scaling_below >= 0.0))

@@ -341,6 +341,30 @@ TEST_CASE("Relaxed sibling contacts release none of the birth overlap's energy",
     }
 }
 
+TEST_CASE("Energy sibling contacts store what the parent's contacts held", "[breakage]") {
+    auto sim = simulation_from(platen_scene(
+        "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.002]\n"
+        "strength = 3e6\n",
+        "sibling_contact = \"energy\"\n"));
+    Energies before;
+    while (sim->breakages() == 0) {
+        before = sim->energies();
+        sim->step();
+    }
+    const Energies after = sim->energies();
+    INFO("elastic energy " << before.elastic << " J in the platen contacts before the split, "
+                           << after.elastic << " J between the halves after");
+    // The platens' contacts held it a step before; the grain is loaded slowly.
+    REQUIRE(before.elastic > 0.0);
+    CHECK(after.elastic == Approx(before.elastic).epsilon(0.005));
+    CHECK(after.total() <= 1.02 * before.total()); // no spike beyond the parent's own
+    // The halves push apart (their spring is live) and the energy leaves as
+    // they separate, never to return.
+    for (int k = 0; k < 2000; ++k)
+        sim->step();
+    CHECK(sim->energies().elastic < 0.01 * after.elastic);
+}
+
 TEST_CASE("Breakage scene keys are checked", "[breakage][scene]") {
     const std::string grain =
         "[run]\nduration = 1.0\n" + material("sand") +

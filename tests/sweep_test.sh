@@ -96,10 +96,14 @@ check "it writes a throttled array of 4 tasks" 'grep -q "^#SBATCH --array=0-3%2$
 check "and the time limit" 'grep -q "^#SBATCH --time=00:10:00$" "$odd/sweep.sbatch"'
 check "it prints the sbatch command" 'grep -q "^sbatch --dependency=afterany:\$(sbatch --parsable .*sweep.sbatch.) .*collect.sbatch.$" "$work/out"'
 check "nothing runs" '[ "$(status_of "$odd" 3)" = pending ] && [ ! -e "$odd/runs/run.seed=4" ]'
-for i in 0 1 2 3; do
+for i in 0 1 2; do
   SLURM_ARRAY_JOB_ID=7 SLURM_ARRAY_TASK_ID=$i bash "$odd/sweep.sbatch"
 done
+"$crumble" sweep collect "$odd" 2> "$work/err"
+check "collect with a task not run exits 3 and says so" '[ $? -eq 3 ] && grep -q "3 of 4 realisations completed, 1 pending" "$work/err"'
+SLURM_ARRAY_JOB_ID=7 SLURM_ARRAY_TASK_ID=3 bash "$odd/sweep.sbatch"
 SLURM_JOB_ID=8 bash "$odd/collect.sbatch"
+check "collect of the whole array exits 0" '[ $? -eq 0 ]'
 check "the array tasks ran each realisation" '[ "$(status_of "$odd" 3)" = completed ] && [ -s "$odd/runs/run.seed=4/summary.json" ]'
 check "their logs went where the script says" '[ -s "$odd/logs/slurm-7_3.out" ] && [ -s "$odd/logs/slurm-collect-8.out" ]'
 check "the collect job wrote the summary" '[ $(grep -c "^realisation," "$odd/summary.csv") -eq 4 ]'
@@ -129,6 +133,7 @@ bad_sweep "--vary run.seed: give seeds with --seeds" "$impact" -o "$work/bad" --
 bad_sweep "the key is given twice" "$impact" -o "$work/bad" --vary run.dt_fraction=0.1,0.2 --set run.dt_fraction=0.1
 bad_sweep "--resume: $work/bad holds no sweep" "$impact" -o "$work/bad" --seeds 2 --resume
 bad_sweep "--time 10 minutes: expected" "$impact" -o "$work/bad" --seeds 2 --slurm --time "10 minutes"
+bad_sweep "give --slurm too" "$impact" -o "$work/bad" --seeds 2 --throttle 2
 bad_sweep "is a directory, not a scene file" "$src/scenes" -o "$work/bad" --seeds 2
 cp "$work/s/sweep.json" "$work/sweep.before"
 for args in "--seeds 1..2" "--seeds 1..3 --resume" "--seeds 1..2 --vary run.dt_fraction=0.1,0.2 --resume"; do
