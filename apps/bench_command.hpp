@@ -1,5 +1,5 @@
 #pragma once
-// `crumble bench`: the scene-level benchmark suite (SPEC §5), and with
+// `crumble bench`: the scene-level benchmark suite (scenes/bench/), and with
 // --accuracy the speed-against-accuracy sweep (apps/accuracy_sweep.cpp).
 
 #include <filesystem>
@@ -12,8 +12,8 @@ struct BenchOptions {
     std::vector<std::string> scenes; // names under scenes/bench/ or paths; empty: the default set
     std::vector<int> threads;        // empty: 1 and 2
     std::filesystem::path json;      // records, when given
-    std::uint64_t warmup = 2000;     // steps before timing (SPEC §5)
-    std::uint64_t steps = 20000;     // timed steps per repeat (SPEC §5)
+    std::uint64_t warmup = 2000;     // steps before timing
+    std::uint64_t steps = 20000;     // timed steps per repeat
     int repeats = 3;                 // the record is their median
     std::vector<std::string> overrides; // --set, for every scene and variant
     // NAME:KEY=VALUE[;KEY=VALUE]...: configurations timed in turn on each

@@ -59,7 +59,7 @@ void csv_rows(std::string& s, std::size_t k, const Frame& f, const FrameFields& 
     }
 }
 
-// SPEC §4: time,x,y,z,vx,vy,vz,wx,wy,wz,radius (velocity, spin when recorded).
+// One particle's history: time,x,y,z,vx,vy,vz,wx,wy,wz,radius (velocity, spin when recorded).
 std::string particle_history(TrajectoryReader& reader, std::uint64_t id) {
     const FrameFields& fields = reader.header().fields;
     std::string s = "time,x,y,z";

@@ -1,6 +1,6 @@
-// Microbenchmarks of the step stages on the dense-15 lattice (SPEC §5):
+// Microbenchmarks of the step stages on the dense-15 lattice:
 // 3,375 spheres, about 3 touching contacts each, and on bed-27000 (a
-// settled bed read from the shared LAMMPS file). Run with
+// settled bed read from scenes/bench/beds/). Run with
 //   ./build/benchmarks/crumble_kernel_bench
 // and divide by the pair, contact or particle count printed for ns per item.
 
@@ -21,7 +21,7 @@ using namespace crumble;
 
 namespace {
 
-// Each stage of a step on its own, on a scene of SPEC §5 after 100 steps.
+// Each stage of a step on its own, on a benchmark scene after 100 steps.
 void time_stages(const std::string& name) {
     Scene scene =
         load_scene(CRUMBLE_SOURCE_DIR "/scenes/bench/" + name + ".toml", {"output.fields=[\"q\"]"});

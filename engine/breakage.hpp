@@ -1,5 +1,5 @@
 #pragma once
-// Particle breakage (SPEC §2, paper §2.3): a particle whose octahedral shear
+// Particle breakage (de Bono & McDowell 2014, §2.3): a particle whose octahedral shear
 // stress q reaches its strength is replaced by two equal spheres inside it,
 // aligned with its minor principal stress. Strengths are Weibull with the
 // size effect q0(d) = q0_ref (d / d_ref)^(-3/m), drawn from a counter-based

@@ -1,5 +1,5 @@
 #pragma once
-// The flexible membrane of the triaxial test (SPEC §3, docs/membrane.md): a
+// The flexible membrane of the triaxial test (docs/membrane.md): a
 // closed, structured triangulated cylinder of nodes around the specimen,
 // its two end rings tied to the platens' rims. The confining pressure acts
 // on each triangle along its current normal; soft edge springs (the rubber

@@ -1,5 +1,5 @@
 #pragma once
-// The triaxial test of SPEC §3: a specimen made by radius expansion in a
+// The triaxial test of de Bono & McDowell (2014): a specimen made by radius expansion in a
 // rigid cylinder, compressed isotropically to the confining pressure by
 // servo platens and a servo boundary, then sheared under strain control: the
 // top platen accelerates, decelerates and stops after each strain
@@ -55,7 +55,7 @@ struct TriaxialDef {
 };
 
 // One row of the series: the state after a strain increment (and its
-// breakage loop), SPEC §3.
+// breakage loop).
 struct TriaxialRow {
     double axial_strain, volumetric_strain, deviatoric_stress, mean_stress, void_ratio,
         stress_ratio, dilatancy;

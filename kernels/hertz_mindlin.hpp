@@ -1,5 +1,5 @@
 #pragma once
-// Hertz–Mindlin contact law (SPEC §2), written once as a value-type evaluator:
+// Hertz–Mindlin contact law, written once as a value-type evaluator:
 // explicit inputs, explicit outputs, no access to anything else. The pair
 // stage (sphere–sphere) and the wall stage (sphere–wall) both call it.
 
@@ -77,10 +77,9 @@ inline ContactForceT<T> hertz_mindlin(const ContactConstantsT<T>& c, const Conta
     const T kt = T(8.0) * c.g_star * sqrt_rd; // Mindlin no-slip stiffness, also S_t
     const Vec3T<T> damping = c.viscous * sqrt(kt * s.m_eff) * (s.v_end - vn * n);
     Vec3T<T> ft = -kt * shear + damping;
-    // The Coulomb limit is set by the Hertz force alone, as SPEC §2 and PFC
-    // write it. The damped total turns tensile just before separation, and its
-    // positive part overestimates the normal impulse by 3 % at e = 0.5; the
-    // elastic part integrates to (1 + e) m v_n (docs/verification.md).
+    // The Coulomb limit is set by the Hertz force alone, as PFC writes it. The damped total turns
+    // tensile just before separation, and its positive part overestimates the normal impulse by 3 %
+    // at e = 0.5; the elastic part integrates to (1 + e) m v_n (docs/verification.md).
     const T limit = c.friction * fn_elastic;
     const T ft2 = dot(ft, ft);
     // Gross sliding: the whole tangential force, damping included, sits on

@@ -12,7 +12,7 @@ using namespace crumble::test;
 
 namespace {
 
-// The SPEC §5 dense lattice at n = 4 in its six walls, frictional and
+// The benchmarks' dense lattice at n = 4 in its six walls, frictional and
 // damped: its critical step is 0.35-0.40 of the Rayleigh time
 // (docs/stability.md), set by the tangential springs and spin.
 std::string dense(double dt_fraction) {

@@ -6,7 +6,7 @@
 set -euo pipefail
 steps=${1:-20000}
 crumble=${2:-./build/apps/crumble}
-data=../shared/bench/monobed-27000.lmp
+data=scenes/bench/beds/monobed-27000.lmp
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
