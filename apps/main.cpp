@@ -2,6 +2,7 @@
 
 #include "apps/bench_command.hpp"
 #include "apps/build_info.hpp"
+#include "apps/option_checks.hpp"
 #include "apps/plot_command.hpp"
 #include "apps/replay.hpp"
 #include "apps/run_command.hpp"
@@ -31,10 +32,17 @@ int main(int argc, char** argv) {
     run_cmd->add_option("--set", run.overrides, "override a scene key: --set run.dt=1e-7")
         ->type_name("KEY=VALUE");
     run_cmd->add_option("--threads", run.threads, "worker threads (default: all cores)")
-        ->check(CLI::PositiveNumber);
+        ->check(crumble::positive_integer());
     run_cmd->add_flag("--force", run.force, "replace a previous run in the output directory");
     run_cmd->add_flag("--resume", run.resume,
                       "continue the killed run in the output directory from its checkpoint");
+    run_cmd
+        ->add_option("--progress-every", run.progress_every,
+                     "a plain progress line on stderr every SECONDS, instead of the bar")
+        ->type_name("SECONDS")
+        ->check(crumble::positive_number());
+    run_cmd->add_flag("-q,--quiet", run.quiet, "print nothing but errors");
+    run_cmd->add_flag("--json", run.json, "print summary.json to stdout at the end");
 
     std::filesystem::path replay_file;
     CLI::App* replay_cmd = app.add_subcommand("replay", "read a trajectory (trajectory.crumble)");
@@ -61,17 +69,17 @@ int main(int argc, char** argv) {
         ->type_name("N|last");
     render_cmd->add_option("-o,--output", ren.output, "PNG file")->required();
     render_cmd->add_option("--width", ren.width, "image width in pixels (default 800)")
-        ->check(CLI::Range(16, 8192));
+        ->check(crumble::between(16, 8192));
     render_cmd->add_option("--height", ren.height, "image height in pixels (default 800)")
-        ->check(CLI::Range(16, 8192));
+        ->check(crumble::between(16, 8192));
     render_cmd->add_option("--azimuth", ren.azimuth,
                            "camera direction around z, degrees (default 30)");
     render_cmd
         ->add_option("--elevation", ren.elevation,
                      "camera height above the xy plane, degrees (default 20)")
-        ->check(CLI::Range(-90.0, 90.0));
+        ->check(crumble::between(-90, 90));
     render_cmd->add_option("--zoom", ren.zoom, "magnification about the centre (default 1)")
-        ->check(CLI::PositiveNumber);
+        ->check(crumble::positive_number());
     render_cmd->add_flag("--cut", ren.cut,
                          "cut away the half nearer the camera (an internal view)");
 
@@ -89,7 +97,7 @@ int main(int argc, char** argv) {
                      "instead: the height histogram of fragments in this frame")
         ->type_name("N|last");
     stats_cmd->add_option("--bins", sta.bins, "histogram bins (default 20)")
-        ->check(CLI::Range(1, 100000));
+        ->check(crumble::between(1, 100000));
     stats_cmd->add_option("-o,--output", sta.output, "output file (default stdout)");
 
     crumble::PlotOptions plot;
@@ -105,18 +113,18 @@ int main(int argc, char** argv) {
 
     crumble::BenchOptions bench;
     CLI::App* bench_cmd = app.add_subcommand(
-        "bench", "the benchmark scenes (SPEC §5): a table, and JSON records with --json");
+        "bench", "the benchmark scenes (scenes/bench/): a table, and JSON records with --json");
     bench_cmd->add_option("--scene", bench.scenes,
                           "scene name under scenes/bench/ or a scene file (default: dense-15, "
                           "dense-30, bed-27000, polybed-27000)");
     bench_cmd->add_option("--threads", bench.threads, "thread counts to time (default: 1 2)")
-        ->check(CLI::PositiveNumber);
+        ->check(crumble::positive_integer());
     bench_cmd->add_option("--json", bench.json, "write the records to this file");
     bench_cmd->add_option("--steps", bench.steps, "timed steps per repeat (default 20000)")
-        ->check(CLI::PositiveNumber);
+        ->check(crumble::positive_integer());
     bench_cmd->add_option("--warmup", bench.warmup, "steps before timing (default 2000)");
     bench_cmd->add_option("--repeats", bench.repeats, "timed repeats, median taken (default 3)")
-        ->check(CLI::PositiveNumber);
+        ->check(crumble::positive_integer());
     bench_cmd->add_option("--set", bench.overrides, "override a scene key in every scene")
         ->type_name("KEY=VALUE");
     bench_cmd
@@ -134,7 +142,10 @@ int main(int argc, char** argv) {
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-        return app.exit(e);
+        if (e.get_exit_code() == 0) // --help, --version
+            return app.exit(e);
+        std::fprintf(stderr, "crumble: %s (crumble --help lists the options)\n", e.what());
+        return 2;
     }
     try {
         if (*run_cmd)
@@ -153,8 +164,9 @@ int main(int argc, char** argv) {
             return crumble::replay_lineage(replay_file, lin);
         if (*stats_cmd)
             return crumble::replay_stats(replay_file, sta);
+        // A bare `crumble`: the help, and a status that says nothing was done.
         std::cout << app.help();
-        return 0;
+        return 2;
     } catch (const crumble::InputError& e) {
         std::fprintf(stderr, "crumble: %s\n", e.what());
         return 2;

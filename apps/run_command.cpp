@@ -54,6 +54,15 @@ nlohmann::json time_step_report(const Simulation& sim) {
             {"rayleigh_time_final", sim.smallest_rayleigh_time()}};
 }
 
+// "4.21 s" below a minute, "12:05" or "3:02:11" above.
+std::string wall_text(double seconds) {
+    if (seconds >= 60.0)
+        return clock_text(seconds);
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3g s", seconds);
+    return text;
+}
+
 double surface_area(const Simulation& sim) {
     double a = 0.0;
     for (double r : sim.particles().radius)
@@ -192,7 +201,8 @@ private:
 // checkpoint every `output.checkpoint_every`; from `resume` on when given.
 // Counts the particle-steps done in `work`, also when a check stops it.
 void run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
-               TrajectoryOutput& trajectory, std::optional<Checkpoint> resume, double& work) {
+               TrajectoryOutput& trajectory, std::optional<Checkpoint> resume, double& work,
+               ProgressStyle style) {
     // The cadences follow the scene's first step, also when resumed.
     const double dt = sim.dt();
     const std::uint64_t total =
@@ -231,7 +241,8 @@ void run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path&
         progress.particle_steps = work;
         write_run_checkpoint(dir, scene, sim, *series, trajectory, std::move(progress));
     };
-    ProgressBar progress(total);
+    style.unit = "step";
+    ProgressBar progress(total, style);
     committing(*series, [&] {
         if (first == 1)
             record(0);
@@ -250,7 +261,7 @@ void run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path&
 // checkpoint, when due, after a stage.
 void run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
                             TrajectoryOutput& trajectory, const nlohmann::json& summary,
-                            std::optional<Checkpoint> resume, double& work) {
+                            std::optional<Checkpoint> resume, double& work, ProgressStyle style) {
     const OedometerDef& def = *scene.oedometer;
     std::optional<CsvWriter> series;
     std::uint64_t stage = 0;
@@ -268,7 +279,8 @@ void run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::file
                            "broken_mass_fraction", "surface_area", "step", "time", "dt"});
     }
     ProtocolCheckpoints checkpoints(scene, sim.time());
-    ProgressBar progress(def.stresses.size());
+    style.unit = "stage";
+    ProgressBar progress(def.stresses.size(), style);
     committing(*series, [&] {
         run_oedometer(
             sim, def,
@@ -305,7 +317,7 @@ void run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::file
 // due, at the start of shear or after an increment.
 void run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
                            TrajectoryOutput& trajectory, nlohmann::json& summary,
-                           std::optional<Checkpoint> resume, double& work) {
+                           std::optional<Checkpoint> resume, double& work, ProgressStyle style) {
     const TriaxialDef& def = *scene.triaxial;
     std::optional<CsvWriter> series;
     std::optional<TriaxialResume> continued;
@@ -323,12 +335,12 @@ void run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
     ProtocolCheckpoints checkpoints(scene, continued ? continued->state.time : 0.0);
     const auto increments =
         static_cast<std::uint64_t>(std::ceil(def.axial_strain_max / def.strain_increment - 1e-9));
-    ProgressBar progress(increments);
+    style.unit = "increment";
+    ProgressBar progress(increments, style);
     TriaxialCallbacks cb;
     cb.on_stage = [&](const std::string& stage, const std::string& report) {
         summary["stages"][stage] = report;
-        if (isatty(STDERR_FILENO))
-            std::fprintf(stderr, "\r%s: %s\n", stage.c_str(), report.c_str());
+        progress.note(stage + ": " + report);
     };
     cb.on_shear_start = [&](Simulation& sim) { trajectory.record(sim, true); };
     cb.on_row = [&](const TriaxialRow& row, Simulation& sim) {
@@ -443,13 +455,15 @@ int run_command(const RunOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     double work = 0.0;
     std::optional<Instability> unstable;
+    const ProgressStyle style{o.progress_every, o.quiet};
     try {
         if (scene.triaxial)
-            run_triaxial_protocol(scene, dir, trajectory, summary, std::move(resume), work);
+            run_triaxial_protocol(scene, dir, trajectory, summary, std::move(resume), work, style);
         else if (scene.oedometer)
-            run_oedometer_protocol(scene, *sim, dir, trajectory, summary, std::move(resume), work);
+            run_oedometer_protocol(scene, *sim, dir, trajectory, summary, std::move(resume), work,
+                                   style);
         else
-            run_plain(scene, *sim, dir, trajectory, std::move(resume), work);
+            run_plain(scene, *sim, dir, trajectory, std::move(resume), work, style);
     } catch (const InstabilityError& e) {
         // The outputs hold the states before it, all of which passed the checks.
         unstable = e.what_happened;
@@ -487,10 +501,20 @@ int run_command(const RunOptions& o) {
     write_json(dir / "summary.json", summary);
     if (!unstable) // an unstable run keeps its last good state
         std::filesystem::remove(dir / checkpoint_file);
+    if (o.json)
+        std::printf("%s\n", summary.dump(2).c_str());
     if (unstable) {
         std::fprintf(stderr, "crumble: %s\n", unstable->message.c_str());
         return 3;
     }
+    if (!o.quiet)
+        std::fprintf(stderr,
+                     "crumble: completed %s steps in %s (%.3g particle-steps/s), %s "
+                     "breakages; outputs in %s\n",
+                     summary.value("steps", nlohmann::json(0)).dump().c_str(),
+                     wall_text(wall).c_str(), summary["particle_steps_per_second"].get<double>(),
+                     summary.value("breakages", nlohmann::json(0)).dump().c_str(),
+                     dir.string().c_str());
     return 0;
 }
 

@@ -11,7 +11,10 @@ struct RunOptions {
     std::vector<std::string> overrides;
     int threads = 0; // 0: all cores
     bool force = false;
-    bool resume = false; // continue the killed run in `output` from its checkpoint
+    bool resume = false;         // continue the killed run in `output` from its checkpoint
+    double progress_every = 0.0; // > 0: a plain progress line every this many seconds
+    bool quiet = false;          // nothing on stderr but errors
+    bool json = false;           // summary.json to stdout at the end
 };
 
 // `crumble run`: returns the process exit status.

@@ -185,8 +185,8 @@ std::vector<ParticleDef> random_packing(const RandomPackingDef& def,
             throw InputError(
                 def.name + ": placed " + std::to_string(k) + " of " + std::to_string(def.count) +
                 " spheres; no room for sphere " + std::to_string(k) + " (radius " +
-                std::to_string(r) + " m) after " + std::to_string(def.max_attempts) +
-                " attempts (solid fraction so far " + std::to_string(solid / region_volume) + ")");
+                number_text(r, 4) + " m) after " + std::to_string(def.max_attempts) +
+                " attempts (solid fraction so far " + number_text(solid / region_volume, 3) + ")");
         }
         grid.insert(c, r);
         solid += 4.0 / 3.0 * std::numbers::pi * r * r * r;

@@ -3,8 +3,10 @@
 #include "engine/errors.hpp"
 
 #include <cctype>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <set>
@@ -55,9 +57,15 @@ std::string strip_comment(std::string line) {
 // The non-blank lines of a file, comments stripped, numbered for messages.
 class DataLines {
 public:
-    explicit DataLines(const std::filesystem::path& path) : in_(path), name_(path.string()) {
+    explicit DataLines(const std::filesystem::path& path) : name_(path.string()) {
+        std::error_code ec;
+        if (std::filesystem::is_directory(path, ec))
+            throw InputError(name_ + ": is a directory, not a particle file");
+        errno = 0;
+        in_.open(path);
         if (!in_)
-            throw InputError(name_ + ": cannot open particle file");
+            throw InputError(name_ + ": cannot open particle file: " +
+                             (errno ? std::strerror(errno) : "unreadable"));
     }
     // The next raw line, whatever it holds (a LAMMPS title).
     void skip_line() {

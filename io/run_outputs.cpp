@@ -2,7 +2,9 @@
 
 #include "engine/errors.hpp"
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <numbers>
 
@@ -49,7 +51,7 @@ void prepare_output_dir(const std::filesystem::path& dir, bool force) {
 CsvWriter::CsvWriter(const std::filesystem::path& path, const std::vector<std::string>& header)
     : path_(path), partial_(path.string() + ".partial"), out_(partial_) {
     if (!out_)
-        throw InputError(partial_.string() + ": cannot write");
+        throw InputError(path_.string() + ": cannot write: " + std::strerror(errno));
     out_.precision(17);
     for (std::size_t k = 0; k < header.size(); ++k)
         out_ << (k ? "," : "") << header[k];
@@ -65,7 +67,7 @@ CsvWriter::CsvWriter(const std::filesystem::path& path, std::uint64_t bytes)
     std::filesystem::resize_file(partial_, bytes);
     out_.open(partial_, std::ios::app);
     if (!out_)
-        throw InputError(partial_.string() + ": cannot write");
+        throw InputError(path_.string() + ": cannot write: " + std::strerror(errno));
     out_.precision(17);
 }
 
@@ -171,18 +173,28 @@ void write_atomically(const std::filesystem::path& path,
             throw std::runtime_error("stdout: write failed");
         return;
     }
+    // The folder is made as `crumble run -o` makes its own; the errors name
+    // the file asked for, not the temporary one.
+    std::error_code ec;
+    if (const auto parent = path.parent_path(); !parent.empty()) {
+        std::filesystem::create_directories(parent, ec);
+        if (ec)
+            throw InputError(path.string() + ": cannot create the folder " + parent.string() +
+                             ": " + ec.message());
+    }
     const std::filesystem::path partial = path.string() + ".partial";
     try {
+        errno = 0;
         std::ofstream out(partial, std::ios::binary);
         if (!out)
-            throw InputError(partial.string() + ": cannot write");
+            throw InputError(path.string() + ": cannot write: " +
+                             (errno ? std::strerror(errno) : "cannot open the file"));
         write(out);
         out.close();
         if (!out)
-            throw std::runtime_error(partial.string() + ": write failed");
+            throw std::runtime_error(path.string() + ": write failed");
         std::filesystem::rename(partial, path);
     } catch (...) {
-        std::error_code ec;
         std::filesystem::remove(partial, ec);
         throw;
     }

@@ -5,6 +5,8 @@
 #include "io/particle_files.hpp"
 #include "io/toml_reader.hpp"
 
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -17,7 +19,7 @@ using MaterialIndex = std::map<std::string, std::uint32_t>;
 
 double positive(TomlTable& t, const std::string& key, std::optional<double> v) {
     if (v && !(*v > 0.0))
-        t.fail(key, "must be positive, got " + std::to_string(*v));
+        t.fail(key, "must be positive, got " + number_text(*v));
     return v.value_or(0.0);
 }
 
@@ -41,7 +43,7 @@ MaterialDef read_material(TomlTable& t, const std::string& name) {
     if (!t.has("poisson"))
         t.fail("poisson", "is required");
     if (!(m.poisson > -1.0 && m.poisson < 0.5))
-        t.fail("poisson", "must lie in (-1, 0.5), got " + std::to_string(m.poisson));
+        t.fail("poisson", "must lie in (-1, 0.5), got " + number_text(m.poisson));
     const auto g = t.number("shear_modulus");
     const auto e = t.number("youngs_modulus");
     if (g && e)
@@ -132,7 +134,7 @@ ParticleDef read_particle(TomlTable& t, const MaterialIndex& materials) {
         t.fail("radius", "is required");
     p.radius = *t.number("radius");
     if (!(p.radius > 0.0))
-        t.fail("radius", "must be positive, got " + std::to_string(p.radius));
+        t.fail("radius", "must be positive, got " + number_text(p.radius));
     if (!t.has("position"))
         t.fail("position", "is required");
     p.position = *t.vec3("position");
@@ -659,9 +661,14 @@ Scene parse_scene(const std::string& text, const std::string& source,
 }
 
 Scene load_scene(const std::filesystem::path& path, const std::vector<std::string>& overrides) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec))
+        throw InputError(path.string() + ": is a directory, not a scene file");
+    errno = 0;
     std::ifstream in(path);
     if (!in)
-        throw InputError(path.string() + ": cannot open scene file");
+        throw InputError(path.string() + ": cannot open scene file: " +
+                         (errno ? std::strerror(errno) : "unreadable"));
     std::ostringstream text;
     text << in.rdbuf();
     return parse_scene(text.str(), path.string(), path.parent_path(), overrides);

@@ -2,6 +2,7 @@
 
 #include "engine/errors.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -26,6 +27,24 @@ std::string type_name(const toml::node& n) {
     default:
         return "a date or time";
     }
+}
+
+// Edits (insertions, deletions, substitutions, swaps of neighbours) that
+// turn `a` into `b`: "eveyr" is one from "every".
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+    std::vector<std::vector<std::size_t>> d(a.size() + 1, std::vector<std::size_t>(b.size() + 1));
+    for (std::size_t i = 0; i <= a.size(); ++i)
+        d[i][0] = i;
+    for (std::size_t j = 0; j <= b.size(); ++j)
+        d[0][j] = j;
+    for (std::size_t i = 1; i <= a.size(); ++i)
+        for (std::size_t j = 1; j <= b.size(); ++j) {
+            d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1,
+                                d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+            if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+                d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+        }
+    return d[a.size()][b.size()];
 }
 
 std::optional<double> as_number(const toml::node& n) {
@@ -207,8 +226,8 @@ std::vector<TomlTable> TomlTable::array_of_tables(const std::string& key) {
         const toml::table* t = a->get(k)->as_table();
         if (!t)
             fail(key, "expected an array of tables ([[" + key + "]])");
-        out.emplace_back(
-            *t, (path_.empty() ? key : path_ + "." + key) + "[" + std::to_string(k) + "]", source_);
+        out.emplace_back(*t, (path_.empty() ? key : path_ + "." + key) + "." + std::to_string(k),
+                         source_);
     }
     return out;
 }
@@ -216,8 +235,21 @@ std::vector<TomlTable> TomlTable::array_of_tables(const std::string& key) {
 void TomlTable::finish() const {
     for (auto&& [k, v] : table_) {
         const std::string key(k.str());
-        if (!read_.count(key))
+        if (read_.count(key))
+            continue;
+        std::string nearest;
+        std::size_t best = 3;
+        for (const std::string& known : asked_) {
+            const std::size_t d = edit_distance(key, known);
+            if (d < best && d < key.size()) {
+                best = d;
+                nearest = known;
+            }
+        }
+        if (nearest.empty())
             fail(key, "unknown key");
+        fail(key, "unknown key; did you mean " + (path_.empty() ? nearest : path_ + "." + nearest) +
+                      "?");
     }
 }
 
@@ -247,8 +279,16 @@ void apply_override(toml::table& root, const std::string& assignment) {
     for (std::size_t k = 0; k + 1 < parts.size(); ++k) {
         const std::string& part = parts[k];
         if (toml::table* t = current->as_table()) {
-            if (!t->contains(part))
+            if (!t->contains(part)) {
+                // A table can be made up; an entry of an array of tables cannot.
+                const std::string& next = parts[k + 1];
+                if (std::all_of(next.begin(), next.end(),
+                                [](char c) { return c >= '0' && c <= '9'; }))
+                    throw InputError("--set " + assignment + ": the scene has no [[" + part +
+                                     "]] to index (" + next +
+                                     " indexes an array of tables it has)");
                 t->insert(part, toml::table{});
+            }
             current = t->get(part);
         } else if (toml::array* a = current->as_array()) {
             std::size_t index = 0;

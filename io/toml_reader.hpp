@@ -1,7 +1,8 @@
 #pragma once
 // Reading a TOML table key by key. Every read marks its key as known; a table
-// is finished by `finish()`, which refuses any key that nothing read. Every
-// error names the file, the line, the dotted key and the reason.
+// is finished by `finish()`, which refuses any key that nothing read and
+// suggests the nearest key that was asked for. Every error names the file,
+// the line, the key as `--set` spells it (particle.0.radius) and the reason.
 
 #include "kernels/vec3.hpp"
 
@@ -21,7 +22,10 @@ class TomlTable {
 public:
     TomlTable(const toml::table& table, std::string path, std::string source);
 
-    bool has(const std::string& key) const { return table_.contains(key); }
+    bool has(const std::string& key) const {
+        asked_.insert(key);
+        return table_.contains(key);
+    }
 
     std::optional<double> number(const std::string& key);
     double number(const std::string& key, double fallback) {
@@ -57,10 +61,11 @@ public:
 
     // A sub-table; `key` is marked as read.
     std::optional<TomlTable> table(const std::string& key);
-    // The tables of an array of tables ([[particle]]), named "particle[0]"...
+    // The tables of an array of tables ([[particle]]), named "particle.0"...
     std::vector<TomlTable> array_of_tables(const std::string& key);
 
-    // Throws on the first key no read asked for.
+    // Throws on the first key no read asked for ("did you mean ...?" when a
+    // key that was asked for is within two edits of it).
     void finish() const;
 
     [[noreturn]] void fail(const std::string& key, const std::string& reason) const;
@@ -76,6 +81,7 @@ private:
     std::string path_;
     std::string source_;
     std::set<std::string> read_;
+    mutable std::set<std::string> asked_; // every key looked for, present or not
 };
 
 // Applies a --set KEY=VALUE override in place. KEY is a dotted path; an

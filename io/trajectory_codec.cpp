@@ -102,9 +102,8 @@ Words position_words(const std::vector<double>& x, double quantum) {
         }
         const double g = std::round(x[i] / quantum);
         if (!(std::abs(g) < 0x1p52))
-            throw InputError("output.quantize: a position of " + std::to_string(x[i]) +
-                             " m is out of range for a quantum of " + std::to_string(quantum) +
-                             " m");
+            throw InputError("output.quantize: a position of " + number_text(x[i]) +
+                             " m is out of range for a quantum of " + number_text(quantum) + " m");
         w[i] = static_cast<std::uint64_t>(static_cast<std::int64_t>(g));
     }
     return w;

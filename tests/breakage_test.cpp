@@ -346,7 +346,7 @@ TEST_CASE("Breakage scene keys are checked", "[breakage][scene]") {
         "[run]\nduration = 1.0\n" + material("sand") +
         "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0, 0, 0]\n";
     CHECK_THROWS_WITH(parse_scene(grain + "strength = 1e6\n", "s.toml", "."),
-                      Catch::Contains("particle[0].strength") &&
+                      Catch::Contains("particle.0.strength") &&
                           Catch::Contains("no enabled [breakage]"));
     CHECK_THROWS_WITH(
         parse_scene(grain + "[breakage]\nsibling_contact = \"glued\"\n", "s.toml", "."),

@@ -15,7 +15,7 @@ for f in summary.json series.csv trajectory.crumble; do
   check "run writes $f" '[ -s "$work/run/$f" ]'
 done
 check "summary says completed" 'grep -q "\"status\": \"completed\"" "$work/run/summary.json"'
-check "series has the SPEC columns" 'head -1 "$work/run/series.csv" | grep -q "^time,step,dt,particles"'
+check "series has the documented columns" 'head -1 "$work/run/series.csv" | grep -q "^time,step,dt,particles"'
 cp "$work/run/summary.json" "$work/summary.before"
 
 "$crumble" run "$src/scenes/impact-wall.toml" -o "$work/run" --set run.duration=1e-5 2> "$work/err"
@@ -32,7 +32,7 @@ check "the error is one line" '[ $(wc -l < "$work/err") -eq 1 ]'
 printf '[run]\nduration = 1.0\n[material.sand]\nshear_modulus = 28e9\npoisson = 0.25\ndensity = 2650\n[[particle]]\nmaterial = "sand"\nradius = -1\nposition = [0,0,0]\n' > "$work/bad.toml"
 "$crumble" run "$work/bad.toml" -o "$work/bad" 2> "$work/err"
 check "a negative radius exits 2" '[ $? -eq 2 ]'
-check "the message names line and key" 'grep -q "bad.toml:9: particle\[0\].radius: must be positive" "$work/err"'
+check "the message names line and key" 'grep -q "bad.toml:9: particle\.0.radius: must be positive" "$work/err"'
 check "nothing is written for a refused scene" '[ ! -e "$work/bad" ]'
 
 # Each bad input of the core-engine issue: exit 2, one line naming key and reason.
@@ -47,9 +47,9 @@ bad_input() { # message-fragment, then crumble arguments
 }
 impact="$src/scenes/impact-wall.toml"
 bad_input "run.dtt: unknown key" "$impact" --set run.dtt=1
-bad_input "particle[0].radius: must be positive" "$impact" --set particle.0.radius=-1
-bad_input "particle[0].radius: must be positive" "$impact" --set particle.0.radius=0
-bad_input "particle[0].position: must hold finite numbers" "$impact" --set "particle.0.position=[0,nan,0]"
+bad_input "particle.0.radius: must be positive" "$impact" --set particle.0.radius=-1
+bad_input "particle.0.radius: must be positive" "$impact" --set particle.0.radius=0
+bad_input "particle.0.position: must hold finite numbers" "$impact" --set "particle.0.position=[0,nan,0]"
 bad_input "material 'clay' is not defined" "$impact" --set particle.0.material=clay
 bad_input "expected a number, got a string" "$impact" --set 'run.duration="long"'
 bad_input "overlaps wall 'floor'" "$impact" --set "particle.0.position=[0,0,0.0019]"
@@ -74,7 +74,7 @@ check "info gives the format version" 'grep -q "\"version\": 1" "$work/info.json
 check "the file follows docs/trajectory-format.md" 'python3 "$src/tests/trajectory_chunks.py" "$traj" > /dev/null'
 check "info counts the frames" 'grep -q "\"frames\": 21" "$work/info.json"'
 "$crumble" replay "$traj" export --particle 0 --format csv > "$work/p0.csv"
-check "a particle's history has the SPEC header" '[ "$(head -1 "$work/p0.csv")" = "time,x,y,z,vx,vy,vz,wx,wy,wz,radius" ]'
+check "a particle's history has the documented header" '[ "$(head -1 "$work/p0.csv")" = "time,x,y,z,vx,vy,vz,wx,wy,wz,radius" ]'
 check "a particle's history has a row per frame" '[ $(wc -l < "$work/p0.csv") -eq 22 ]'
 "$crumble" replay "$traj" export --frame last -o "$work/last.csv"
 check "export --frame last writes a csv" '[ $(wc -l < "$work/last.csv") -eq 2 ]'
@@ -217,12 +217,13 @@ check "triaxial: the resumed summary keeps the stages run before the checkpoint"
 printf '[run]\nseed = 3\n[material.sand]\nshear_modulus = 28e9\npoisson = 0.25\ndensity = 2650\nfriction = 0.5\ndamping = "local"\nlocal_damping = 0.7\n[breakage]\nq0 = 1e7\nrelax_steps = 300\ndensity_scaling = true\nmin_diameter = 0.0025\n[[lattice]]\nmaterial = "sand"\nradius = 0.002\nspacing = 0.004\norigin = [0.002, 0.002, 0.002]\ncount = [3, 3, 4]\nrandom_speed = 0.01\n[[wall]]\nname = "base"\nkind = "plane"\nmaterial = "sand"\nnormal = [0, 0, 1]\n[[wall]]\nname = "mould"\nkind = "cylinder"\nmaterial = "sand"\npoint = [0.006, 0.006, 0]\nradius = 0.008\nheight = 0.05\n[[wall]]\nname = "platen"\nkind = "plane"\nmaterial = "sand"\npoint = [0, 0, 0.0161]\nnormal = [0, 0, -1]\nservo_stress = 1e5\nservo_area = 2.0106e-4\nservo_max_speed = 0.2\n[oedometer]\nplaten = "platen"\nbase = "base"\narea = 2.0106e-4\nstresses = [1e5, 1e6, 3e6, 5e6]\nsettle_steps = 300\n[output]\ncheckpoint_every = 1e-4\n' > "$work/oedometer.toml"
 killed_and_resumed oedometer "$work/oedometer.toml"
 check "oedometer: the resumed run crushed grains after its checkpoint" 'python3 -c "import json,sys; s=json.load(open(sys.argv[1])); assert s[\"breakages\"] > 0" "$work/oedometer-killed/summary.json"'
-# crumble bench: records with the SPEC §5 fields, one per scene, thread count and variant.
-"$crumble" bench --scene dense-15 --threads 1 --steps 3 --warmup 1 --repeats 1 \
-  --variant simd: --variant scalar:run.kernel=scalar --json "$work/bench.json" > "$work/out" 2> "$work/err"
+# crumble bench: records with the documented fields, one per scene, thread count and variant.
+# A scene named without a path is found under scenes/bench/ of the current folder.
+(cd "$src" && "$crumble" bench --scene dense-15 --threads 1 --steps 3 --warmup 1 --repeats 1 \
+  --variant simd: --variant scalar:run.kernel=scalar --json "$work/bench.json" > "$work/out" 2> "$work/err")
 check "bench exits 0" '[ $? -eq 0 ]'
 check "bench prints a row per variant" '[ $(grep -c "^dense-15 " "$work/out") -eq 2 ]'
-check "bench records carry the SPEC fields and the build" 'python3 - "$work/bench.json" <<PY
+check "bench records carry the documented fields and the build" 'python3 - "$work/bench.json" <<PY
 import json, sys
 r = json.load(open(sys.argv[1]))
 assert [x["variant"] for x in r] == ["simd", "scalar"] and [x["force_kernel"] for x in r] == ["simd", "scalar"]
@@ -247,6 +248,74 @@ assert not runs[("viscous", 0.4)]["stable"]
 PY'
 "$crumble" bench --scene no-such-scene 2> "$work/err"
 check "bench of an unknown scene exits 2 naming it" '[ $? -eq 2 ] && grep -q "no-such-scene" "$work/err"'
+
+# Bad command lines: exit 2 and one short line starting "crumble:"; help and
+# version exit 0; a bare crumble prints the help and exits non-zero.
+bad_command() { # message-fragment, then crumble arguments
+  local want=$1; shift
+  "$crumble" "$@" > "$work/out" 2> "$work/err"
+  local rc=$?
+  check "bad command line ($*) exits 2" "[ $rc -eq 2 ]"
+  check "bad command line ($*) says '$want'" 'grep -qF -- "$want" "$work/err"'
+  check "bad command line ($*) is one short crumble: line" '[ $(wc -l < "$work/err") -eq 1 ] && grep -q "^crumble: " "$work/err" && [ $(wc -c < "$work/err") -lt 200 ]'
+}
+bad_command "--threads: must be a positive integer, got 0" run "$impact" --threads 0
+bad_command "--threads: must be a positive integer, got two" run "$impact" --threads two
+bad_command "scene is required" run
+bad_command "not expected: --bogus" run "$impact" --bogus
+bad_command "--progress-every: must be a positive number, got 0" run "$impact" --progress-every 0
+bad_command "A subcommand is required" replay "$traj"
+bad_command "--width: must be a number from 16 to 8192, got 9" replay "$traj" render -o "$work/x.png" --width 9
+bad_command "--steps: must be a positive integer, got 0" bench --steps 0
+bad_command "not expected: frobnicate" frobnicate
+"$crumble" > "$work/out" 2> "$work/err"
+check "a bare crumble exits non-zero after the help" '[ $? -ne 0 ] && grep -q "^Usage:" "$work/out"'
+"$crumble" --help > "$work/out" 2>&1
+check "--help exits 0" '[ $? -eq 0 ] && grep -q "^Usage:" "$work/out"'
+"$crumble" run --help > "$work/out" 2>&1
+check "run --help exits 0 and lists the run options" '[ $? -eq 0 ] && grep -q -- "--progress-every" "$work/out"'
+
+# Batch logs: with stderr not a terminal, a run ends with one summary line;
+# --quiet prints nothing; --json prints summary.json; --progress-every
+# prints plain progress lines.
+"$crumble" run "$impact" -o "$work/log" > "$work/out" 2> "$work/err"
+check "a run ends with one summary line on stderr" '[ $? -eq 0 ] && [ $(wc -l < "$work/err") -eq 1 ] && grep -q "^crumble: completed [0-9]* steps in .* particle-steps/s), 0 breakages; outputs in .*/log$" "$work/err"'
+check "a run prints nothing on stdout" '[ ! -s "$work/out" ]'
+"$crumble" run "$impact" -o "$work/log" --force --quiet > "$work/out" 2> "$work/err"
+check "--quiet prints nothing" '[ $? -eq 0 ] && [ ! -s "$work/err" ] && [ ! -s "$work/out" ]'
+"$crumble" run "$impact" -o "$work/log" --force --quiet --json > "$work/out" 2> "$work/err"
+check "--json prints summary.json to stdout" '[ $? -eq 0 ] && python3 -c "import json, sys; a = json.load(open(sys.argv[1])); b = json.load(open(sys.argv[2])); sys.exit(0 if a == b and a[\"status\"] == \"completed\" else 1)" "$work/out" "$work/log/summary.json"'
+"$crumble" run "$work/ck.toml" -o "$work/progress" --progress-every 0.02 --set output.checkpoint_every=0 > /dev/null 2> "$work/err"
+check "--progress-every prints plain progress lines, then the summary" '[ $? -eq 0 ] && grep -qE "^crumble: step [0-9]+ of 20000 \([0-9.]+%\), [0-9.e+]+ particle-steps/s, [0-9:]+ elapsed, [0-9:]+ left$" "$work/err" && tail -1 "$work/err" | grep -q "^crumble: completed 20000 steps" && ! grep -q $'"'"'\r'"'"' "$work/err"'
+"$crumble" run "$src/scenes/triaxial-quick.toml" -o "$work/tq-log" --threads 2 --progress-every 0.5 \
+  --set triaxial.axial_strain_max=5e-4 --set triaxial.strain_increment=2.5e-4 \
+  --set triaxial.expansion_steps=2000 --set triaxial.settle_steps=200 > /dev/null 2> "$work/err"
+check "a triaxial run logs its stage reports and increments" '[ $? -eq 0 ] && grep -q "^crumble: sample: " "$work/err" && grep -q "^crumble: shear: " "$work/err" && tail -1 "$work/err" | grep -q "^crumble: completed"'
+
+# Error messages: keys as --set takes them, numbers as %g writes them, the
+# system's reason, folders refused as scenes, the nearest known key.
+settle="$src/scenes/settle.toml"
+bad_input "random_packing.0.radius_min: must be positive, got -0.001" "$settle" --set random_packing.0.radius_min=-0.001
+"$crumble" run "$settle" -o "$work/bad" --set "$(sed -E 's/: must be positive.*//; s/.* //' "$work/err")=0.001" --set run.duration=1e-5 > /dev/null 2>&1
+check "the key a message names is one --set accepts" '[ $? -eq 0 ]'
+rm -rf "$work/bad"
+bad_input "particle.0.radius: must be positive, got -0" "$impact" --set particle.0.radius=-0.0
+check "no number is printed with six fixed decimals" '! grep -q "0\.000000" "$work/err"'
+bad_input "the scene has no [[particle]] to index" "$settle" --set particle.0.radius=0.001
+bad_input "run.durration: unknown key; did you mean run.duration?" "$impact" --set run.durration=1
+bad_input "scenes: is a directory, not a scene file" "$src/scenes"
+bad_input "missing.toml: cannot open scene file: No such file or directory" "$work/missing.toml"
+# The example in docs/scenes.md runs as written.
+example=$(grep -o 'crumble run scenes/[a-z-]*\.toml --set [^`]*' "$src/docs/scenes.md" | head -1)
+check "docs/scenes.md has its --set example" '[ -n "$example" ]'
+(cd "$src" && eval "\"$crumble\" ${example#crumble } -o \"$work/example\"" > /dev/null 2> "$work/err")
+check "the --set example of docs/scenes.md runs" '[ $? -eq 0 ]'
+# An export into a folder that does not exist makes it; one whose folder is
+# a file names the file asked for, not its temporary .partial.
+"$crumble" replay "$traj" export --frame last -o "$work/new/folder/last.csv" 2> "$work/err"
+check "an export into a missing folder makes it" '[ $? -eq 0 ] && [ $(wc -l < "$work/new/folder/last.csv") -eq 2 ]'
+replay_bad "summary.before/x.csv: cannot create the folder" "$work/summary.before/x.csv" "$traj" export --frame last -o "$work/summary.before/x.csv"
+check "the export error does not name the .partial file" '! grep -q "partial" "$work/err"'
 
 [ $fail -eq 0 ] && echo "cli: all checks passed"
 exit $fail

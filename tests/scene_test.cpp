@@ -85,17 +85,17 @@ TEST_CASE("Bad input is refused with the key, the line and the reason", "[scene]
     SECTION("negative radius") {
         std::string s = one_grain;
         s.replace(s.find("0.002"), 5, "-0.002");
-        refuses(s, {"bad.toml:12", "particle[0].radius", "must be positive"});
+        refuses(s, {"bad.toml:12", "particle.0.radius", "must be positive"});
     }
     SECTION("zero radius") {
         std::string s = one_grain;
         s.replace(s.find("0.002"), 5, "0.0");
-        refuses(s, {"particle[0].radius", "must be positive"});
+        refuses(s, {"particle.0.radius", "must be positive"});
     }
     SECTION("NaN") {
         std::string s = one_grain;
         s.replace(s.find("[0.0, 0.0, 0.0]"), 15, "[0.0, nan, 0.0]");
-        refuses(s, {"bad.toml:13", "particle[0].position", "finite"});
+        refuses(s, {"bad.toml:13", "particle.0.position", "finite"});
     }
     SECTION("undefined material") {
         std::string s = one_grain;
@@ -106,7 +106,7 @@ TEST_CASE("Bad input is refused with the key, the line and the reason", "[scene]
         refuses(
             one_grain + "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, "
                         "0.0039]\n",
-            {"particle[0] and", "particle[1]", "overlap by 0.0001 m", "5 % of the smaller radius"});
+            {"particle.0 and", "particle.1", "overlap by 0.0001 m", "5 % of the smaller radius"});
     }
     SECTION("unstable fixed time step") {
         refuses(one_grain, {"run.dt = 1e-05 s is unstable", "Rayleigh time 2.107e-06 s"},
@@ -125,18 +125,76 @@ TEST_CASE("Bad input is refused with the key, the line and the reason", "[scene]
                     "[[random_packing]]\nmaterial = \"sand\"\ncount = 10\nradius_min = 1e-4\n"
                     "radius_max = 1e-3\nsize_distribution = \"lognormal\"\nregion = \"box\"\n"
                     "box_min = [0.1, 0.1, 0.1]\nbox_max = [0.2, 0.2, 0.2]\n",
-                {"random_packing[0].size_distribution", "\"uniform\" or \"power_law\""});
+                {"random_packing.0.size_distribution", "\"uniform\" or \"power_law\""});
     }
     SECTION("fractal dimension of a uniform distribution") {
         refuses(one_grain +
                     "[[random_packing]]\nmaterial = \"sand\"\ncount = 10\nradius_min = 1e-4\n"
                     "radius_max = 1e-3\nfractal_dimension = 2.0\nregion = \"box\"\n"
                     "box_min = [0.1, 0.1, 0.1]\nbox_max = [0.2, 0.2, 0.2]\n",
-                {"random_packing[0].fractal_dimension", "needs size_distribution"});
+                {"random_packing.0.fractal_dimension", "needs size_distribution"});
     }
     SECTION("no run length") {
         refuses(material("sand"), {"run.duration (or run.steps) is required"});
     }
+}
+
+TEST_CASE("Error messages name keys as --set spells them, numbers as %g writes them",
+          "[scene][errors]") {
+    SECTION("an entry of an array of tables is particle.0, which --set takes back") {
+        refuses(one_grain, {"--set particle.0.radius: must be positive, got -0.001"},
+                {"particle.0.radius=-0.001"});
+    }
+    SECTION("negative zero is -0, not -0.000000") {
+        std::string s = one_grain;
+        s.replace(s.find("0.002"), 5, "-0.0");
+        try {
+            (void)parse_scene(s, "bad.toml", ".");
+            FAIL("accepted a zero radius");
+        } catch (const InputError& e) {
+            CHECK_THAT(e.what(), Contains("particle.0.radius: must be positive, got -0") &&
+                                     !Contains("0.000000"));
+        }
+    }
+    SECTION("a computed number is given to a few digits") {
+        refuses(one_grain + "[[random_packing]]\nmaterial = \"sand\"\ncount = 1000\nradius = "
+                            "0.002\nregion = \"box\"\nbox_min = [0.1,0.1,0.1]\n"
+                            "box_max = [0.12,0.12,0.12]\nmax_attempts = 100\n",
+                {"random_packing.0: placed", "(radius 0.002 m)"});
+    }
+    SECTION("--set cannot index an array of tables the scene lacks") {
+        refuses("[run]\nduration = 1e-3\n" + material("sand") +
+                    "[[lattice]]\nmaterial = \"sand\"\nradius = 0.002\ncount = [2, 2, 2]\n",
+                {"--set particle.0.radius=0.001", "the scene has no [[particle]] to index"},
+                {"particle.0.radius=0.001"});
+    }
+}
+
+TEST_CASE("An unknown key gets the nearest known key of its table", "[scene][errors]") {
+    refuses(one_grain + "[output]\neveyr = 1.0\n",
+            {"output.eveyr: unknown key; did you mean output.every?"});
+    refuses(one_grain, {"run.durration: unknown key; did you mean run.duration?"},
+            {"run.durration=1"});
+    refuses(one_grain, {"particle.0.raduis: unknown key; did you mean particle.0.radius?"},
+            {"particle.0.raduis=1"});
+    refuses(one_grain + "[outptu]\n", {"outptu: unknown key; did you mean output?"});
+    // Nothing near: no guess.
+    try {
+        (void)parse_scene(one_grain + "[output]\ncolour = 1\n", "bad.toml", ".");
+        FAIL("accepted an unknown key");
+    } catch (const InputError& e) {
+        CHECK_THAT(e.what(), Contains("output.colour: unknown key") && !Contains("did you mean"));
+    }
+}
+
+TEST_CASE("A scene path that is a folder or missing is refused with the reason",
+          "[scene][errors][files]") {
+    const auto dir = std::filesystem::temp_directory_path() / "crumble_test_scene_dir";
+    std::filesystem::create_directories(dir);
+    CHECK_THROWS_WITH(load_scene(dir, {}), Contains("is a directory, not a scene file"));
+    CHECK_THROWS_WITH(load_scene(dir / "missing.toml", {}),
+                      Contains("missing.toml: cannot open scene file: No such file or directory"));
+    std::filesystem::remove_all(dir);
 }
 
 TEST_CASE("Lattice and random packings generate what they promise", "[scene][packing]") {
@@ -167,7 +225,7 @@ TEST_CASE("Lattice and random packings generate what they promise", "[scene][pac
                 "[[random_packing]]\nmaterial = \"sand\"\ncount = 1000\nradius = 0.002\nregion = "
                 "\"box\"\n"
                 "box_min = [0,0,0]\nbox_max = [0.02,0.02,0.02]\nmax_attempts = 1000\n",
-            {"random_packing[0]: placed", "of 1000 spheres"});
+            {"random_packing.0: placed", "of 1000 spheres"});
 }
 
 TEST_CASE("Particles come from CSV and LAMMPS data files", "[scene][files]") {
