@@ -9,7 +9,9 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(CRUMBLE_NATIVE "Tune for the build machine's instruction set (-march=native)" ON)
+# Off by default, so that a build runs on any x86-64 machine (SSE2 kernels);
+# ON is the fast option for the machine that builds (AVX2, AVX-512 kernels).
+option(CRUMBLE_NATIVE "Tune for the build machine's instruction set (-march=native)" OFF)
 option(CRUMBLE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(CRUMBLE_FUZZ "Build the trajectory reader's libFuzzer target (clang; implies ASan+UBSan)" OFF)
 option(CRUMBLE_TESTS "Build the unit tests" ON)
@@ -26,8 +28,14 @@ find_package(PNG REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
+include(GNUInstallDirs)
+
+# Flags every crumble target is built with. The instruction set is part of
+# the installed package (its headers' SIMD batches must match the
+# libraries'); the warnings are not.
 add_library(crumble_options INTERFACE)
-target_compile_options(crumble_options INTERFACE -Wall -Wextra -Wpedantic)
+set_target_properties(crumble_options PROPERTIES EXPORT_NAME options)
+target_compile_options(crumble_options INTERFACE $<BUILD_INTERFACE:-Wall -Wextra -Wpedantic>)
 if(CRUMBLE_NATIVE)
   target_compile_options(crumble_options INTERFACE -march=native)
 endif()
@@ -63,3 +71,27 @@ endif()
 if(CRUMBLE_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
+
+# cmake --install: the crumble command, the scenes (where `crumble bench`
+# finds its benchmark scenes), and the engine and io libraries with their
+# headers and a package config, so that a project can
+#   find_package(crumble) and link crumble::engine or crumble::io.
+install(TARGETS crumble_options crumble_kernels crumble_engine crumble_io EXPORT crumbleTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/crumble)
+foreach(dir kernels engine io)
+  install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/crumble/${dir}
+          FILES_MATCHING PATTERN "*.hpp")
+endforeach()
+install(DIRECTORY scenes/ DESTINATION ${CMAKE_INSTALL_DATADIR}/crumble/scenes)
+set(crumble_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/crumble)
+install(EXPORT crumbleTargets NAMESPACE crumble:: DESTINATION ${crumble_cmake_dir})
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/crumbleConfig.cmake.in
+                              ${CMAKE_CURRENT_BINARY_DIR}/crumbleConfig.cmake
+                              INSTALL_DESTINATION ${crumble_cmake_dir})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/crumbleConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/crumbleConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/crumbleConfigVersion.cmake
+        DESTINATION ${crumble_cmake_dir})

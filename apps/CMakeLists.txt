@@ -2,8 +2,9 @@ add_executable(crumble main.cpp run_command.cpp bench_command.cpp accuracy_sweep
                replay_render.cpp replay_lineage.cpp replay_stats.cpp)
 target_link_libraries(crumble PRIVATE crumble::io CLI11::CLI11 xsimd)
 target_compile_definitions(crumble PRIVATE
-  CRUMBLE_VERSION="${PROJECT_VERSION}"
-  CRUMBLE_BUILD_TYPE="${CMAKE_BUILD_TYPE}" CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  CRUMBLE_VERSION="${PROJECT_VERSION}" CRUMBLE_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
+  CRUMBLE_DATADIR="${CMAKE_INSTALL_DATADIR}")
+install(TARGETS crumble RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The commit is read at build time, not at configure time (apps/commit.cmake).
 add_custom_target(crumble_commit
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}

@@ -9,8 +9,10 @@
 #include <tbb/global_control.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -23,19 +25,30 @@ namespace {
 const std::vector<std::string> default_scenes = {"dense-15", "dense-30", "bed-27000",
                                                  "polybed-27000"};
 
+// Where a benchmark scene named without a path is looked for: scenes/bench/
+// under the current folder (a checkout), then the installed copy,
+// PREFIX/share/crumble/scenes/bench/ beside PREFIX/bin/crumble.
+std::vector<std::filesystem::path> bench_scene_dirs() {
+    std::vector<std::filesystem::path> dirs{"scenes/bench"};
+    std::error_code ec;
+    const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (!ec)
+        dirs.push_back(exe.parent_path().parent_path() / CRUMBLE_DATADIR / "crumble/scenes/bench");
+    return dirs;
+}
+
 std::filesystem::path scene_path(const std::string& name) {
     const std::filesystem::path given(name);
     if (std::filesystem::exists(given))
         return given;
-    for (const std::filesystem::path& dir :
-         {std::filesystem::path("scenes/bench"),
-          std::filesystem::path(CRUMBLE_SOURCE_DIR) / "scenes/bench"}) {
+    std::string tried;
+    for (const std::filesystem::path& dir : bench_scene_dirs()) {
         const auto p = dir / (name + ".toml");
         if (std::filesystem::exists(p))
             return p;
+        tried += (tried.empty() ? "" : ", ") + p.string();
     }
-    throw InputError("bench: no scene '" + name + "' (neither a file nor scenes/bench/" + name +
-                     ".toml)");
+    throw InputError("bench: no scene '" + name + "' (not a file, nor " + tried + ")");
 }
 
 struct Variant {
@@ -158,7 +171,7 @@ int bench_command(const BenchOptions& o) {
                 const double rate = median(rates), wall = median(seconds);
                 const double touching = median(contacts);
                 // Core-nanoseconds of the whole step per touching contact, the
-                // figure SPEC §5 quotes for the peers.
+                // figure quoted for the peer codes.
                 const double ns_per_contact =
                     touching > 0 ? wall * t * 1e9 / (static_cast<double>(o.steps) * touching) : 0.0;
                 nlohmann::json rec = {
@@ -199,9 +212,11 @@ int bench_command(const BenchOptions& o) {
         }
     }
     if (!o.json.empty()) {
+        errno = 0;
         std::ofstream out(o.json);
         if (!out)
-            throw InputError("bench --json: cannot write " + o.json.string());
+            throw InputError(o.json.string() + ": cannot write (bench --json): " +
+                             (errno ? std::strerror(errno) : "cannot open the file"));
         out << records.dump(2) << "\n";
     }
     return 0;

@@ -16,6 +16,7 @@ add_library(crumble_engine
   triaxial.cpp
 )
 add_library(crumble::engine ALIAS crumble_engine)
+set_target_properties(crumble_engine PROPERTIES EXPORT_NAME engine)
 target_link_libraries(crumble_engine PUBLIC crumble::kernels TBB::tbb Eigen3::Eigen)
 # GCC 12 warns that _mm512_undefined_pd (the unused source of a masked
 # intrinsic inside xsimd's sqrt and gathers) "may be used uninitialized": a

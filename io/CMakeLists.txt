@@ -12,5 +12,6 @@ add_library(crumble_io
   vtk.cpp
 )
 add_library(crumble::io ALIAS crumble_io)
+set_target_properties(crumble_io PROPERTIES EXPORT_NAME io)
 target_link_libraries(crumble_io PUBLIC crumble::engine tomlplusplus::tomlplusplus
                       nlohmann_json::nlohmann_json zstd::libzstd_shared PNG::PNG)

@@ -29,3 +29,8 @@ catch_discover_tests(crumble_tests EXTRA_ARGS --warn NoTests)
 # The command-line contract: exit codes, messages, nothing overwritten.
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:crumble>
          ${CMAKE_SOURCE_DIR})
+
+# cmake --install, and a project that builds against the installed package.
+add_test(NAME install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR}
+         ${CMAKE_CURRENT_SOURCE_DIR}/install ${CMAKE_CXX_COMPILER} ${CMAKE_SOURCE_DIR}
+         ${CMAKE_BUILD_TYPE})
