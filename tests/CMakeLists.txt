@@ -34,3 +34,8 @@ add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_
 # crumble sweep: seeds, kill and resume, failures, the Slurm scripts, bad input.
 add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_test.sh $<TARGET_FILE:crumble>
          ${CMAKE_SOURCE_DIR})
+
+# cmake --install, and a project that builds against the installed package.
+add_test(NAME install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR}
+         ${CMAKE_CURRENT_SOURCE_DIR}/install ${CMAKE_CXX_COMPILER} ${CMAKE_SOURCE_DIR}
+         ${CMAKE_BUILD_TYPE})

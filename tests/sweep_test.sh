@@ -125,7 +125,7 @@ impact=$(realpath "$src/scenes/impact-wall.toml")
 bad_sweep "run.dtt: unknown key" "$impact" -o "$work/bad" --vary run.dtt=1,2
 bad_sweep "run.dtt: unknown key" "$impact" -o "$work/bad" --set run.dtt=1 --seeds 2
 bad_sweep "realisation particle.0.radius=-1: " "$impact" -o "$work/bad" --vary particle.0.radius=0.002,-1
-bad_sweep "particle[0].radius: must be positive" "$impact" -o "$work/bad" --vary particle.0.radius=0.002,-1
+bad_sweep "particle.0.radius: must be positive" "$impact" -o "$work/bad" --vary particle.0.radius=0.002,-1
 bad_sweep "--seeds 0: give at least one seed" "$impact" -o "$work/bad" --seeds 0
 bad_sweep "--seeds 5..3: the range is reversed" "$impact" -o "$work/bad" --seeds 5..3
 bad_sweep "--seeds x: expected N" "$impact" -o "$work/bad" --seeds x
