@@ -10,12 +10,30 @@ namespace crumble {
 
 namespace {
 
+// Spheres overlapping a wall, as the simulation counts them (a cylinder's
+// only between its ends).
+std::uint64_t wall_contacts(const Frame& f) {
+    std::uint64_t n = 0;
+    for (const WallShape& s : f.boundary.walls) {
+        WallDef w;
+        w.kind = s.kind, w.point = s.point, w.normal = s.normal;
+        w.radius = s.radius, w.height = s.height;
+        for (std::size_t i = 0; i < f.size(); ++i) {
+            WallTouch t;
+            const Vec3 c{f.position.x[i], f.position.y[i], f.position.z[i]};
+            n += wall_touch(w, c, f.radius[i], 0.0, t) && t.gap < 0.0;
+        }
+    }
+    return n;
+}
+
 // One row per frame: what series.csv would say, recomputed from the frames
 // and the breakage events up to each frame's time.
 std::string series(TrajectoryReader& reader) {
     const std::vector<BreakageEvent> events = reader.events();
     std::string s =
-        "frame,time,step,particles,contacts,breakages,fragments,surface_area,solid_volume\n";
+        "frame,time,step,particles,contacts,wall_contacts,breakages,fragments,surface_area,"
+        "solid_volume\n";
     std::size_t e = 0;
     for (std::size_t k = 0; k < reader.frames(); ++k) {
         const Frame f = reader.frame(k);
@@ -31,9 +49,16 @@ std::string series(TrajectoryReader& reader) {
         }
         put_number(s, std::uint64_t{k});
         s += ',', put_number(s, f.time);
-        for (const std::uint64_t v :
-             {f.step, std::uint64_t{f.size()}, std::uint64_t{reader.frame_info(k).contacts},
-              std::uint64_t{e}, fragments})
+        s += ',', put_number(s, f.step);
+        s += ',', put_number(s, std::uint64_t{f.size()});
+        // Empty, not 0, where the trajectory does not record them.
+        s += ',';
+        if (reader.header().fields.contacts)
+            put_number(s, std::uint64_t{reader.frame_info(k).contacts});
+        s += ',';
+        if (f.boundary.recorded)
+            put_number(s, wall_contacts(f));
+        for (const std::uint64_t v : {std::uint64_t{e}, fragments})
             s += ',', put_number(s, v);
         s += ',', put_number(s, area);
         s += ',', put_number(s, volume);

@@ -8,6 +8,7 @@
 
 #include "engine/breakage_event.hpp"
 #include "engine/particles.hpp"
+#include "engine/walls.hpp"
 
 #include <cstdint>
 #include <filesystem>
@@ -49,6 +50,24 @@ struct ContactFrame {
     std::size_t size() const { return a.size(); }
 };
 
+// A rigid wall as it stood at a frame, and the force it received.
+struct WallShape {
+    WallKind kind = WallKind::plane;
+    Vec3 point, normal; // as in WallDef
+    double radius = 0.0, height = 0.0;
+    Vec3 force; // N, summed over its contacts
+};
+
+// The boundaries at a frame: the walls in the simulation's order, and the
+// membrane's mesh. Stored in BNDY chunks; a file without them (written
+// before they were) reads with `recorded` false.
+struct BoundaryFrame {
+    bool recorded = false;
+    std::vector<WallShape> walls;
+    Vec3Column membrane_nodes;
+    std::vector<std::uint32_t> membrane_triangles; // three node indices each
+};
+
 // One recorded state, particles sorted by id. Columns the trajectory does not
 // record are empty.
 struct Frame {
@@ -63,6 +82,7 @@ struct Frame {
     SymTensorColumn stress;
     std::vector<double> q, strength;
     ContactFrame contacts;
+    BoundaryFrame boundary;
 
     std::size_t size() const { return id.size(); }
     // Index of the particle with this id, if the frame holds it.
@@ -213,6 +233,7 @@ private:
     void scan();
     codec::FrameWords decode_frame(std::size_t k,
                                    const std::vector<std::vector<std::uint64_t>>* previous);
+    BoundaryFrame boundary(std::size_t k) const;
     [[noreturn]] void fail(const std::string& what, const std::string& reason) const;
 
     std::filesystem::path path_;

@@ -401,6 +401,62 @@ BreakageEvent decode_event(const unsigned char* p) {
     return e;
 }
 
+std::uint64_t boundary_raw_bytes(std::uint64_t walls, std::uint64_t nodes,
+                                 std::uint64_t triangles) {
+    return 8 * (wall_record_words * walls + 3 * nodes) + 12 * triangles;
+}
+
+Bytes encode_boundary(const BoundaryFrame& b) {
+    Bytes out;
+    for (const WallShape& w : b.walls) {
+        put64(out, w.kind == WallKind::plane ? 0 : 1);
+        for (double v : {w.point.x, w.point.y, w.point.z, w.normal.x, w.normal.y, w.normal.z,
+                         w.radius, w.height, w.force.x, w.force.y, w.force.z})
+            put64(out, bits(v));
+    }
+    for (const auto* c : {&b.membrane_nodes.x, &b.membrane_nodes.y, &b.membrane_nodes.z})
+        for (double v : *c)
+            put64(out, bits(v));
+    for (std::uint32_t k : b.membrane_triangles)
+        put32(out, k);
+    return out;
+}
+
+bool decode_boundary(const Bytes& raw, std::uint64_t walls, std::uint64_t nodes,
+                     std::uint64_t triangles, BoundaryFrame& out) {
+    const unsigned char* p = raw.data();
+    const auto next = [&] {
+        const double v = real(get64(p));
+        p += 8;
+        return v;
+    };
+    out = {};
+    out.recorded = true;
+    for (std::uint64_t w = 0; w < walls; ++w) {
+        const std::uint64_t kind = get64(p);
+        p += 8;
+        if (kind > 1)
+            return false;
+        WallShape s;
+        s.kind = kind == 0 ? WallKind::plane : WallKind::cylinder;
+        s.point = {next(), next(), next()};
+        s.normal = {next(), next(), next()};
+        s.radius = next();
+        s.height = next();
+        s.force = {next(), next(), next()};
+        out.walls.push_back(s);
+    }
+    for (auto* c : {&out.membrane_nodes.x, &out.membrane_nodes.y, &out.membrane_nodes.z})
+        for (std::uint64_t k = 0; k < nodes; ++k)
+            c->push_back(next());
+    for (std::uint64_t k = 0; k < 3 * triangles; ++k, p += 4) {
+        out.membrane_triangles.push_back(get32(p));
+        if (out.membrane_triangles.back() >= nodes)
+            return false;
+    }
+    return true;
+}
+
 } // namespace crumble::codec
 
 namespace crumble {

@@ -26,6 +26,8 @@ inline constexpr std::size_t footer_bytes = 16;
 inline constexpr std::size_t frame_meta_bytes = 32; // step, time, particles, contacts
 inline constexpr std::size_t event_meta_bytes = 8;  // count
 inline constexpr std::size_t event_record_bytes = 80;
+inline constexpr std::size_t boundary_meta_bytes = 24; // walls, membrane nodes, triangles
+inline constexpr std::size_t wall_record_words = 12;
 inline constexpr int zstd_level = 3;
 
 // CRC-32 (IEEE 802.3, the zlib one), continued from `crc`.
@@ -115,5 +117,15 @@ TrajectoryHeader header_from_json(const nlohmann::json& j);
 
 Bytes encode_event(const BreakageEvent& e);
 BreakageEvent decode_event(const unsigned char* p);
+
+// A BNDY chunk's raw data: per wall its 12 words (kind, point, normal,
+// radius, height, force), the membrane's node x, y and z columns, and its
+// triangles' node indices (uint32).
+std::uint64_t boundary_raw_bytes(std::uint64_t walls, std::uint64_t nodes, std::uint64_t triangles);
+Bytes encode_boundary(const BoundaryFrame& b);
+// `raw` must hold boundary_raw_bytes(walls, nodes, triangles); false when a
+// wall's kind or a triangle's node is out of range.
+bool decode_boundary(const Bytes& raw, std::uint64_t walls, std::uint64_t nodes,
+                     std::uint64_t triangles, BoundaryFrame& out);
 
 } // namespace crumble::codec

@@ -231,7 +231,38 @@ Frame TrajectoryReader::frame(std::size_t k) {
     Frame f = from_words(std::move(words), header_.fields, header_.position_quantum);
     f.step = index_[k].step;
     f.time = index_[k].time;
+    f.boundary = boundary(k);
     return f;
+}
+
+BoundaryFrame TrajectoryReader::boundary(std::size_t k) const {
+    // The frame's BNDY chunk, if any, follows its FRAM chunk directly. A
+    // run killed between the two writes leaves the frame without one.
+    unsigned char h[chunk_header_bytes];
+    ChunkHeader frame_header, header;
+    const std::uint64_t frame_at = index_[k].offset;
+    if (!read_exact(frame_at, h, sizeof h) || !decode_chunk_header(h, frame_header))
+        return {};
+    const std::uint64_t at = frame_at + chunk_header_bytes + frame_header.stored;
+    if (at > size_ || size_ - at < chunk_header_bytes || !read_exact(at, h, sizeof h) ||
+        !decode_chunk_header(h, header) || !tag_is(header, "BNDY") ||
+        header.ordinal != static_cast<std::uint32_t>(k) ||
+        header.stored > size_ - at - chunk_header_bytes)
+        return {};
+    const std::string what = "boundary of frame " + std::to_string(k);
+    const Chunk c = read_chunk(at, what);
+    if (c.payload.size() < boundary_meta_bytes)
+        fail(what, "chunk too short" + at_byte(at));
+    const unsigned char* m = c.payload.data();
+    const std::uint64_t walls = get64(m), nodes = get64(m + 8), triangles = get64(m + 16);
+    const std::uint64_t limit = limits_.max_chunk_bytes / 16;
+    if (walls > limit || nodes > limit || triangles > limit ||
+        boundary_raw_bytes(walls, nodes, triangles) != c.header.raw)
+        fail(what, "its size does not match its wall, node and triangle counts" + at_byte(at));
+    BoundaryFrame b;
+    if (!decode_boundary(decompress(c, boundary_meta_bytes, what), walls, nodes, triangles, b))
+        fail(what, "a wall of unknown kind or a triangle naming a missing node" + at_byte(at));
+    return b;
 }
 
 std::vector<BreakageEvent> TrajectoryReader::events() {

@@ -41,6 +41,31 @@ Vec3Column gather(const Vec3Column& c, const std::vector<std::size_t>& order) {
     return {gather(c.x, order), gather(c.y, order), gather(c.z, order)};
 }
 
+// The walls where they stand, and the membrane's mesh; recorded = false
+// when the simulation has neither.
+BoundaryFrame boundary_of(const Simulation& sim) {
+    BoundaryFrame b;
+    const std::vector<WallLoad>& loads = sim.wall_loads();
+    for (std::size_t w = 0; w < sim.walls().size(); ++w) {
+        const WallDef& d = sim.walls()[w];
+        b.walls.push_back({d.kind, d.point, d.normal, d.radius, d.height,
+                           w < loads.size() ? loads[w].force : Vec3{}});
+    }
+    if (const Membrane* m = sim.membrane()) {
+        for (std::size_t k = 0; k < m->node_count(); ++k) {
+            const Vec3 x = m->node(k);
+            b.membrane_nodes.x.push_back(x.x);
+            b.membrane_nodes.y.push_back(x.y);
+            b.membrane_nodes.z.push_back(x.z);
+        }
+        for (std::size_t t = 0; t < m->triangle_count(); ++t)
+            for (std::uint32_t k : m->triangle(t))
+                b.membrane_triangles.push_back(k);
+    }
+    b.recorded = !b.walls.empty() || !b.membrane_triangles.empty();
+    return b;
+}
+
 // Touching sphere pairs, named by ids (a < b), force split into its normal
 // magnitude and the tangential part on a.
 ContactFrame touching_pairs(const Simulation& sim) {
@@ -127,6 +152,7 @@ Frame capture_frame(const Simulation& sim, const FrameFields& fields) {
         f.strength = gather(p.strength, order);
     if (fields.contacts)
         f.contacts = touching_pairs(sim);
+    f.boundary = boundary_of(sim);
     return f;
 }
 
@@ -227,6 +253,18 @@ void TrajectoryWriter::append_frame(const Frame& frame) {
     write_chunk("FRAM", static_cast<std::uint32_t>(index_.size()), meta, compress(raw), raw.size());
     index_.push_back({at, frame.step, frame.time, frame.size(), frame.contacts.size()});
     previous_ = std::move(words.particle);
+    if (frame.boundary.recorded) {
+        // Its own chunk, right after the frame's: readers that do not know
+        // the tag skip it.
+        const BoundaryFrame& b = frame.boundary;
+        Bytes bmeta;
+        put64(bmeta, b.walls.size());
+        put64(bmeta, b.membrane_nodes.x.size());
+        put64(bmeta, b.membrane_triangles.size() / 3);
+        const Bytes braw = encode_boundary(b);
+        write_chunk("BNDY", static_cast<std::uint32_t>(index_.size() - 1), bmeta, compress(braw),
+                    braw.size());
+    }
 }
 
 void TrajectoryWriter::append_events(const std::vector<BreakageEvent>& events) {

@@ -385,6 +385,98 @@ TEST_CASE("a captured frame is sorted by id and names touching pairs by id", "[t
     }
 }
 
+TEST_CASE("the walls and the membrane are recorded with each frame", "[trajectory]") {
+    // A column of fixed spheres between two platens, in a membrane under
+    // pressure: the membrane's nodes move from step to step.
+    WorldDef w;
+    MaterialDef sand;
+    sand.name = "sand";
+    sand.shear_modulus = 28e9;
+    sand.poisson = 0.25;
+    sand.density = 2650.0;
+    MaterialDef rubber = sand;
+    rubber.name = "membrane";
+    rubber.shear_modulus = 1e9;
+    rubber.poisson = 0.5;
+    w.materials = {sand, rubber};
+    for (int k = 0; k <= 20; ++k) {
+        ParticleDef d;
+        d.radius = 0.01;
+        d.position = {0, 0, 0.002 * k};
+        d.fixed = true;
+        w.particles.push_back(d);
+    }
+    w.max_initial_overlap = 3.0;
+    WallDef bottom;
+    bottom.name = "bottom";
+    WallDef top = bottom;
+    top.name = "top";
+    top.point = {0, 0, 0.04};
+    top.normal = {0, 0, -1};
+    top.velocity = {0, 0, -0.01};
+    w.walls = {bottom, top};
+    MembraneDef m;
+    m.radius = 0.0105;
+    m.top = 0.04;
+    m.pressure = 1e6;
+    m.node_mass = 1e-5;
+    m.material = 1;
+    m.bottom_wall = 0;
+    m.top_wall = 1;
+    w.membrane = m;
+    w.dt = 4e-7;
+    w.skin = 2e-4;
+    Simulation sim(w);
+
+    const auto path = temp_path("boundary.crumble");
+    std::vector<Frame> written;
+    {
+        TrajectoryWriter writer(path, test_header(FrameFields{}));
+        for (int k = 0; k < 3; ++k) {
+            for (int s = 0; s < 20; ++s)
+                sim.step();
+            written.push_back(capture_frame(sim, FrameFields{}));
+            writer.append_frame(written.back());
+        }
+        writer.finish();
+    }
+    REQUIRE(written[0].boundary.recorded);
+    const auto same_vec = [](Vec3 a, Vec3 b) {
+        return same_bits(std::vector{a.x, a.y, a.z}, std::vector{b.x, b.y, b.z});
+    };
+    CHECK(written[2].boundary.walls[1].point.z < written[0].boundary.walls[1].point.z);
+    CHECK(written[2].boundary.membrane_nodes.x != written[0].boundary.membrane_nodes.x);
+    for (const bool scan : {false, true}) {
+        if (scan) // without its footer the file is read by a scan, past the BNDY chunks
+            fs::resize_file(path, fs::file_size(path) - 1);
+        TrajectoryReader r(path);
+        REQUIRE(r.frames() == written.size());
+        for (std::size_t k = 0; k < written.size(); ++k) {
+            INFO("frame " << k << (scan ? ", scanned" : ""));
+            const BoundaryFrame got = r.frame(k).boundary, want = written[k].boundary;
+            REQUIRE(got.recorded);
+            REQUIRE(got.walls.size() == 2);
+            for (std::size_t j = 0; j < 2; ++j) {
+                CHECK(got.walls[j].kind == WallKind::plane);
+                CHECK(same_vec(got.walls[j].point, want.walls[j].point));
+                CHECK(same_vec(got.walls[j].normal, want.walls[j].normal));
+                CHECK(same_vec(got.walls[j].force, want.walls[j].force));
+            }
+            CHECK(got.membrane_nodes.x == want.membrane_nodes.x);
+            CHECK(got.membrane_nodes.z == want.membrane_nodes.z);
+            CHECK(got.membrane_triangles == want.membrane_triangles);
+            CHECK(got.membrane_triangles.size() == 3 * sim.membrane()->triangle_count());
+        }
+    }
+    fs::remove(path);
+
+    // A scene with neither walls nor a membrane writes no BNDY chunks.
+    auto free = test::simulation_from("[run]\nsteps = 1\n" + test::material("sand") +
+                                      "[[particle]]\nmaterial = \"sand\"\nradius = 0.001\n"
+                                      "position = [0, 0, 0]\n");
+    CHECK_FALSE(capture_frame(*free, FrameFields{}).boundary.recorded);
+}
+
 TEST_CASE("a render of one sphere has its silhouette", "[trajectory][render]") {
     Frame f;
     f.id = {0};
