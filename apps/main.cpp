@@ -51,9 +51,13 @@ int main(int argc, char** argv) {
         ->type_name("FIRST:LAST");
     export_cmd->add_option("--particle", exp.particle, "one particle's history (csv)")
         ->type_name("ID");
-    export_cmd->add_option("--format", exp.format, "csv or vtk (default csv)");
+    export_cmd->add_option("--format", exp.format, "csv, vtk or lammps-dump (default csv)");
+    export_cmd->add_flag("--contacts", exp.contacts,
+                         "the frames' contacts (csv rows, or vtk lines between the centres)");
+    export_cmd->add_flag("--ascii", exp.ascii, "vtk: ASCII arrays (default: binary appended)");
     export_cmd->add_option("-o,--output", exp.output,
-                           "output file (default stdout; a .pvd for a vtk range)");
+                           "output file (default stdout; for vtk a .vtp, or a .pvd collection "
+                           "with contacts, walls and membrane)");
 
     crumble::RenderOptions ren;
     CLI::App* render_cmd = replay_cmd->add_subcommand("render", "draw a frame to PNG");

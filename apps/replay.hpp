@@ -16,7 +16,9 @@ struct ExportOptions {
     std::string frame;  // "N" or "last"
     std::string frames; // "FIRST:LAST" (either may be "last")
     std::optional<std::uint64_t> particle;
-    std::string format = "csv";   // "csv" | "vtk"
+    std::string format = "csv";   // "csv" | "vtk" | "lammps-dump"
+    bool contacts = false;        // the frames' contacts instead of their particles
+    bool ascii = false;           // vtk: ASCII arrays instead of binary appended data
     std::filesystem::path output; // empty: stdout
 };
 

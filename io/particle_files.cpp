@@ -1,6 +1,7 @@
 #include "io/particle_files.hpp"
 
 #include "engine/errors.hpp"
+#include "io/trajectory.hpp"
 
 #include <cctype>
 #include <charconv>
@@ -104,14 +105,22 @@ ParticleFile read_csv_particles(const std::filesystem::path& path) {
     const bool diameter = !column.count("radius");
     if (diameter && !column.count("diameter"))
         throw InputError(header_where + ": header has no 'radius' (or 'diameter') column");
-    static const std::set<std::string> known{"id", "x",  "y",  "z",  "radius", "diameter", "vx",
-                                             "vy", "vz", "wx", "wy", "wz",     "density"};
+    static const std::set<std::string> known{"id",       "x",  "y",       "z",       "radius",
+                                             "diameter", "vx", "vy",      "vz",      "wx",
+                                             "wy",       "wz", "density", "strength"};
+    // What `crumble replay FILE export --format csv` writes besides: records
+    // of the run, not state a new scene starts from.
+    static const std::set<std::string> exported{
+        "frame", "time", "parent", "generation", "sxx", "syy", "szz", "sxy", "sxz", "syz", "q"};
     for (const std::string& h : header)
-        if (!known.count(h))
+        if (!known.count(h) && !exported.count(h))
             throw InputError(header_where + ": unknown column '" + h +
-                             "' (known: id,x,y,z,radius,diameter,vx,vy,vz,wx,wy,wz,density)");
+                             "' (known: id,x,y,z,radius,diameter,vx,vy,vz,wx,wy,wz,density,"
+                             "strength, and the export's frame,time,parent,generation,sxx,syy,"
+                             "szz,sxy,sxz,syz,q, which are not read)");
 
     ParticleFile out;
+    std::string first_frame, first_frame_where;
     while (lines.next()) {
         const std::string where = lines.where();
         const auto cells = split(lines.body(), ',');
@@ -128,7 +137,18 @@ ParticleFile read_csv_particles(const std::filesystem::path& path) {
         p.velocity = {get("vx", 0), get("vy", 0), get("vz", 0)};
         p.spin = {get("wx", 0), get("wy", 0), get("wz", 0)};
         p.density = get("density", 0);
+        if (column.count("strength"))
+            p.strength = get("strength", 0);
         p.origin = where;
+        // An export of a frame range holds each particle once per frame.
+        if (const auto f = column.find("frame"); f != column.end()) {
+            if (first_frame_where.empty())
+                first_frame = cells[f->second], first_frame_where = where;
+            else if (cells[f->second] != first_frame)
+                throw InputError(where + ": frame " + cells[f->second] + " after frame " +
+                                 first_frame + " (" + first_frame_where +
+                                 "): a particle file holds one frame (export it with --frame N)");
+        }
         out.particles.push_back(p);
     }
     return out;
@@ -212,6 +232,36 @@ ParticleFile read_lammps_particles(const std::filesystem::path& path) {
                          " atoms, the Atoms section has " + std::to_string(out.particles.size()));
     if (box_lines == 3)
         out.box = box;
+    return out;
+}
+
+ParticleFile read_trajectory_particles(const std::filesystem::path& path,
+                                       std::optional<std::size_t> frame) {
+    TrajectoryReader reader(path);
+    if (reader.frames() == 0)
+        throw InputError(path.string() + ": the trajectory holds no frames");
+    const std::size_t k = frame.value_or(reader.frames() - 1);
+    if (k >= reader.frames())
+        throw InputError(path.string() + ": frame " + std::to_string(k) +
+                         " does not exist (frames 0 to " + std::to_string(reader.frames() - 1) +
+                         ")");
+    const Frame f = reader.frame(k);
+    const FrameFields& fields = reader.header().fields;
+    ParticleFile out;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        ParticleDef p;
+        p.position = {f.position.x[i], f.position.y[i], f.position.z[i]};
+        p.radius = f.radius[i];
+        if (fields.velocity)
+            p.velocity = {f.velocity.x[i], f.velocity.y[i], f.velocity.z[i]};
+        if (fields.spin)
+            p.spin = {f.spin.x[i], f.spin.y[i], f.spin.z[i]};
+        if (fields.strength)
+            p.strength = f.strength[i];
+        p.origin = path.string() + " frame " + std::to_string(k) + " (particle " +
+                   std::to_string(f.id[i]) + ")";
+        out.particles.push_back(p);
+    }
     return out;
 }
 

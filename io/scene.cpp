@@ -354,6 +354,17 @@ Scene parse_scene(const std::string& text, const std::string& source,
         const std::string format = t.required_string("format");
         const std::uint32_t material = material_of(t, materials);
         const bool box_walls = t.boolean("box_walls").value_or(false);
+        // A trajectory's frame: a number, or "last" (the default).
+        std::optional<std::size_t> frame;
+        if (const toml::node* n = t.node("frame")) {
+            if (format != "crumble")
+                t.fail("frame", "is for format = \"crumble\" (a trajectory)");
+            const auto k = n->value<std::int64_t>();
+            if (n->is_integer() && *k >= 0)
+                frame = static_cast<std::size_t>(*k);
+            else if (n->value<std::string>() != "last")
+                t.fail("frame", "must be a frame number (0, 1, ...) or \"last\"");
+        }
         t.finish();
         const std::filesystem::path full = dir / path;
         ParticleFile file;
@@ -361,10 +372,16 @@ Scene parse_scene(const std::string& text, const std::string& source,
             file = read_csv_particles(full);
         else if (format == "lammps")
             file = read_lammps_particles(full);
+        else if (format == "crumble")
+            file = read_trajectory_particles(full, frame);
         else
-            t.fail("format", "must be \"lammps\" or \"csv\", got \"" + format + "\"");
+            t.fail("format", "must be \"lammps\", \"csv\" or \"crumble\", got \"" + format + "\"");
         for (ParticleDef& p : file.particles) {
             p.material = material;
+            // A strength recorded by a breakable run means nothing to an
+            // unbreakable scene.
+            if (!world.breakage)
+                p.strength.reset();
             world.particles.push_back(p);
         }
         if (box_walls) {

@@ -29,3 +29,14 @@ catch_discover_tests(crumble_tests EXTRA_ARGS --warn NoTests)
 # The command-line contract: exit codes, messages, nothing overwritten.
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:crumble>
          ${CMAKE_SOURCE_DIR})
+
+# Exports (CSV, VTK binary and ASCII, contacts, LAMMPS dumps) and restarts
+# from a trajectory frame or an exported CSV.
+add_test(NAME replay_export COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/export_test.sh
+         $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
+
+# ParaView's own reader on the exports; skipped where pvpython is absent
+# (Debian python3-paraview).
+add_test(NAME paraview COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/paraview_test.sh
+         $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
+set_tests_properties(paraview PROPERTIES SKIP_RETURN_CODE 77)

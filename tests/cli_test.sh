@@ -93,7 +93,7 @@ replay_bad() { # message-fragment, output file that must not appear, then replay
 replay_bad "frame 21 does not exist" "$work/x.csv" "$traj" export --frame 21 -o "$work/x.csv"
 replay_bad "expected a frame number" "$work/x.csv" "$traj" export --frame first -o "$work/x.csv"
 replay_bad "particle 7 is in no frame" "$work/x.csv" "$traj" export --particle 7 -o "$work/x.csv"
-replay_bad "expected csv or vtk" "$work/x.csv" "$traj" export --frame 0 --format xml -o "$work/x.csv"
+replay_bad "expected csv, vtk or lammps-dump" "$work/x.csv" "$traj" export --frame 0 --format xml -o "$work/x.csv"
 replay_bad "exactly one of" "$work/x.csv" "$traj" export -o "$work/x.csv"
 replay_bad "must be a .png" "$work/x.jpg" "$traj" render -o "$work/x.jpg"
 replay_bad "cannot read trajectory" "$work/x.csv" "$work/missing.crumble" export --frame 0 -o "$work/x.csv"
