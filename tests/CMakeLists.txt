@@ -39,3 +39,14 @@ add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_test.sh $<TAR
 add_test(NAME install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR}
          ${CMAKE_CURRENT_SOURCE_DIR}/install ${CMAKE_CXX_COMPILER} ${CMAKE_SOURCE_DIR}
          ${CMAKE_BUILD_TYPE})
+
+# Exports (CSV, VTK binary and ASCII, contacts, LAMMPS dumps) and restarts
+# from a trajectory frame or an exported CSV.
+add_test(NAME replay_export COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/export_test.sh
+         $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
+
+# ParaView's own reader on the exports; skipped where pvpython is absent
+# (Debian python3-paraview).
+add_test(NAME paraview COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/paraview_test.sh
+         $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
+set_tests_properties(paraview PROPERTIES SKIP_RETURN_CODE 77)
