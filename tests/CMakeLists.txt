@@ -29,3 +29,15 @@ catch_discover_tests(crumble_tests EXTRA_ARGS --warn NoTests)
 # The command-line contract: exit codes, messages, nothing overwritten.
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:crumble>
          ${CMAKE_SOURCE_DIR})
+
+# The Python reader (python/crumble) against the C++ one on the same files.
+# Debian's python3, which python3-numpy serves (HINTS come before PATH);
+# -DCRUMBLE_PYTHON=... picks another. Skipped (77) only without numpy.
+find_program(CRUMBLE_PYTHON NAMES python3 HINTS /usr/bin
+             DOC "Python 3 with numpy, for the python_reader test")
+if(CRUMBLE_PYTHON)
+  add_test(NAME python_reader
+           COMMAND ${CRUMBLE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_reader_test.py
+                   $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
+  set_tests_properties(python_reader PROPERTIES SKIP_RETURN_CODE 77)
+endif()

@@ -74,7 +74,7 @@ def _unshuffle(raw, columns, n):
     """Columns of n words stored as 8 byte planes each (least significant
     first): a (columns, n) uint64 array."""
     planes = raw.reshape(columns, 8, n)
-    return np.ascontiguousarray(planes.transpose(0, 2, 1)).view("<u8").reshape(columns, n)
+    return planes.transpose(0, 2, 1).copy().view("<u8").reshape(columns, n)  # always writable
 
 
 class Frame:
