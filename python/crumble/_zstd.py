@@ -7,6 +7,8 @@ the C++ reader does."""
 import ctypes
 import ctypes.util
 
+import numpy as np
+
 
 class ZstdError(ValueError):
     """The zstd data cannot be decompressed to the size the chunk records."""
@@ -39,9 +41,9 @@ def _libzstd_decompress():
     name = ctypes.util.find_library("zstd") or "libzstd.so.1"
     lib = ctypes.CDLL(name)
     lib.ZSTD_getFrameContentSize.restype = ctypes.c_ulonglong
-    lib.ZSTD_getFrameContentSize.argtypes = [ctypes.c_char_p, ctypes.c_size_t]
+    lib.ZSTD_getFrameContentSize.argtypes = [ctypes.c_void_p, ctypes.c_size_t]
     lib.ZSTD_decompress.restype = ctypes.c_size_t
-    lib.ZSTD_decompress.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_char_p,
+    lib.ZSTD_decompress.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p,
                                     ctypes.c_size_t]
     lib.ZSTD_isError.restype = ctypes.c_uint
     lib.ZSTD_isError.argtypes = [ctypes.c_size_t]
@@ -49,12 +51,12 @@ def _libzstd_decompress():
     lib.ZSTD_getErrorName.argtypes = [ctypes.c_size_t]
 
     def decompress(data, raw_size):
-        data = bytes(data)
-        if lib.ZSTD_getFrameContentSize(data, len(data)) != raw_size:
+        # numpy arrays over the buffers: their addresses, without copying the data
+        src = np.frombuffer(data, np.uint8)
+        if lib.ZSTD_getFrameContentSize(src.ctypes.data, len(src)) != raw_size:
             raise ZstdError("compressed data does not match its recorded size")
-        out = bytearray(raw_size)
-        target = (ctypes.c_char * max(raw_size, 1)).from_buffer(out if raw_size else bytearray(1))
-        n = lib.ZSTD_decompress(target, raw_size, data, len(data))
+        out = np.empty(raw_size, np.uint8)
+        n = lib.ZSTD_decompress(out.ctypes.data, raw_size, src.ctypes.data, len(src))
         if lib.ZSTD_isError(n):
             raise ZstdError("cannot decompress: " + lib.ZSTD_getErrorName(n).decode())
         if n != raw_size:

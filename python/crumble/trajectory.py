@@ -74,7 +74,12 @@ def _unshuffle(raw, columns, n):
     """Columns of n words stored as 8 byte planes each (least significant
     first): a (columns, n) uint64 array."""
     planes = raw.reshape(columns, 8, n)
-    return planes.transpose(0, 2, 1).copy().view("<u8").reshape(columns, n)  # always writable
+    words = np.empty((columns, n, 8), np.uint8)
+    # A plane at a time: twice as fast as numpy's copy of the whole transpose.
+    for c in range(columns):
+        for b in range(8):
+            words[c, :, b] = planes[c, b]
+    return words.view("<u8").reshape(columns, n)
 
 
 class Frame:
@@ -418,14 +423,18 @@ class Trajectory:
         words = _unshuffle(raw[:8 * p * n], p, n)
         np.cumsum(words[0], out=words[0])  # ids: each the difference from the one before
         if previous is not None:
-            z = words[1:]
-            delta = (z >> np.uint64(1)) ^ (np.uint64(0) - (z & np.uint64(1)))  # zigzag
-            before = previous[0]
-            ref = np.searchsorted(before, words[0])
-            known = ref < len(before)
-            known[known] = before[ref[known]] == words[0][known]
-            delta[:, known] += previous[1:, ref[known]]
-            words[1:] = delta
+            d = words[1:]  # zigzag-encoded differences: (z >> 1) xor -(z & 1)
+            sign = d & np.uint64(1)
+            np.negative(sign, out=sign)
+            d >>= np.uint64(1)
+            d ^= sign
+            ids, before = words[0], previous[0]
+            if len(before) == n and np.array_equal(before, ids):
+                d += previous[1:]  # the same particles as the frame before
+            elif len(before):
+                ref = np.minimum(np.searchsorted(before, ids), len(before) - 1)
+                known = before[ref] == ids  # the others are new: differences from 0
+                d[:, known] += previous[1:, ref[known]]
         contacts = None
         if c:
             contacts = _unshuffle(raw[8 * p * n:], c, m)
