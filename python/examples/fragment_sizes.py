@@ -19,6 +19,7 @@ import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 import crumble  # noqa: E402
@@ -66,6 +67,13 @@ def main():
                 where="post", linestyle=style,
                 label=f"frame {f.index}, t = {f.time:.3g} s ({len(f)} particles)")
     ax.set_xscale("log")
+    # Plain millimetres at round sizes, not powers of ten over a factor of a few.
+    lo = min(2e3 * f["radius"].min() for f in frames if len(f)) / 1.15
+    hi = max(2e3 * f["radius"].max() for f in frames if len(f)) * 1.15
+    ticks = [v * 10.0 ** e for e in range(-3, 4) for v in (1, 2, 3, 4, 5, 6, 8) if lo <= v * 10.0 ** e <= hi]
+    ax.set_xlim(lo, hi)
+    ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("diameter (mm)")
     ax.set_ylabel("mass finer (%)")
     ax.set_ylim(0, 100)
