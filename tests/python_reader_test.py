@@ -169,13 +169,17 @@ def check_events(label, t):
     ev = t.events
     frames = list(t)
     check(f"{label}: events in time order", np.all(np.diff(ev["time"]) >= 0))
+    born = {int(c): e["time"] for e in ev for c in (e["child_a"], e["child_b"])}
     # The events of a step come before its frame: an event at a frame's time is in it.
     for e, k in zip(ev, np.searchsorted(t.times, ev["time"])):
         if k >= len(t):
             continue
         f = frames[k]
-        check(f"{label}: particle {e['parent']} broke: gone from frame {k}",
-              f.find(e["parent"]) is None and (k == 0 or frames[k - 1].find(e["parent"]) is not None))
+        p = int(e["parent"])
+        there_before = k == 0 or frames[k - 1].find(p) is not None or \
+            born.get(p, -np.inf) > t.times[k - 1]  # or born after that frame
+        check(f"{label}: particle {p} broke: in the frame before, gone from frame {k}",
+              f.find(p) is None and there_before)
         kids = [f.find(e["child_a"]), f.find(e["child_b"])]
         check(f"{label}: children of {e['parent']} carry their lineage",
               all(i is None or (f["parent"][i] == e["parent"] and

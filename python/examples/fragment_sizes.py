@@ -70,7 +70,8 @@ def main():
     # Plain millimetres at round sizes, not powers of ten over a factor of a few.
     lo = min(2e3 * f["radius"].min() for f in frames if len(f)) / 1.15
     hi = max(2e3 * f["radius"].max() for f in frames if len(f)) * 1.15
-    ticks = [v * 10.0 ** e for e in range(-3, 4) for v in (1, 2, 3, 4, 5, 6, 8) if lo <= v * 10.0 ** e <= hi]
+    ticks = [v * 10.0 ** e for e in range(-3, 4) for v in (1, 2, 3, 4, 5, 6, 8)]
+    ticks = [v for v in ticks if lo <= v <= hi]
     ax.set_xlim(lo, hi)
     ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
     ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
