@@ -245,6 +245,66 @@ def check_trajectory(label, path, contacts):
     return t
 
 
+def write_trajectory(path, frames, footer=True):
+    """A version-1 trajectory written from docs/trajectory-format.md alone
+    (no lineage, no optional fields): frames are (step, time, {column:
+    array}) with ids ascending; frame 0 is a keyframe, the others deltas.
+    crumble's writer never gives a new particle an id below an existing one;
+    the format allows it, and both readers must match it by id."""
+    import struct
+    import zlib
+    import zstandard
+    names = ["id", "x", "y", "z", "radius"]
+    header = {"format": "crumble-trajectory", "version": 1,
+              "units": {"length": "m", "time": "s", "velocity": "m/s", "spin": "rad/s",
+                        "stress": "Pa", "strength": "Pa", "force": "N"},
+              "scene_source": "hand-made.toml", "scene": "# by python_reader_test.py\n",
+              "seed": 1, "dt": 1e-6, "fields": [], "lineage": "implicit",
+              "particle_columns": [{"name": n, "type": "uint64" if n == "id" else "float64"}
+                                   for n in names],
+              "contact_columns": [], "keyframe_interval": 16, "position_quantum": 0.0,
+              "position_error_bound": 0.0, "compression": "zstd"}
+    out = bytearray(b"CRMBTRJ\n")
+
+    def chunk(tag, ordinal, meta, raw):
+        payload = meta + zstandard.ZstdCompressor(level=3).compress(raw)
+        head = struct.pack("<4sIQQI", tag, ordinal, len(payload), len(raw), zlib.crc32(payload))
+        offset = len(out)
+        out.extend(head + struct.pack("<I", zlib.crc32(head)) + payload)
+        return offset
+
+    chunk(b"HEAD", 0, b"", json.dumps(header).encode())
+    index, previous = [], None
+    for k, (step, time, cols) in enumerate(frames):
+        words = [np.asarray(cols["id"], np.uint64)] + \
+            [np.asarray(cols[n], np.float64).view(np.uint64) for n in names[1:]]
+        stored = [np.diff(words[0], prepend=np.uint64(0))]
+        for c, w in enumerate(words[1:], start=1):
+            if previous is None:
+                stored.append(w)
+                continue
+            before = np.zeros_like(w)
+            for i, pid in enumerate(words[0]):
+                j = np.flatnonzero(previous[0] == pid)
+                before[i] = previous[c][j[0]] if len(j) else 0
+            d = w - before
+            stored.append((d << np.uint64(1)) ^ (d.view(np.int64) >> 63).view(np.uint64))
+        raw = b"".join(w.astype("<u8").view(np.uint8).reshape(-1, 8).T.tobytes()
+                       for w in stored)
+        n = len(words[0])
+        index.append((chunk(b"FRAM", k, struct.pack("<QdQQ", step, time, n, 0), raw), step,
+                      time, n))
+        previous = words
+    if footer:
+        raw = struct.pack("<Q", len(index)) + b"".join(
+            struct.pack("<QQdQQ", o, step, time, n, 0) for o, step, time, n in index) + \
+            struct.pack("<Q", 0)
+        at = chunk(b"INDX", 0, b"", raw)
+        out.extend(struct.pack("<Q", at) + b"CRMBEND\n")
+    with open(path, "wb") as f:
+        f.write(out)
+
+
 # A breakable run of a few hundred steps: 216 grains pressed on their
 # neighbours in a box whose lid moves in; a few dozen split, in several
 # frames, so delta frames see particles appear and vanish.
@@ -318,6 +378,24 @@ try:
             broke = int(t.events["parent"][0])
             compare_particle(label, path, t, broke)  # a grain that broke: its rows stop
             compare_particle(label, path, t, int(t.events["child_b"][-1]))  # a late fragment
+
+    # A file written from the format document, with a particle new in the
+    # middle of the ids: both readers give back what was written.
+    rng = np.random.default_rng(3)
+    hand = [(step, step * 1e-6, {"id": ids, **{n: rng.normal(size=len(ids)) for n in
+                                             ("x", "y", "z", "radius")}})
+            for step, ids in ((0, [0, 2, 4]), (10, [0, 1, 4]), (20, [1, 3, 4, 7]))]
+    hand[1][2]["x"][2] = hand[0][2]["x"][2]  # unchanged: a zero difference
+    hand[2][2]["y"][0] = -0.0  # the sign bit survives the difference
+    for footer in (True, False):
+        label = "hand-made" + ("" if footer else " without footer")
+        path = os.path.join(work, label.replace(" ", "-") + ".crumble")
+        write_trajectory(path, hand, footer)
+        t = check_trajectory(label, path, False)
+        check(f"{label}: the frames written, bit for bit",
+              len(t) == 3 and t.complete == footer and
+              all(same(f[n], cols[n]) and f.step == step for f, (step, _, cols) in zip(t, hand)
+                  for n in cols))
 
     # series.csv and summary.json of the same run.
     series = crumble.read_series(os.path.join(crush_dir, "series.csv"))
