@@ -7,7 +7,8 @@ Every frame column is compared with `crumble replay export` exactly: the CSV
 prints each double as its shortest round-trip decimal, so float() gives back
 the same bits. Contacts, which the C++ replay cannot export, are checked for
 their counts against the index and for geometry against the frame's own
-positions and radii."""
+positions and radii. A file written here from the format document alone
+holds what crumble's writer never makes (a new id below existing ones)."""
 
 import csv
 import io
