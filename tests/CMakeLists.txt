@@ -50,3 +50,15 @@ add_test(NAME replay_export COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/export_test
 add_test(NAME paraview COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/paraview_test.sh
          $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
 set_tests_properties(paraview PROPERTIES SKIP_RETURN_CODE 77)
+
+# The Python reader (python/crumble) against the C++ one on the same files.
+# Debian's python3, which python3-numpy serves (HINTS come before PATH);
+# -DCRUMBLE_PYTHON=... picks another. Skipped (77) only without numpy.
+find_program(CRUMBLE_PYTHON NAMES python3 HINTS /usr/bin
+             DOC "Python 3 with numpy, for the python_reader test")
+if(CRUMBLE_PYTHON)
+  add_test(NAME python_reader
+           COMMAND ${CRUMBLE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_reader_test.py
+                   $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
+  set_tests_properties(python_reader PROPERTIES SKIP_RETURN_CODE 77)
+endif()
