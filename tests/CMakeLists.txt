@@ -29,3 +29,9 @@ catch_discover_tests(crumble_tests EXTRA_ARGS --warn NoTests)
 # The command-line contract: exit codes, messages, nothing overwritten.
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:crumble>
          ${CMAKE_SOURCE_DIR})
+
+# On a real Slurm: a one-node cluster that the tests start and stop
+# (tests/slurm/cluster.sh); skipped (77) where its daemons cannot run. The
+# lock keeps two clusters from picking the same free ports at once.
+add_test(NAME slurm_cluster COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/cluster_test.sh)
+set_tests_properties(slurm_cluster PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 RESOURCE_LOCK slurm)
