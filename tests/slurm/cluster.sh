@@ -51,26 +51,32 @@ live_pid() { # file name
   echo "$pid"
 }
 
+# A daemon that has exited stays a zombie until init reaps it, which may
+# take seconds.
+running() { # pid
+  [ -r "/proc/$1/stat" ] && [ "$(sed 's/.*) //; s/ .*//' "/proc/$1/stat" 2> /dev/null)" != Z ]
+}
+
 stop_daemon() { # pid-file name
-  local pid i
+  local pid
   pid=$(live_pid "$1" "$2") || return 0
   kill "$pid" 2> /dev/null
-  for i in $(seq 1 50); do # 5 s, then SIGKILL
-    [ -d "/proc/$pid" ] || return 0
+  for _ in $(seq 1 50); do # 5 s, then SIGKILL
+    running "$pid" || return 0
     sleep 0.1
   done
   kill -9 "$pid" 2> /dev/null
 }
 
 stop() {
-  local ids i
+  local ids
   if live_pid "$dir/slurmctld.pid" slurmctld > /dev/null; then
     # Batch steps outlive slurmd: cancel them while the controller runs.
     ids=$(squeue -h -o %A 2> /dev/null)
     if [ -n "$ids" ]; then
       # shellcheck disable=SC2086 # one job id a word
       scancel $ids 2> /dev/null
-      for i in $(seq 1 100); do
+      for _ in $(seq 1 100); do
         [ -z "$(squeue -h -o %A 2> /dev/null)" ] && break
         sleep 0.1
       done
@@ -140,7 +146,13 @@ SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
 CredType=cred/munge
-AuthInfo=socket=$munge_socket
+# A requeued job waits cred_expire + 1 s (120 s by default) before it may
+# start again, then for the scheduler's next pass (60 s by default): here
+# 6 s and 2 s, so a test can requeue a task and see it run again. A job
+# killed gets SIGKILL 5 s after SIGTERM, not 30 s.
+AuthInfo=socket=$munge_socket,cred_expire=5
+SchedulerParameters=sched_interval=2
+KillWait=5
 StateSaveLocation=$dir/state
 SlurmdSpoolDir=$dir/spool
 SlurmctldPidFile=$dir/slurmctld.pid
@@ -174,11 +186,10 @@ daemon_error() { # log: its last errors, or its last lines
 }
 
 start_daemon() { # name
-  local i
   if ! "$1" -f "$conf" 2> "$dir/$1.err"; then
     cannot_run "$1 did not start: $(cat "$dir/$1.err") $(daemon_error "$dir/$1.log")"
   fi
-  for i in $(seq 1 50); do # the daemon writes its pid file once it runs
+  for _ in $(seq 1 50); do # the daemon writes its pid file once it runs
     live_pid "$dir/$1.pid" "$1" > /dev/null && return 0
     sleep 0.1
   done
@@ -188,7 +199,7 @@ start_daemon() { # name
 start_daemon slurmctld
 start_daemon slurmd
 
-for i in $(seq 1 300); do # 30 s
+for _ in $(seq 1 300); do # 30 s
   state=$(sinfo -h -N -n "$node" -o %T 2> /dev/null)
   [ "$state" = idle ] && exit 0
   for daemon in slurmctld slurmd; do

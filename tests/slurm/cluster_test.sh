@@ -38,7 +38,7 @@ after=$(sbatch --parsable --dependency="afterany:$array" -o "$work/out/after.log
   --wrap "date +%s.%N > '$work/out/after-start'")
 check "sbatch --parsable gives the dependent job's id" '[[ "$after" =~ ^[0-9]+$ ]]'
 
-for i in $(seq 1 600); do # 60 s
+for _ in $(seq 1 600); do # 60 s
   [ -z "$(squeue -h -j "$array,$after" -o %i 2> /dev/null)" ] && break
   sleep 0.1
 done
