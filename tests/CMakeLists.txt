@@ -1,4 +1,10 @@
 find_package(Catch2 REQUIRED)
+
+# Debian's python3, which python3-numpy serves (HINTS come before PATH, where
+# another python3 may stand first); -DCRUMBLE_PYTHON=... picks another. The
+# shell tests call it as python3 (CRUMBLE_PYTHON in their environment).
+find_program(CRUMBLE_PYTHON NAMES python3 HINTS /usr/bin
+             DOC "Python 3 with numpy, for the Python tests and checkers")
 include(Catch)
 
 add_executable(crumble_tests
@@ -52,13 +58,23 @@ add_test(NAME paraview COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/paraview_test.sh
 set_tests_properties(paraview PROPERTIES SKIP_RETURN_CODE 77)
 
 # The Python reader (python/crumble) against the C++ one on the same files.
-# Debian's python3, which python3-numpy serves (HINTS come before PATH);
-# -DCRUMBLE_PYTHON=... picks another. Skipped (77) only without numpy.
-find_program(CRUMBLE_PYTHON NAMES python3 HINTS /usr/bin
-             DOC "Python 3 with numpy, for the python_reader test")
+# Skipped (77) only without numpy.
 if(CRUMBLE_PYTHON)
   add_test(NAME python_reader
            COMMAND ${CRUMBLE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_reader_test.py
                    $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
   set_tests_properties(python_reader PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+
+# On a real Slurm: a one-node cluster that the tests start and stop
+# (tests/slurm/cluster.sh); skipped (77) where its daemons cannot run. The
+# lock keeps two clusters from picking the same free ports at once.
+add_test(NAME slurm_cluster COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/cluster_test.sh)
+set_tests_properties(slurm_cluster PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 RESOURCE_LOCK slurm)
+add_test(NAME slurm_sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh
+                                  $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
+set_tests_properties(slurm_sweep PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 RESOURCE_LOCK slurm)
+
+# The shell tests' python3 is the one found above.
+set_tests_properties(cli sweep replay_export paraview slurm_sweep PROPERTIES
+                     ENVIRONMENT "CRUMBLE_PYTHON=${CRUMBLE_PYTHON}")

@@ -2,6 +2,8 @@
 # The command-line contract: a run writes its outputs; bad input exits
 # non-zero with one line naming the problem; a previous run is never overwritten.
 set -u
+# The python3 with numpy that CMake found (tests/CMakeLists.txt).
+python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
 crumble=$1
 src=$2
 work=$(mktemp -d)

@@ -5,6 +5,8 @@
 # started from a trajectory frame and from an exported CSV, which must
 # start with the same particles.
 set -u
+# The python3 with numpy that CMake found (tests/CMakeLists.txt).
+python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
 crumble=$1
 src=$2
 work=$(mktemp -d)

@@ -4,6 +4,8 @@
 # tensor's components, values against the CSV export. Exit 77 (skipped)
 # when pvpython is absent.
 set -u
+# The python3 with numpy that CMake found (tests/CMakeLists.txt).
+python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
 crumble=$1
 src=$2
 command -v pvpython > /dev/null || { echo "pvpython not found: skipped"; exit 77; }

@@ -2,6 +2,8 @@
 # crumble sweep: realisations, seeds, kill and resume, failures that do not
 # stop the others, the Slurm scripts run by hand, and every bad input.
 set -u
+# The python3 with numpy that CMake found (tests/CMakeLists.txt).
+python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
 crumble=$1
 src=$2
 work=$(mktemp -d)
