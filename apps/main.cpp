@@ -10,6 +10,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <csignal>
 #include <cstdio>
 #include <iostream>
 #include <malloc.h>
@@ -21,6 +22,9 @@ int main(int argc, char** argv) {
     mallopt(M_MMAP_THRESHOLD, 256 << 20);
     mallopt(M_TRIM_THRESHOLD, 512 << 20);
     mallopt(M_TOP_PAD, 64 << 20);
+    // Past a file size limit (ulimit -f) a write fails with EFBIG, which the
+    // writers report naming the file, rather than killing crumble silently.
+    std::signal(SIGXFSZ, SIG_IGN);
     CLI::App app{"crumble: discrete element simulation of crushable granular materials"};
     app.require_subcommand(0, 1);
     app.set_version_flag("--version", crumble::version_line());

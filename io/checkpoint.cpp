@@ -249,15 +249,20 @@ void write_checkpoint(const std::filesystem::path& path, const Checkpoint& c) {
     out.value(codec::crc32(out.bytes.data(), out.bytes.size()));
 
     // Temporary file, fsync, rename, fsync of the directory: a kill or a
-    // power cut leaves the previous checkpoint or this one, whole.
+    // power cut leaves the previous checkpoint or this one, whole. A failed
+    // write (a full disk) removes its part, which would only hold space.
     const std::filesystem::path partial = path.string() + ".partial";
-    {
+    try {
         FileDescriptor fd(::open(partial.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
         if (fd.get() < 0)
             throw std::runtime_error(partial.string() + ": cannot write: " + std::strerror(errno));
         write_all(fd.get(), out.bytes, partial.string());
         if (::fsync(fd.get()) != 0 || !fd.close())
             throw std::runtime_error(partial.string() + ": fsync failed: " + std::strerror(errno));
+    } catch (...) {
+        std::error_code ec;
+        std::filesystem::remove(partial, ec);
+        throw;
     }
     std::filesystem::rename(partial, path);
     sync_directory(path.parent_path());

@@ -2,7 +2,9 @@
 
 #include "engine/errors.hpp"
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <numbers>
 
@@ -69,16 +71,32 @@ CsvWriter::CsvWriter(const std::filesystem::path& path, std::uint64_t bytes)
     out_.precision(17);
 }
 
+// errno is cleared before each write so that the reason given is this
+// write's (ENOSPC, EFBIG), not a stale one.
+void CsvWriter::check() {
+    if (!out_)
+        throw std::runtime_error(partial_.string() + ": write failed" +
+                                 (errno ? std::string(": ") + std::strerror(errno) : ""));
+}
+
 void CsvWriter::row(const std::vector<double>& values) {
+    errno = 0;
     for (std::size_t k = 0; k < values.size(); ++k)
         out_ << (k ? "," : "") << values[k];
     out_ << '\n';
+    check();
+}
+
+void CsvWriter::flush() {
+    errno = 0;
+    out_.flush();
+    check();
 }
 
 void CsvWriter::commit() {
+    errno = 0;
     out_.close();
-    if (!out_)
-        throw std::runtime_error(partial_.string() + ": write failed");
+    check();
     std::filesystem::rename(partial_, path_);
 }
 
@@ -176,10 +194,12 @@ void write_atomically(const std::filesystem::path& path,
         std::ofstream out(partial, std::ios::binary);
         if (!out)
             throw InputError(partial.string() + ": cannot write");
+        errno = 0;
         write(out);
         out.close();
         if (!out)
-            throw std::runtime_error(partial.string() + ": write failed");
+            throw std::runtime_error(partial.string() + ": write failed" +
+                                     (errno ? std::string(": ") + std::strerror(errno) : ""));
         std::filesystem::rename(partial, path);
     } catch (...) {
         std::error_code ec;

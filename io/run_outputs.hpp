@@ -32,11 +32,15 @@ public:
     CsvWriter(const std::filesystem::path& path, std::uint64_t bytes);
     std::uint64_t bytes() { return static_cast<std::uint64_t>(out_.tellp()); }
     const std::filesystem::path& partial_path() const { return partial_; }
+    // Throws when the file cannot take the row (a full disk), naming the
+    // file and the reason.
     void row(const std::vector<double>& values);
-    void flush() { out_.flush(); } // so a run in progress (or killed) shows its rows
+    void flush(); // so a run in progress (or killed) shows its rows
     void commit();
 
 private:
+    void check();
+
     std::filesystem::path path_, partial_;
     std::ofstream out_;
 };

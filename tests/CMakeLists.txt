@@ -34,3 +34,8 @@ add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_
 # crumble sweep: seeds, kill and resume, failures, the Slurm scripts, bad input.
 add_test(NAME sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_test.sh $<TARGET_FILE:crumble>
          ${CMAKE_SOURCE_DIR})
+
+# A full disk during a run (a file size limit, and a small tmpfs where it may
+# mount one): one line naming the file, outputs readable, --resume finishes.
+add_test(NAME full_disk COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/full_disk_test.sh
+         $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
