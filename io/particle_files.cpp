@@ -42,6 +42,15 @@ double to_number(const std::string& text, const std::string& where, const std::s
     return v;
 }
 
+// Counts and ids: whole numbers, held where a double is exact, so that the
+// conversion is defined (a count of 1e300 overflowed it) and 1.5 is no id.
+long long to_integer(const std::string& text, const std::string& where, const std::string& what) {
+    const double v = to_number(text, where, what);
+    if (v != std::floor(v) || std::abs(v) > 9007199254740992.0) // 2^53
+        throw InputError(where + ": " + what + " must be an integer, got '" + text + "'");
+    return static_cast<long long>(v);
+}
+
 std::string strip_comment(std::string line) {
     const auto hash = line.find('#');
     if (hash != std::string::npos)
@@ -160,7 +169,7 @@ ParticleFile read_lammps_particles(const std::filesystem::path& path) {
         if (section.empty()) {
             // Header: "N atoms", "lo hi xlo xhi", ...
             if (words.size() == 2 && words[1] == "atoms")
-                expected_atoms = static_cast<long long>(to_number(words[0], where, "atom count"));
+                expected_atoms = to_integer(words[0], where, "atom count");
             else if (words.size() == 4 && words[2].size() == 3 && words[3].size() == 3 &&
                      words[2][1] == 'l' && words[3][1] == 'h') {
                 const double lo = to_number(words[0], where, words[2]);
@@ -179,7 +188,7 @@ ParticleFile read_lammps_particles(const std::filesystem::path& path) {
                                  ": an atom style sphere row has 7 values (id type "
                                  "diameter density x y z) or 10 (with image flags), got " +
                                  std::to_string(words.size()));
-            const long long id = static_cast<long long>(to_number(words[0], where, "id"));
+            const long long id = to_integer(words[0], where, "id");
             ParticleDef p;
             p.radius = 0.5 * to_number(words[2], where, "diameter");
             p.density = to_number(words[3], where, "density");
@@ -194,7 +203,7 @@ ParticleFile read_lammps_particles(const std::filesystem::path& path) {
                 throw InputError(where +
                                  ": a Velocities row has 7 values (id vx vy vz wx wy wz), got " +
                                  std::to_string(words.size()));
-            const long long id = static_cast<long long>(to_number(words[0], where, "id"));
+            const long long id = to_integer(words[0], where, "id");
             auto it = index_of_id.find(id);
             if (it == index_of_id.end())
                 throw InputError(where + ": velocity for atom " + words[0] +

@@ -208,6 +208,17 @@ TEST_CASE("Particles come from CSV and LAMMPS data files", "[scene][files]") {
     const auto atomic = temp_file("atomic.lmp", "t\n1 atoms\nAtoms # atomic\n\n1 1 0 0 0\n");
     CHECK_THROWS_WITH(read_lammps_particles(atomic),
                       Contains("atomic.lmp:3") && Contains("only atom style sphere"));
+    // Counts and ids past any integer (their conversion was undefined: found
+    // by an input written for the scene fuzzer) or not whole are refused.
+    const auto huge = temp_file("huge.lmp", "t\n1e300 atoms\nAtoms\n\n1 1 0.004 2650 0 0 0\n");
+    CHECK_THROWS_WITH(read_lammps_particles(huge),
+                      Contains("huge.lmp:2: atom count must be an integer, got '1e300'"));
+    const auto half = temp_file("half.lmp", "t\n1 atoms\nAtoms\n\n1.5 1 0.004 2650 0 0 0\n");
+    CHECK_THROWS_WITH(read_lammps_particles(half),
+                      Contains("half.lmp:5: id must be an integer, got '1.5'"));
+    const auto far = temp_file("far.lmp", "t\n1 atoms\nAtoms\n\n1 1 0.004 2650 0 0 0\n"
+                                          "Velocities\n\n-1e19 0 0 0 0 0 0\n");
+    CHECK_THROWS_WITH(read_lammps_particles(far), Contains("far.lmp:8: id must be an integer"));
 }
 
 TEST_CASE("A power-law random packing spans its sizes without overlaps", "[scene][packing]") {
