@@ -76,18 +76,24 @@ public:
             const double reach = r + level.r_max + gap;
             const auto [x0, y0, z0] = coords(c - Vec3{reach, reach, reach}, level_cell_[h]);
             const auto [x1, y1, z1] = coords(c + Vec3{reach, reach, reach}, level_cell_[h]);
+            // A sphere far larger than this level's cells spans more cells
+            // than the level holds (1e27 for a 1 m sphere among 1 nm ones):
+            // then its occupied cells are fewer to scan.
+            const double spanned = static_cast<double>(x1 - x0 + 1) *
+                                   static_cast<double>(y1 - y0 + 1) *
+                                   static_cast<double>(z1 - z0 + 1);
+            if (spanned > static_cast<double>(level.cells.size())) {
+                for (const auto& [key, members] : level.cells)
+                    if (!clear_of(members, c, r, gap))
+                        return false;
+                continue;
+            }
             for (std::int64_t z = z0; z <= z1; ++z)
                 for (std::int64_t y = y0; y <= y1; ++y)
                     for (std::int64_t x = x0; x <= x1; ++x) {
                         auto it = level.cells.find(pack(x, y, z));
-                        if (it == level.cells.end())
-                            continue;
-                        for (std::uint32_t s : it->second) {
-                            const double keep = spheres_[s].r + r + gap;
-                            const Vec3 d = spheres_[s].c - c;
-                            if (dot(d, d) < keep * keep)
-                                return false;
-                        }
+                        if (it != level.cells.end() && !clear_of(it->second, c, r, gap))
+                            return false;
                     }
         }
         return true;
@@ -102,10 +108,26 @@ private:
         double r_max = 0.0;
         std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells;
     };
+    bool clear_of(const std::vector<std::uint32_t>& members, Vec3 c, double r, double gap) const {
+        for (std::uint32_t s : members) {
+            const double keep = spheres_[s].r + r + gap;
+            const Vec3 d = spheres_[s].c - c;
+            if (dot(d, d) < keep * keep)
+                return false;
+        }
+        return true;
+    }
+    // Cell coordinates, held within +-2^52 so that the conversion is defined
+    // however far a sphere lies from the origin in cells (1e300 m boxes,
+    // 1e-300 m spheres): the cells hash into 21 bits anyway, and a sphere's
+    // distance test, not its cell, decides whether it overlaps.
     static std::array<std::int64_t, 3> coords(Vec3 c, double cell) {
-        return {static_cast<std::int64_t>(std::floor(c.x / cell)),
-                static_cast<std::int64_t>(std::floor(c.y / cell)),
-                static_cast<std::int64_t>(std::floor(c.z / cell))};
+        const auto index = [cell](double x) {
+            constexpr double limit = 4503599627370496.0; // 2^52
+            const double i = std::floor(x / cell);
+            return static_cast<std::int64_t>(i > -limit ? (i < limit ? i : limit) : -limit);
+        };
+        return {index(c.x), index(c.y), index(c.z)};
     }
     static std::uint64_t pack(std::int64_t x, std::int64_t y, std::int64_t z) {
         const auto u = [](std::int64_t v) {

@@ -221,6 +221,52 @@ TEST_CASE("Particles come from CSV and LAMMPS data files", "[scene][files]") {
     CHECK_THROWS_WITH(read_lammps_particles(far), Contains("far.lmp:8: id must be an integer"));
 }
 
+// Found by inputs written for the scene fuzzer (tests/fuzz/fuzz_scene.cpp,
+// now in its corpus): a box or a sphere whose size in placement cells
+// overflowed an integer (undefined behaviour, reported by the sanitizer
+// build), and a sphere among far smaller ones, whose neighbourhood spanned
+// 1e27 cells (a hang).
+TEST_CASE("Random packings place spheres whatever their size in cells", "[scene][packing]") {
+    const auto packing = [](const std::string& keys) {
+        return "[run]\nduration = 1.0\n" + material("sand") +
+               "[[random_packing]]\nmaterial = \"sand\"\nregion = \"box\"\n" + keys;
+    };
+    for (const auto& [keys, extent] : {
+             std::pair{"count = 2\nradius = 1e-3\nbox_min = [0.0, 0.0, 0.0]\n"
+                       "box_max = [1e300, 1e300, 1e300]\n",
+                       1e300},
+             std::pair{"count = 2\nradius = 1e-300\nbox_min = [0.0, 0.0, 0.0]\n"
+                       "box_max = [1.0, 1.0, 1.0]\n",
+                       1.0},
+         }) {
+        INFO(keys);
+        const Scene s = parse_scene(packing(keys), "extreme.toml", ".");
+        REQUIRE(s.world.particles.size() == 2);
+        for (const ParticleDef& p : s.world.particles)
+            for (double x : {p.position.x, p.position.y, p.position.z}) {
+                CHECK(x >= p.radius);
+                CHECK(x <= extent - p.radius);
+            }
+    }
+
+    const std::string grain =
+        "[[particle]]\nmaterial = \"sand\"\nradius = 1e-9\nposition = [0.0, 0.0, 0.0]\n";
+    const Scene s = parse_scene(packing("count = 2\nradius = 1.0\nbox_min = [-10.0, -10.0, -10.0]\n"
+                                        "box_max = [10.0, 10.0, 10.0]\n") +
+                                    grain,
+                                "big.toml", ".");
+    const auto& ps = s.world.particles;
+    REQUIRE(ps.size() == 3);
+    CHECK(norm(ps[1].position - ps[0].position) >= 1.0 + 1e-9);
+    CHECK(norm(ps[2].position - ps[0].position) >= 1.0 + 1e-9);
+    CHECK(norm(ps[2].position - ps[1].position) >= 2.0);
+    // Every centre the box allows lies within 1 m of the small grain.
+    refuses(packing("count = 1\nradius = 1.0\nbox_min = [-1.5, -1.5, -1.5]\n"
+                    "box_max = [1.5, 1.5, 1.5]\nmax_attempts = 1000\n") +
+                grain,
+            {"random_packing[0]: placed 0 of 1 spheres"});
+}
+
 TEST_CASE("A power-law random packing spans its sizes without overlaps", "[scene][packing]") {
     // 2,000 spheres with N(> r) ~ r^-1.5 over a size ratio of 100.
     const double r_min = 2e-5, r_max = 2e-3, dimension = 1.5;
