@@ -11,7 +11,7 @@ endif()
 
 option(CRUMBLE_NATIVE "Tune for the build machine's instruction set (-march=native)" ON)
 option(CRUMBLE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(CRUMBLE_FUZZ "Build the trajectory reader's libFuzzer target (clang; implies ASan+UBSan)" OFF)
+option(CRUMBLE_FUZZ "Build the trajectory and scene readers' libFuzzer targets (clang; implies ASan+UBSan)" OFF)
 option(CRUMBLE_TESTS "Build the unit tests" ON)
 option(CRUMBLE_BENCHMARKS "Build the kernel microbenchmarks" ON)
 
