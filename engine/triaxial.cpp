@@ -4,6 +4,7 @@
 #include "engine/packing.hpp"
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <sstream>
 
@@ -362,14 +363,16 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         row.stress_ratio = row.deviatoric_stress / row.mean_stress;
         // Dilatancy d(eps_v)/d(eps_s), eps_s = eps_a - eps_v/3, over the last
         // 0.5 % of axial strain (over less, the change is mostly noise, and a
-        // breakage collapse can make d(eps_s) vanish).
-        row.dilatancy = 0.0;
+        // breakage collapse can make d(eps_s) vanish). Undefined (NaN, an
+        // empty cell in series.csv) before a window of rows and where
+        // d(eps_s) is zero: a 0 would read as neither contracting nor dilating.
+        row.dilatancy = std::numeric_limits<double>::quiet_NaN();
         if (rows.size() >= dilatancy_window) {
             const TriaxialRow& back = rows[rows.size() - dilatancy_window];
             const double d_es = (row.axial_strain - row.volumetric_strain / 3.0) -
                                 (back.axial_strain - back.volumetric_strain / 3.0);
-            row.dilatancy =
-                d_es != 0.0 ? (row.volumetric_strain - back.volumetric_strain) / d_es : 0.0;
+            if (d_es != 0.0)
+                row.dilatancy = (row.volumetric_strain - back.volumetric_strain) / d_es;
         }
         row.particles = sim.particles().size();
         row.breakages = sim.breakages();

@@ -3,6 +3,7 @@
 #include "engine/errors.hpp"
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -81,8 +82,12 @@ void CsvWriter::check() {
 
 void CsvWriter::row(const std::vector<double>& values) {
     errno = 0;
-    for (std::size_t k = 0; k < values.size(); ++k)
-        out_ << (k ? "," : "") << values[k];
+    for (std::size_t k = 0; k < values.size(); ++k) {
+        if (k)
+            out_ << ',';
+        if (!std::isnan(values[k]))
+            out_ << values[k];
+    }
     out_ << '\n';
     check();
 }

@@ -32,8 +32,8 @@ public:
     CsvWriter(const std::filesystem::path& path, std::uint64_t bytes);
     std::uint64_t bytes() { return static_cast<std::uint64_t>(out_.tellp()); }
     const std::filesystem::path& partial_path() const { return partial_; }
-    // Throws when the file cannot take the row (a full disk), naming the
-    // file and the reason.
+    // A NaN (an undefined value) is written as an empty cell. Throws when the
+    // file cannot take the row (a full disk), naming the file and the reason.
     void row(const std::vector<double>& values);
     void flush(); // so a run in progress (or killed) shows its rows
     void commit();

@@ -214,6 +214,14 @@ killed_and_resumed triaxial "$src/scenes/triaxial-quick.toml" --set triaxial.axi
   --set triaxial.settle_steps=300 --set breakage.q0=5e6 --set triaxial.frame_every=5 \
   --set output.checkpoint_every=1e-4
 check "triaxial: the resumed summary keeps the stages run before the checkpoint" 'python3 -c "import json,sys; s=json.load(open(sys.argv[1])); assert set(s[\"stages\"]) == {\"sample\", \"isotropic\", \"shear\"} and s[\"breakages\"] > 0" "$work/triaxial-killed/summary.json"'
+# Dilatancy is read over 0.5 % of axial strain, 20 increments of 2.5e-4:
+# undefined before, an empty cell (never "nan" text), a number after.
+check "triaxial: dilatancy is empty in the first 20 rows and a number in the 20 after" 'python3 - "$work/triaxial-whole/series.csv" <<PY
+import csv, math, sys
+d = [r["dilatancy"] for r in csv.DictReader(open(sys.argv[1]))]
+assert len(d) == 40 and d[:20] == [""] * 20, d[:21]
+assert all(math.isfinite(float(v)) for v in d[20:]), d[20:]
+PY'
 printf '[run]\nseed = 3\n[material.sand]\nshear_modulus = 28e9\npoisson = 0.25\ndensity = 2650\nfriction = 0.5\ndamping = "local"\nlocal_damping = 0.7\n[breakage]\nq0 = 1e7\nrelax_steps = 300\ndensity_scaling = true\nmin_diameter = 0.0025\n[[lattice]]\nmaterial = "sand"\nradius = 0.002\nspacing = 0.004\norigin = [0.002, 0.002, 0.002]\ncount = [3, 3, 4]\nrandom_speed = 0.01\n[[wall]]\nname = "base"\nkind = "plane"\nmaterial = "sand"\nnormal = [0, 0, 1]\n[[wall]]\nname = "mould"\nkind = "cylinder"\nmaterial = "sand"\npoint = [0.006, 0.006, 0]\nradius = 0.008\nheight = 0.05\n[[wall]]\nname = "platen"\nkind = "plane"\nmaterial = "sand"\npoint = [0, 0, 0.0161]\nnormal = [0, 0, -1]\nservo_stress = 1e5\nservo_area = 2.0106e-4\nservo_max_speed = 0.2\n[oedometer]\nplaten = "platen"\nbase = "base"\narea = 2.0106e-4\nstresses = [1e5, 1e6, 3e6, 5e6]\nsettle_steps = 300\n[output]\ncheckpoint_every = 1e-4\n' > "$work/oedometer.toml"
 killed_and_resumed oedometer "$work/oedometer.toml"
 check "oedometer: the resumed run crushed grains after its checkpoint" 'python3 -c "import json,sys; s=json.load(open(sys.argv[1])); assert s[\"breakages\"] > 0" "$work/oedometer-killed/summary.json"'
@@ -247,6 +255,10 @@ assert not runs[("viscous", 0.4)]["stable"]
 PY'
 "$crumble" bench --scene no-such-scene 2> "$work/err"
 check "bench of an unknown scene exits 2 naming it" '[ $? -eq 2 ] && grep -q "no-such-scene" "$work/err"'
+
+# An undefined value is an empty cell in every series written above.
+check "no series.csv holds nan text" '! grep -rqiw --include="series.csv*" nan "$work"'
+check "the no-nan check sees the series" '[ $(find "$work" -name "series.csv" | wc -l) -gt 5 ]'
 
 [ $fail -eq 0 ] && echo "cli: all checks passed"
 exit $fail

@@ -72,6 +72,12 @@ TEST_CASE(
             CHECK(r.radial_stress == Approx(1e6).epsilon(boundary == "rigid" ? 0.15 : 0.10));
         }
         CHECK(run->rows.back().axial_strain == Approx(0.05).epsilon(1e-9));
+        // Dilatancy reads back over 0.5 % of axial strain, 50 rows of 1e-4:
+        // undefined (NaN, an empty cell) before, a number after.
+        for (std::size_t k = 0; k < run->rows.size(); ++k) {
+            INFO("row " << k);
+            CHECK(std::isnan(run->rows[k].dilatancy) == (k < 50));
+        }
     }
 
     // Dense and unbreakable: past its peak, it dilates (contraction positive).

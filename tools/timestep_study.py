@@ -23,7 +23,8 @@ WINDOWS = [(0.04, 0.06), (0.09, 0.11), (0.14, 0.16), (0.18, 0.20)]
 
 def read_run(path):
     with open(os.path.join(path, "series.csv")) as f:
-        rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+        # An empty cell is an undefined value (the dilatancy of the first rows).
+        rows = [{k: float(v) if v else math.nan for k, v in r.items()} for r in csv.DictReader(f)]
     with open(os.path.join(path, "summary.json")) as f:
         summary = json.load(f)
     return rows, summary
