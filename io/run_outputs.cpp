@@ -3,6 +3,7 @@
 #include "engine/errors.hpp"
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -71,16 +72,36 @@ CsvWriter::CsvWriter(const std::filesystem::path& path, std::uint64_t bytes)
     out_.precision(17);
 }
 
+// errno is cleared before each write so that the reason given is this
+// write's (ENOSPC, EFBIG), not a stale one.
+void CsvWriter::check() {
+    if (!out_)
+        throw std::runtime_error(partial_.string() + ": write failed" +
+                                 (errno ? std::string(": ") + std::strerror(errno) : ""));
+}
+
 void CsvWriter::row(const std::vector<double>& values) {
-    for (std::size_t k = 0; k < values.size(); ++k)
-        out_ << (k ? "," : "") << values[k];
+    errno = 0;
+    for (std::size_t k = 0; k < values.size(); ++k) {
+        if (k)
+            out_ << ',';
+        if (!std::isnan(values[k]))
+            out_ << values[k];
+    }
     out_ << '\n';
+    check();
+}
+
+void CsvWriter::flush() {
+    errno = 0;
+    out_.flush();
+    check();
 }
 
 void CsvWriter::commit() {
+    errno = 0;
     out_.close();
-    if (!out_)
-        throw std::runtime_error(partial_.string() + ": write failed");
+    check();
     std::filesystem::rename(partial_, path_);
 }
 
@@ -189,10 +210,12 @@ void write_atomically(const std::filesystem::path& path,
         if (!out)
             throw InputError(path.string() + ": cannot write: " +
                              (errno ? std::strerror(errno) : "cannot open the file"));
+        errno = 0;
         write(out);
         out.close();
         if (!out)
-            throw std::runtime_error(path.string() + ": write failed");
+            throw std::runtime_error(path.string() + ": write failed" +
+                                     (errno ? std::string(": ") + std::strerror(errno) : ""));
         std::filesystem::rename(partial, path);
     } catch (...) {
         std::filesystem::remove(partial, ec);

@@ -75,6 +75,11 @@ add_test(NAME slurm_sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh
                                   $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
 set_tests_properties(slurm_sweep PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 RESOURCE_LOCK slurm)
 
+# A full disk during a run (a file size limit, and a small tmpfs where it may
+# mount one): one line naming the file, outputs readable, --resume finishes.
+add_test(NAME full_disk COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/full_disk_test.sh
+         $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
+
 # The shell tests' python3 is the one found above.
-set_tests_properties(cli sweep replay_export paraview slurm_sweep PROPERTIES
+set_tests_properties(cli sweep replay_export paraview slurm_sweep full_disk PROPERTIES
                      ENVIRONMENT "CRUMBLE_PYTHON=${CRUMBLE_PYTHON}")
