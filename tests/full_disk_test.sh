@@ -6,8 +6,6 @@
 # one. The disk is a small tmpfs when this runs as root and may mount one,
 # and a file size limit (ulimit -f: writes past it fail with EFBIG) always.
 set -u
-# The python3 with numpy that CMake found (tests/CMakeLists.txt).
-python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
 crumble=$1
 src=$2
 work=$(mktemp -d)
