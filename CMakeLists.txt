@@ -84,6 +84,15 @@ foreach(dir kernels engine io)
           FILES_MATCHING PATTERN "*.hpp")
 endforeach()
 install(DIRECTORY scenes/ DESTINATION ${CMAKE_INSTALL_DATADIR}/crumble/scenes)
+# The numpy reader, where Debian's python3 looks under /usr and /usr/local
+# (lib/python3.X/dist-packages); another prefix needs PYTHONPATH.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_FOUND)
+  set(CRUMBLE_PYTHON_DIR
+      "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages"
+      CACHE PATH "where cmake --install puts the python/crumble package, under the prefix")
+  install(DIRECTORY python/crumble DESTINATION ${CRUMBLE_PYTHON_DIR} PATTERN "__pycache__" EXCLUDE)
+endif()
 set(crumble_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/crumble)
 install(EXPORT crumbleTargets NAMESPACE crumble:: DESTINATION ${crumble_cmake_dir})
 include(CMakePackageConfigHelpers)

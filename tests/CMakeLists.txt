@@ -81,5 +81,5 @@ add_test(NAME full_disk COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/full_disk_test.
          $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
 
 # The shell tests' python3 is the one found above.
-set_tests_properties(cli sweep replay_export paraview slurm_sweep PROPERTIES
+set_tests_properties(cli sweep replay_export paraview slurm_sweep install PROPERTIES
                      ENVIRONMENT "CRUMBLE_PYTHON=${CRUMBLE_PYTHON}")

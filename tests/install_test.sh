@@ -5,6 +5,8 @@
 # package with find_package(crumble) and crumble::io.
 #   install_test.sh BUILD_DIR CONSUMER_SOURCE_DIR CXX_COMPILER SOURCE_DIR BUILD_TYPE
 set -u
+# The python3 with numpy that CMake found (tests/CMakeLists.txt).
+python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
 build=$1 consumer=$2 cxx=$3 src=$4 type=$5
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -35,6 +37,10 @@ check "a project outside the tree builds with find_package(crumble) and crumble:
 [ $rc -eq 0 ] || tail -20 "$work/consumer.log"
 "$work/consumer/consumer" > "$work/consumer.out"
 check "the consumer runs a scene: v_z = -g t after 1 ms of free fall" 'python3 -c "import sys; w = open(sys.argv[1]).read().split(); sys.exit(0 if w[1] == \"1\" and abs(float(w[5]) + 9.81e-3) < 1e-12 else 1)" "$work/consumer.out"'
+
+site=$(find "$work/prefix/lib" -path "*/dist-packages/crumble/__init__.py" | head -1)
+check "the Python package is installed under lib/python3.X/dist-packages" '[ -n "$site" ]'
+check "and imports from there" 'PYTHONPATH="$(dirname "$(dirname "$site")")" python3 -c "import crumble, sys; sys.exit(0 if crumble.__file__.startswith(sys.argv[1]) and crumble.read_series else 1)" "$work/prefix"'
 
 [ $fail -eq 0 ] && echo "install: all checks passed"
 exit $fail
