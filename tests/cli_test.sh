@@ -144,6 +144,14 @@ check "plot exits 0" '[ $? -eq 0 ]'
 check "plot draws the deviatoric stress chart, one line per run" \
   'python3 -c "import sys, xml.etree.ElementTree as E; r = E.parse(sys.argv[1]).getroot(); ls = r.findall(\".//{http://www.w3.org/2000/svg}polyline\"); sys.exit(0 if len(ls) == 2 and all(len(l.get(\"points\").split()) == 50 for l in ls) else 1)" "$work/charts/deviatoric-stress.svg"'
 check "plot labels the runs" 'grep -q ">second<" "$work/charts/volumetric-strain.svg"'
+# No shell: the PNG goes to a folder whose name a shell would misread.
+odd="$work/it's; \$(touch $work/pwned) x"
+"$crumble" plot "$work/tx1" -o "$odd" --png --y particles 2> "$work/err"
+check "plot --png into an odd folder exits 0" '[ $? -eq 0 ]'
+check "... and writes the PNGs there" '[ "$(head -c 8 "$odd/deviatoric-stress.png" | od -An -c | tr -d " ")" = "211PNG\r\n032\n" ] && [ -s "$odd/column-particles.png" ]'
+check "... running nothing the name holds" '[ ! -e "$work/pwned" ]'
+"$crumble" plot "$work/tx1" -o "$work/charts3" --y no_such_column 2> "$work/err"
+check "plot --y of a missing column exits 2 naming it" '[ $? -eq 2 ] && grep -q "plot --y no_such_column: no such series column" "$work/err"'
 "$crumble" plot "$work/nowhere" -o "$work/charts2" 2> "$work/err"
 check "plot of a missing run exits 2 naming it" '[ $? -eq 2 ] && grep -q "nowhere/series.csv" "$work/err" && [ ! -e "$work/charts2" ]'
 
