@@ -322,7 +322,7 @@ TEST_CASE("Random packings place spheres whatever their size in cells", "[scene]
     refuses(packing("count = 1\nradius = 1.0\nbox_min = [-1.5, -1.5, -1.5]\n"
                     "box_max = [1.5, 1.5, 1.5]\nmax_attempts = 1000\n") +
                 grain,
-            {"random_packing[0]: placed 0 of 1 spheres"});
+            {"random_packing.0: placed 0 of 1 spheres"});
 }
 
 TEST_CASE("A power-law random packing spans its sizes without overlaps", "[scene][packing]") {
