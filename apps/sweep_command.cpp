@@ -204,8 +204,9 @@ public:
                 const int code = WIFEXITED(status)     ? WEXITSTATUS(status)
                                  : WIFSIGNALED(status) ? 128 + WTERMSIG(status)
                                                        : 1;
-                finish(running_.at(pid), code);
+                const std::size_t index = running_.at(pid);
                 running_.erase(pid);
+                finish(index, code);
             } else if (tty_) {
                 draw();
                 std::this_thread::sleep_for(std::chrono::milliseconds(250));
