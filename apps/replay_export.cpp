@@ -29,6 +29,24 @@ std::string joined(const std::vector<std::string>& names) {
     return s + '\n';
 }
 
+// The optional columns a frame recorded, in the header's order, for the CSV
+// and the LAMMPS dump alike.
+template <class Put>
+void put_recorded_fields(Put& put, const Frame& f, const FrameFields& fields, std::size_t i) {
+    if (fields.velocity)
+        put(f.velocity.x[i]), put(f.velocity.y[i]), put(f.velocity.z[i]);
+    if (fields.spin)
+        put(f.spin.x[i]), put(f.spin.y[i]), put(f.spin.z[i]);
+    if (fields.stress)
+        for (const auto* c :
+             {&f.stress.xx, &f.stress.yy, &f.stress.zz, &f.stress.xy, &f.stress.xz, &f.stress.yz})
+            put((*c)[i]);
+    if (fields.q)
+        put(f.q[i]);
+    if (fields.strength)
+        put(f.strength[i]);
+}
+
 void csv_rows(std::string& s, std::size_t k, const Frame& f, const FrameFields& fields) {
     const auto put = [&](double v) {
         s += ',';
@@ -45,18 +63,7 @@ void csv_rows(std::string& s, std::size_t k, const Frame& f, const FrameFields& 
         s += ',';
         put_number(s, std::uint64_t{f.generation_of(i)});
         put(f.position.x[i]), put(f.position.y[i]), put(f.position.z[i]), put(f.radius[i]);
-        if (fields.velocity)
-            put(f.velocity.x[i]), put(f.velocity.y[i]), put(f.velocity.z[i]);
-        if (fields.spin)
-            put(f.spin.x[i]), put(f.spin.y[i]), put(f.spin.z[i]);
-        if (fields.stress)
-            for (const auto* c : {&f.stress.xx, &f.stress.yy, &f.stress.zz, &f.stress.xy,
-                                  &f.stress.xz, &f.stress.yz})
-                put((*c)[i]);
-        if (fields.q)
-            put(f.q[i]);
-        if (fields.strength)
-            put(f.strength[i]);
+        put_recorded_fields(put, f, fields, i);
         s += '\n';
     }
 }
@@ -176,18 +183,7 @@ void lammps_snapshot(std::string& s, const Frame& f, const FrameFields& fields) 
         put_number(s, f.parent_of(i) == no_parent ? 0 : f.parent_of(i) + 1);
         s += ' ';
         put_number(s, std::uint64_t{f.generation_of(i)});
-        if (fields.velocity)
-            put(f.velocity.x[i]), put(f.velocity.y[i]), put(f.velocity.z[i]);
-        if (fields.spin)
-            put(f.spin.x[i]), put(f.spin.y[i]), put(f.spin.z[i]);
-        if (fields.stress)
-            for (const auto* c : {&f.stress.xx, &f.stress.yy, &f.stress.zz, &f.stress.xy,
-                                  &f.stress.xz, &f.stress.yz})
-                put((*c)[i]);
-        if (fields.q)
-            put(f.q[i]);
-        if (fields.strength)
-            put(f.strength[i]);
+        put_recorded_fields(put, f, fields, i);
         s += '\n';
     }
 }
