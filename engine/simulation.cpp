@@ -235,8 +235,13 @@ Simulation::Simulation(WorldDef def)
             WallDef& w = walls_[k];
             if (w.servo) {
                 // Positive speed moves towards the particles.
-                const double v =
-                    servo_speed(*w.servo, wall_load_[k].normal_load, wall_load_[k].stiffness, dt_);
+                double load = wall_load_[k].normal_load, stiffness = wall_load_[k].stiffness;
+                if (w.servo->paired_with >= 0) {
+                    const WallLoad& partner = wall_load_[static_cast<std::size_t>(w.servo->paired_with)];
+                    load = 0.5 * (load + partner.normal_load);
+                    stiffness = 0.5 * (stiffness + partner.stiffness);
+                }
+                const double v = servo_speed(*w.servo, load, stiffness, dt_);
                 if (w.kind == WallKind::plane)
                     w.velocity = v * w.normal;
                 else
@@ -558,6 +563,17 @@ void Simulation::stop() {
             p.spin.set(i, {});
     }
     stability_.rebase(*this);
+}
+
+void Simulation::reassign_material(std::uint32_t from, std::uint32_t to) {
+    const MaterialDef& a = materials_.material(from);
+    const MaterialDef& b = materials_.material(to);
+    if (a.shear_modulus != b.shear_modulus || a.poisson != b.poisson || a.density != b.density)
+        throw InputError("reassign_material: " + a.name + " and " + b.name +
+                         " differ in elastic constants or density");
+    for (std::uint32_t& m : particles_.material)
+        if (m == from)
+            m = to;
 }
 
 void Simulation::scale_radii(double factor) {

@@ -133,6 +133,11 @@ public:
     void scale_radii(double factor);
     // Sets every velocity and spin to zero (a prepared packing at rest).
     void stop();
+    // Gives every particle of material `from` the material `to` (a
+    // preparation's friction restored before the test). Their contacts keep
+    // their springs; the two must share elastic constants and density, or
+    // the time step and the masses would no longer be the particles'.
+    void reassign_material(std::uint32_t from, std::uint32_t to);
     const MaterialTable& materials() const { return materials_; }
     const BroadPhase& broad_phase() const { return broad_phase_; }
     const PairContacts& pair_contacts() const { return pair_contacts_; }

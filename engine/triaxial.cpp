@@ -7,6 +7,7 @@
 #include <limits>
 #include <numbers>
 #include <sstream>
+#include <stdexcept>
 
 namespace crumble {
 
@@ -144,6 +145,15 @@ TriaxialSpecimen expand_specimen(const WorldDef& world, const TriaxialDef& def,
 
 // 2. The test's world: frictional, breakable, the specimen in the rigid cell
 // or in the membrane that replaces it.
+// The grains' material during isotropic compression: a copy of theirs with
+// `compression_friction`, appended to the test's materials, when the scene has one.
+std::optional<std::uint32_t> compression_material(const WorldDef& world, const TriaxialDef& def) {
+    if (!def.compression_friction)
+        return std::nullopt;
+    const std::size_t membrane = def.boundary == TriaxialBoundary::membrane ? 1 : 0;
+    return static_cast<std::uint32_t>(world.materials.size() + 1 + membrane);
+}
+
 WorldDef test_world(const WorldDef& world, const TriaxialDef& def, const TriaxialSpecimen& sp) {
     const double radius = 0.5 * def.diameter;
     const double grain_radius = final_grain_radius(def);
@@ -180,9 +190,18 @@ WorldDef test_world(const WorldDef& world, const TriaxialDef& def, const Triaxia
         m.top_wall = top;
         test.membrane = m;
     }
+    const std::optional<std::uint32_t> compressing = compression_material(world, def);
+    if (compressing) {
+        MaterialDef loose = world.materials.at(def.material);
+        loose.name += " (isotropic compression)";
+        loose.friction = *def.compression_friction;
+        test.materials.push_back(loose);
+        if (test.materials.size() != *compressing + 1)
+            throw std::logic_error("triaxial: compression material index");
+    }
     for (std::size_t i = 0; i < sp.radius.size(); ++i) {
         ParticleDef d;
-        d.material = sp.material[i];
+        d.material = compressing && sp.material[i] == def.material ? *compressing : sp.material[i];
         d.radius = sp.radius[i];
         d.position = sp.position.get(i);
         d.origin = "specimen grain " + std::to_string(i);
@@ -224,10 +243,12 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
     WallServo servo;
     servo.gain = def.servo_gain;
     servo.max_speed = def.servo_max_speed;
-    sim.set_servo(bottom, servo);
-    sim.set_servo(top, servo);
     if (!membrane)
         sim.set_servo(side, servo);
+    servo.paired_with = top;
+    sim.set_servo(bottom, servo);
+    servo.paired_with = bottom;
+    sim.set_servo(top, servo);
     // The lateral target follows the cell's current area; the platens' the
     // current cross-section.
     const auto update_targets = [&](bool platens) {
@@ -244,9 +265,10 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         sim.step();
         cb.on_step(sim);
     };
-    const auto within = [&](std::size_t w) {
-        const double target = sim.walls()[w].servo->target_force;
-        return std::abs(load(w) - target) <= def.tolerance * target;
+    // The platens servo as a pair, on their mean load.
+    const auto platens_within = [&] {
+        const double target = sim.walls()[top].servo->target_force;
+        return std::abs(0.5 * (load(top) + load(bottom)) - target) <= def.tolerance * target;
     };
     // The membrane applies s3 exactly, as a pressure; the cell by its servo.
     const auto lateral_within = [&] {
@@ -276,7 +298,7 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         const std::uint64_t most = paced(def.max_settle_steps, 1);
         for (std::uint64_t s = 0; s < most; ++s) {
             step(platens);
-            const bool ok = lateral_within() && (!platens || (within(bottom) && within(top)));
+            const bool ok = lateral_within() && (!platens || platens_within());
             good = ok ? good + 1 : 0;
             if (good >= enough)
                 return true;
@@ -298,18 +320,35 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
     if (resumed) {
         sim.restore(std::move(resume->state));
     } else {
-        // 3. Isotropic compression to s3.
-        const bool settled = settle(true);
+        // 3. Isotropic compression to s3, until the loads are within
+        // tolerance and the void ratio has stopped changing.
+        const auto void_ratio = [&] { return volume() / solid_volume(sim.particles()) - 1.0; };
+        bool settled = settle(true);
+        for (std::uint64_t spent = 0; settled && spent < paced(def.max_settle_steps, 1);) {
+            const double before = void_ratio();
+            const std::uint64_t start = sim.steps();
+            settled = settle(true);
+            spent += sim.steps() - start;
+            if (std::abs(void_ratio() - before) < def.settle_void_ratio)
+                break;
+        }
         const std::size_t iso_breakages = break_and_relax(true);
         cb.on_stage(
             "isotropic",
             std::string(settled ? "reached" : "did not settle at") + " sigma3 = " + fmt(s3) +
                 " Pa: platens " + fmt(load(top) * height() / volume()) + " Pa, " +
                 (membrane ? "membrane " : "cell ") + fmt(radial_stress()) + " Pa, void ratio " +
-                fmt(volume() / solid_volume(sim.particles()) - 1.0) + ", " +
-                std::to_string(iso_breakages) + " breakages, step " + std::to_string(sim.steps()));
+                fmt(void_ratio()) + ", " +
+                std::to_string(iso_breakages) + " breakages, step " + std::to_string(sim.steps()) +
+                (def.compression_friction
+                     ? ", grain friction " + fmt(*def.compression_friction) + " (restored to " +
+                           fmt(world.materials.at(def.material).friction) + " for shear)"
+                     : std::string()));
 
-        // 4. Shear: bottom platen still, the top one moved one increment at a time.
+        // 4. Shear: bottom platen still, the top one moved one increment at a
+        // time, the grains with their own friction again.
+        if (const auto compressing = compression_material(world, def))
+            sim.reassign_material(*compressing, def.material);
         if (cb.on_shear_start)
             cb.on_shear_start(sim);
         sim.set_servo(bottom, std::nullopt);

@@ -39,10 +39,18 @@ struct TriaxialDef {
     std::uint64_t increment_steps = 200; // steps of the platen's accelerate-decelerate move
     TriaxialPacing pacing = TriaxialPacing::time;
     double expansion_start = 0.8; // radius of the random packing over the final radius
+    // The grains' friction during isotropic compression, restored to the
+    // material's before shear: a lower one packs them denser (a common
+    // preparation in PFC studies). Unset: the material's throughout.
+    std::optional<double> compression_friction;
     std::uint64_t expansion_steps =
         50000;               // over which the radii grow (and, at most, to relax after)
     double tolerance = 0.01; // relative stress error counted as settled
     std::uint64_t settle_steps = 2000;
+    // Isotropic compression also waits for the packing to stop creeping:
+    // until the void ratio changes by less than this over settle_steps
+    // (grains with little friction keep compacting under a settled load).
+    double settle_void_ratio = 1e-4;
     std::uint64_t max_settle_steps = 2000000;
     double servo_gain = 0.5, servo_max_speed = 0.05;
     // The membrane (docs/membrane.md).

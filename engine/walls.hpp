@@ -26,6 +26,13 @@ struct WallServo {
     double target_force = 0.0; // N, the summed normal force of the wall's contacts
     double gain = 0.5;
     double max_speed = 0.05; // m/s
+    // Two opposed platens servo as a pair: each on the mean load and mean
+    // stiffness of both, so they close on the specimen at one speed. Apart,
+    // a compressed specimen can drift along the axis with both platens at
+    // once: each holds its own error (one load above target, one below)
+    // against the grains' local damping, which opposes the drift, and
+    // neither error ever closes. -1: no partner.
+    std::int64_t paired_with = -1;
 };
 
 inline double servo_speed(const WallServo& s, double load, double stiffness, double dt) {

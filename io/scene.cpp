@@ -5,7 +5,9 @@
 #include "io/particle_files.hpp"
 #include "io/toml_reader.hpp"
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -79,7 +81,9 @@ Vec3 unit(TomlTable& t, const std::string& key, Vec3 v) {
     return (1.0 / n) * v;
 }
 
-WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t index) {
+// `partner`: the name in servo_partner, resolved once every wall is read.
+WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t index,
+                  std::optional<std::string>& partner) {
     WallDef w;
     w.name = t.string("name").value_or("wall" + std::to_string(index));
     w.material = material_of(t, materials);
@@ -104,6 +108,9 @@ WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t inde
         s.max_speed =
             positive(t, "servo_max_speed", t.number("servo_max_speed").value_or(s.max_speed));
         w.servo = s;
+        partner = t.string("servo_partner");
+    } else if (t.has("servo_partner")) {
+        t.fail("servo_partner", "needs servo_stress or servo_force on this wall");
     }
     if (kind == "plane") {
         w.kind = WallKind::plane;
@@ -125,6 +132,39 @@ WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t inde
     }
     t.finish();
     return w;
+}
+
+// Two opposed servo planes that close on their specimen as one (WallServo::paired_with).
+void pair_servo_walls(std::vector<WallDef>& walls, std::vector<TomlTable>& tables,
+                      const std::vector<std::optional<std::string>>& partners) {
+    const std::size_t first = walls.size() - tables.size();
+    for (std::size_t k = 0; k < tables.size(); ++k) {
+        if (!partners[k])
+            continue;
+        WallDef& w = walls[first + k];
+        const auto found = std::find_if(walls.begin(), walls.end(),
+                                        [&](const WallDef& o) { return o.name == *partners[k]; });
+        if (found == walls.end() || &*found == &w)
+            tables[k].fail("servo_partner", found == walls.end()
+                                                ? "no wall is named '" + *partners[k] + "'"
+                                                : "names the wall itself");
+        WallDef& o = *found;
+        const auto b = static_cast<std::int64_t>(found - walls.begin());
+        if (w.kind != WallKind::plane || o.kind != WallKind::plane || !o.servo ||
+            dot(w.normal, o.normal) > -1.0 + 1e-9)
+            tables[k].fail("servo_partner", "'" + o.name +
+                                                "' must be a servo plane facing this one "
+                                                "(opposite normals)");
+        if (o.servo->paired_with >= 0 && o.servo->paired_with != static_cast<std::int64_t>(first + k))
+            tables[k].fail("servo_partner", "'" + o.name + "' is paired with another wall");
+        if (std::abs(o.servo->target_force - w.servo->target_force) >
+            1e-9 * std::abs(w.servo->target_force))
+            tables[k].fail("servo_partner", "'" + o.name +
+                                                "' must hold the same load (servo_stress x "
+                                                "servo_area, or servo_force)");
+        w.servo->paired_with = b;
+        o.servo->paired_with = static_cast<std::int64_t>(first + k);
+    }
 }
 
 ParticleDef read_particle(TomlTable& t, const MaterialIndex& materials) {
@@ -510,12 +550,15 @@ Scene parse_scene(const std::string& text, const std::string& source,
 
     // [[wall]]
     std::size_t wall_index = world.walls.size();
-    for (TomlTable& t : top.array_of_tables("wall"))
-        world.walls.push_back(read_wall(t, materials, wall_index++));
+    std::vector<TomlTable> wall_tables = top.array_of_tables("wall");
+    std::vector<std::optional<std::string>> partners(wall_tables.size());
+    for (std::size_t k = 0; k < wall_tables.size(); ++k)
+        world.walls.push_back(read_wall(wall_tables[k], materials, wall_index++, partners[k]));
     for (std::size_t a = 0; a < world.walls.size(); ++a)
         for (std::size_t b = a + 1; b < world.walls.size(); ++b)
             if (world.walls[a].name == world.walls[b].name)
                 throw InputError(source + ": two walls are named '" + world.walls[a].name + "'");
+    pair_servo_walls(world.walls, wall_tables, partners);
 
     // [output]
     if (auto out = top.table("output")) {
@@ -611,6 +654,7 @@ Scene parse_scene(const std::string& text, const std::string& source,
         pos("strain_increment", d.strain_increment);
         pos("axial_strain_max", d.axial_strain_max);
         pos("tolerance", d.tolerance);
+        pos("settle_void_ratio", d.settle_void_ratio);
         pos("servo_gain", d.servo_gain);
         pos("servo_max_speed", d.servo_max_speed);
         if (d.servo_gain >= 1.0)
@@ -619,6 +663,11 @@ Scene parse_scene(const std::string& text, const std::string& source,
         if (d.expansion_start >= 1.0)
             tx->fail("expansion_start",
                      "must lie in (0, 1): the grains grow from it to their size");
+        if (tx->has("compression_friction")) {
+            d.compression_friction = tx->number("compression_friction", 0.0);
+            if (!(*d.compression_friction >= 0.0))
+                tx->fail("compression_friction", "must not be negative");
+        }
         d.boundary = tx->choice(
             "boundary",
             {{"membrane", TriaxialBoundary::membrane}, {"rigid", TriaxialBoundary::rigid}},

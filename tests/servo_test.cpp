@@ -110,3 +110,60 @@ TEST_CASE("The oedometer takes a packing through its stresses, denser at each",
     // Simple cubic packing: e = 6/pi - 1 = 0.91 less the elastic squeeze.
     CHECK(stages[0].void_ratio == Approx(6.0 / std::numbers::pi - 1.0).epsilon(0.01));
 }
+
+TEST_CASE("Paired servo platens close on the grains at one speed and hold their mean load",
+          "[servo]") {
+    const double stress = 1e6, target = stress * 0.000256;
+    std::string scene = boxed_block(stress);
+    const std::string base = "name = \"base\"\nkind = \"plane\"\nmaterial = \"sand\"\n"
+                             "point = [0,0,0]\nnormal = [0,0,1]\n";
+    const std::size_t at = scene.find(base);
+    REQUIRE(at != std::string::npos);
+    scene.insert(at + base.size(), "servo_stress = " + num(stress) +
+                                       "\nservo_area = 0.000256\nservo_max_speed = 0.1\n"
+                                       "servo_partner = \"lid\"\n");
+    auto sim = simulation_from(scene);
+    const std::size_t lid = sim->wall_index("lid"), floor = sim->wall_index("base");
+    REQUIRE(sim->walls()[lid].servo->paired_with == static_cast<std::int64_t>(floor));
+    REQUIRE(sim->walls()[floor].servo->paired_with == static_cast<std::int64_t>(lid));
+    const double middle = 0.5 * (sim->walls()[lid].point.z + sim->walls()[floor].point.z);
+    double worst_mean = 0.0;
+    for (int s = 0; s < 33000; ++s) {
+        sim->step();
+        // One speed, opposite directions: the pair's midpoint never moves, so
+        // the specimen cannot drift between them.
+        REQUIRE(sim->walls()[lid].velocity.z == -sim->walls()[floor].velocity.z);
+        if (s >= 30000) {
+            const double mean = 0.5 * (sim->wall_loads()[lid].normal_load +
+                                       sim->wall_loads()[floor].normal_load);
+            worst_mean = std::max(worst_mean, std::abs(mean - target) / target);
+        }
+    }
+    const double now = 0.5 * (sim->walls()[lid].point.z + sim->walls()[floor].point.z);
+    INFO("worst mean load error over the last 3,000 steps " << worst_mean);
+    CHECK(now == Approx(middle).margin(1e-12));
+    CHECK(sim->walls()[floor].point.z > 0.0); // the base rose to meet the grains
+    CHECK(worst_mean < 0.01);
+}
+
+TEST_CASE("A servo partner that cannot pair is refused by name", "[servo][scene]") {
+    const std::string lid_partner = "servo_area = 0.000256\nservo_max_speed = 0.1\n";
+    const auto with = [&](const std::string& extra) {
+        std::string scene = boxed_block(1e6);
+        scene.insert(scene.find(lid_partner) + lid_partner.size(), extra);
+        return scene;
+    };
+    CHECK_THROWS_WITH(parse_scene(with("servo_partner = \"roof\"\n"), "s.toml", "."),
+                      Catch::Contains("wall.5.servo_partner") &&
+                          Catch::Contains("no wall is named 'roof'"));
+    CHECK_THROWS_WITH(parse_scene(with("servo_partner = \"lid\"\n"), "s.toml", "."),
+                      Catch::Contains("names the wall itself"));
+    // The base has no servo, and x0 is not opposite the lid.
+    CHECK_THROWS_WITH(parse_scene(with("servo_partner = \"base\"\n"), "s.toml", "."),
+                      Catch::Contains("must be a servo plane facing this one"));
+    std::string unservoed = boxed_block(1e6);
+    unservoed.insert(unservoed.find("name = \"x0\"\n"), "servo_partner = \"lid\"\n");
+    CHECK_THROWS_WITH(parse_scene(unservoed, "s.toml", "."),
+                      Catch::Contains("wall.1.servo_partner") &&
+                          Catch::Contains("needs servo_stress or servo_force"));
+}

@@ -21,14 +21,28 @@ struct Run {
     std::map<std::string, std::string> stages;
 };
 
-Run triaxial(const std::string& breakage, const std::string& boundary) {
+// The grains' largest friction while the protocol compresses them, and in shear.
+struct Frictions {
+    double compression = -1.0, shear = -1.0;
+};
+
+double largest_friction(const Simulation& sim) {
+    double mu = 0.0;
+    for (std::uint32_t m : sim.particles().material)
+        mu = std::max(mu, sim.materials().material(m).friction);
+    return mu;
+}
+
+Run triaxial(const std::string& breakage, const std::string& boundary,
+             const std::string& extra = "", Frictions* frictions = nullptr,
+             double axial_strain_max = 0.05) {
     const std::string scene =
         "[run]\nseed = 1\n" + material("sand", "local", 0.5, 0.5) + breakage +
         "[triaxial]\ngrains = 400\ngrain_diameter = 0.004\nheight = 0.049254\n"
         "diameter = 0.024627\nvoid_ratio = 0.75\nconfining_pressure = 1e6\n"
-        "axial_strain_max = 0.05\nincrement_steps = 100\nexpansion_steps = 20000\n"
+        "axial_strain_max = " + num(axial_strain_max) + "\nincrement_steps = 100\nexpansion_steps = 20000\n"
         "settle_steps = 300\nboundary = \"" +
-        boundary + "\"\n";
+        boundary + "\"\n" + extra;
     const Scene s = parse_scene(scene, "triaxial.toml", ".");
     REQUIRE(s.triaxial);
     Run run;
@@ -37,7 +51,16 @@ Run triaxial(const std::string& breakage, const std::string& boundary) {
         run.stages[stage] = report;
     };
     cb.on_row = [&](const TriaxialRow& row, Simulation&) { run.rows.push_back(row); };
-    cb.on_step = [](const Simulation&) {};
+    bool shearing = false;
+    cb.on_step = [&](const Simulation& sim) {
+        if (frictions && !shearing)
+            frictions->compression = std::max(frictions->compression, largest_friction(sim));
+    };
+    cb.on_shear_start = [&](const Simulation& sim) {
+        shearing = true;
+        if (frictions)
+            frictions->shear = largest_friction(sim);
+    };
     run_triaxial(s.world, *s.triaxial, cb);
     return run;
 }
@@ -112,7 +135,34 @@ TEST_CASE(
     }
 }
 
+TEST_CASE("A frictionless isotropic compression packs the specimen denser, and shear has the "
+          "grains' friction again",
+          "[triaxial]") {
+    Frictions dense, plain;
+    const Run smooth = triaxial("", "membrane", "compression_friction = 0.0\n", &dense, 0.001);
+    const Run rough = triaxial("", "membrane", "", &plain, 0.001);
+    CHECK(dense.compression == 0.0);
+    CHECK(dense.shear == 0.5);
+    CHECK(plain.compression == 0.5);
+    CHECK(plain.shear == 0.5);
+    CHECK_THAT(smooth.stages.at("isotropic"),
+               Catch::Contains("grain friction 0 (restored to 0.5 for shear)"));
+    const double e_smooth = smooth.rows.front().void_ratio, e_rough = rough.rows.front().void_ratio;
+    INFO("void ratio at the start of shear: " << e_smooth << " compressed without friction, "
+                                              << e_rough << " with it");
+    CHECK(e_smooth < e_rough - 0.015);
+}
+
 TEST_CASE("Triaxial definitions that cannot run are refused", "[triaxial][scene]") {
+    CHECK_THROWS_WITH(parse_scene("[run]\n" + material("sand") +
+                                      "[triaxial]\ncompression_friction = -0.1\n",
+                                  "t.toml", "."),
+                      Catch::Contains("triaxial.compression_friction") &&
+                          Catch::Contains("must not be negative"));
+    CHECK_THROWS_WITH(
+        parse_scene("[run]\n" + material("sand") + "[triaxial]\nsettle_void_ratio = 0\n",
+                    "t.toml", "."),
+        Catch::Contains("triaxial.settle_void_ratio") && Catch::Contains("must be positive"));
     const std::string base = "[run]\n" + material("sand");
     CHECK_THROWS_WITH(parse_scene(base + "[triaxial]\nboundary = \"paper\"\n", "t.toml", "."),
                       Catch::Contains("triaxial.boundary"));
