@@ -18,8 +18,7 @@ namespace fs = std::filesystem;
 
 SeriesTable read_triaxial_series(const fs::path& run) {
     const fs::path path = run / "series.csv";
-    std::error_code ec;
-    if (!fs::exists(path, ec))
+    if (!series_table_exists(path))
         throw InputError(path.string() + ": cannot open (is " + run.string() +
                          " a run directory?)");
     SeriesTable t = read_series_table(path);

@@ -8,6 +8,11 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <iterator>
+#include <memory>
+#include <vector>
+
+#include <zstd.h>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -41,10 +46,57 @@ std::vector<std::string> split_cells(const std::string& line) {
 
 } // namespace
 
-SeriesTable read_series_table(const std::filesystem::path& path) {
-    std::ifstream in(path);
+namespace {
+
+std::filesystem::path compressed(const std::filesystem::path& path) {
+    return std::filesystem::path(path.string() + ".zst");
+}
+
+// The whole of a zstd file, decompressed (a frame may leave its size unsaid).
+std::string decompress_file(const std::filesystem::path& path) {
+    std::ifstream in(path, std::ios::binary);
     if (!in)
         throw InputError(path.string() + ": cannot open: " + std::strerror(errno));
+    const std::string packed((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::unique_ptr<ZSTD_DStream, decltype(&ZSTD_freeDStream)> z(ZSTD_createDStream(),
+                                                                   ZSTD_freeDStream);
+    ZSTD_inBuffer src{packed.data(), packed.size(), 0};
+    std::string out;
+    std::vector<char> chunk(ZSTD_DStreamOutSize());
+    std::size_t last = 0;
+    while (src.pos < src.size) {
+        ZSTD_outBuffer dst{chunk.data(), chunk.size(), 0};
+        last = ZSTD_decompressStream(z.get(), &dst, &src);
+        if (ZSTD_isError(last))
+            throw InputError(path.string() + ": not a zstd file: " + ZSTD_getErrorName(last));
+        out.append(chunk.data(), dst.pos);
+    }
+    if (last != 0)
+        throw InputError(path.string() + ": truncated zstd data");
+    return out;
+}
+
+} // namespace
+
+bool series_table_exists(const std::filesystem::path& path) {
+    std::error_code ec;
+    return std::filesystem::exists(path, ec) || std::filesystem::exists(compressed(path), ec);
+}
+
+SeriesTable read_series_table(const std::filesystem::path& path) {
+    std::error_code ec;
+    const bool packed = !std::filesystem::exists(path, ec) &&
+                        std::filesystem::exists(compressed(path), ec);
+    std::ifstream file;
+    std::istringstream unpacked;
+    if (packed) {
+        unpacked.str(decompress_file(compressed(path)));
+    } else {
+        file.open(path);
+        if (!file)
+            throw InputError(path.string() + ": cannot open: " + std::strerror(errno));
+    }
+    std::istream& in = packed ? static_cast<std::istream&>(unpacked) : file;
     SeriesTable t;
     std::string line;
     if (!std::getline(in, line) || line.empty())

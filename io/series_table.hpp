@@ -20,9 +20,12 @@ struct SeriesTable {
     const std::vector<double>& column(const std::string& name) const;
 };
 
-// Reads `path`; InputError on a missing file, a ragged row or a cell that is
-// not a number.
+// Reads `path`, or `path`.zst (zstd, as a study archive keeps a series) when
+// only that exists; InputError on a missing file, a ragged row or a cell that
+// is not a number.
 SeriesTable read_series_table(const std::filesystem::path& path);
+// Whether read_series_table(path) finds a file.
+bool series_table_exists(const std::filesystem::path& path);
 
 // The value of `column` at `axis` = x: the row's own value where a row sits
 // within `tolerance` of x, else linear interpolation between the rows on

@@ -9,8 +9,11 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <unistd.h>
+#include <vector>
+#include <zstd.h>
 
 using namespace crumble;
 
@@ -142,4 +145,45 @@ TEST_CASE("Series tables: values at an axis value, and bad files named") {
     CHECK_THROWS_WITH(read_series_table(path), Catch::Contains(":2: b: 'x2' is not a number"));
     std::filesystem::remove(path);
     CHECK_THROWS_AS(read_series_table(path), InputError);
+}
+
+TEST_CASE("Series tables: an archived series.csv.zst reads as its series.csv, a damaged one is "
+          "named") {
+    const std::string text = "axial_strain,q\n0,1.5\n0.0001,\n0.0002,2.25\n";
+    const std::filesystem::path dir =
+        std::filesystem::temp_directory_path() / ("zst-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir);
+    const std::filesystem::path plain = dir / "series.csv";
+    {
+        std::ofstream out(plain);
+        out << text;
+    }
+    const SeriesTable from_plain = read_series_table(plain);
+    std::vector<char> packed(ZSTD_compressBound(text.size()));
+    // A streamed frame leaves its size unsaid, as `zstd` does reading a pipe.
+    std::unique_ptr<ZSTD_CStream, decltype(&ZSTD_freeCStream)> z(ZSTD_createCStream(),
+                                                                 ZSTD_freeCStream);
+    ZSTD_initCStream(z.get(), 19);
+    ZSTD_inBuffer src{text.data(), text.size(), 0};
+    ZSTD_outBuffer dst{packed.data(), packed.size(), 0};
+    ZSTD_compressStream(z.get(), &dst, &src);
+    REQUIRE(ZSTD_endStream(z.get(), &dst) == 0);
+    std::filesystem::remove(plain);
+    CHECK_FALSE(series_table_exists(plain));
+    {
+        std::ofstream out(dir / "series.csv.zst", std::ios::binary);
+        out.write(packed.data(), static_cast<std::streamsize>(dst.pos));
+    }
+    CHECK(series_table_exists(plain));
+    const SeriesTable from_zst = read_series_table(plain);
+    CHECK(from_zst.names == from_plain.names);
+    CHECK(from_zst.column("q")[2] == 2.25);
+    CHECK(std::isnan(from_zst.column("q")[1]));
+    CHECK(from_zst.column("axial_strain") == from_plain.column("axial_strain"));
+    {
+        std::ofstream out(dir / "series.csv.zst", std::ios::binary);
+        out.write(packed.data(), static_cast<std::streamsize>(dst.pos / 2));
+    }
+    CHECK_THROWS_WITH(read_series_table(plain), Catch::Contains("series.csv.zst: truncated"));
+    std::filesystem::remove_all(dir);
 }
