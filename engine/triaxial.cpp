@@ -3,6 +3,7 @@
 #include "engine/errors.hpp"
 #include "engine/packing.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -418,6 +419,9 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         row.originals_broken = sim.originals_broken();
         row.broken_mass_fraction = sim.broken_mass_fraction();
         row.surface_area = surface_area(sim.particles());
+        const auto [smallest, largest] =
+            std::minmax_element(sim.particles().radius.begin(), sim.particles().radius.end());
+        row.size_ratio = *largest / *smallest;
         // I = shear rate x d x sqrt(rho / p'), at the mean speed of the move.
         const double rate = travel / duration / h;
         row.inertial_number = rate * progress.mean_diameter * std::sqrt(density / row.mean_stress);
@@ -461,7 +465,8 @@ std::vector<std::string> triaxial_columns() {
             "height",
             "volume",
             "time",
-            "step"};
+            "step",
+            "size_ratio"};
 }
 
 std::vector<double> triaxial_values(const TriaxialRow& r) {
@@ -484,7 +489,8 @@ std::vector<double> triaxial_values(const TriaxialRow& r) {
             r.height,
             r.volume,
             r.time,
-            static_cast<double>(r.step)};
+            static_cast<double>(r.step),
+            r.size_ratio};
 }
 
 } // namespace crumble

@@ -70,6 +70,7 @@ struct TriaxialRow {
     std::size_t particles;
     std::uint64_t breakages, originals_broken;
     double broken_mass_fraction, surface_area, inertial_number, dt;
+    double size_ratio; // largest over smallest particle diameter
     double axial_stress, radial_stress, height, volume, time;
     std::uint64_t step;
 };

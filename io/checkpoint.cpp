@@ -177,7 +177,7 @@ template <class Io, class M> void membrane(Io& io, M& m) {
 
 // The rows go out as their bytes: all of them are 8-byte fields, so there
 // is no padding whose bytes would be undefined.
-static_assert(sizeof(TriaxialRow) == 20 * 8);
+static_assert(sizeof(TriaxialRow) == 21 * 8);
 
 template <class Io, class T> void triaxial_progress(Io& io, T& t) {
     io.column(t.specimen.position), io.column(t.specimen.radius);
