@@ -154,9 +154,17 @@ int main(int argc, char** argv) {
         replay_cmd->add_subcommand("stats", "series recomputed from the frames, as CSV");
     stats_cmd
         ->add_option("--histogram", sta.histogram_frame,
-                     "instead: the height histogram of fragments in this frame")
+                     "instead: the histogram of particles, fragments and breakages in this frame")
         ->type_name("N|last");
-    stats_cmd->add_option("--bins", sta.bins, "histogram bins (default 20)")
+    stats_cmd->add_option("--by", sta.by, "the histogram's axis: height (default) or radius")
+        ->type_name("height|radius");
+    stats_cmd
+        ->add_option("--void-ratio", sta.void_ratio_frame,
+                     "instead: the void ratio in coaxial shells of this frame")
+        ->type_name("N|last");
+    stats_cmd->add_option("--margin", sta.margin,
+                          "m left out at either end of the specimen (--void-ratio)");
+    stats_cmd->add_option("--bins", sta.bins, "histogram bins or shells (default 20)")
         ->check(crumble::between(1, 100000));
     stats_cmd->add_option("-o,--output", sta.output, "output file (default stdout)");
 

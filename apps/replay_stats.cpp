@@ -4,6 +4,7 @@
 #include "io/run_outputs.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <numbers>
 
 namespace crumble {
@@ -67,27 +68,63 @@ std::string series(TrajectoryReader& reader) {
     return s;
 }
 
-// The vertical distribution of fragments in frame k (paper Fig. 4b): bins
-// over the height the frame's particles span, and the breakages so far by
-// the height at which they happened.
-std::string height_histogram(TrajectoryReader& reader, std::size_t k, int bins) {
-    const Frame f = reader.frame(k);
+// The specimen's axis: vertical, through the solid's centroid in x and y
+// (a specimen that bulges or slides off centre keeps its own axis).
+struct Axis {
+    double x = 0.0, y = 0.0;
+    double distance(double px, double py) const { return std::hypot(px - x, py - y); }
+};
+
+Axis specimen_axis(const Frame& f) {
+    Axis a;
+    double mass = 0.0;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        const double v = sphere_volume(f.radius[i]);
+        a.x += v * f.position.x[i], a.y += v * f.position.y[i], mass += v;
+    }
+    a.x /= mass, a.y /= mass;
+    return a;
+}
+
+Frame nonempty_frame(TrajectoryReader& reader, std::size_t k, const char* option) {
+    Frame f = reader.frame(k);
     if (f.size() == 0)
-        throw InputError("--histogram: frame " + std::to_string(k) + " holds no particles");
-    const auto [lo_it, hi_it] = std::minmax_element(f.position.z.begin(), f.position.z.end());
-    const double lo = *lo_it, hi = *hi_it, width = (hi - lo) / bins;
-    const auto bin_of = [&](double z) {
-        return width > 0 ? std::clamp(static_cast<int>((z - lo) / width), 0, bins - 1) : 0;
+        throw InputError(std::string(option) + ": frame " + std::to_string(k) +
+                         " holds no particles");
+    return f;
+}
+
+// The distribution of fragments in frame k along the height or the distance
+// from the axis (paper Figs. 4b and 12): bins over the span of the frame's
+// particle centres, and the breakages so far by where they happened.
+std::string histogram(TrajectoryReader& reader, std::size_t k, const std::string& by,
+                      int bins) {
+    const Frame f = nonempty_frame(reader, k, "--histogram");
+    const bool radial = by == "radius";
+    const Axis axis = specimen_axis(f);
+    const auto coordinate = [&](double x, double y, double z) {
+        return radial ? axis.distance(x, y) : z;
+    };
+    double lo = radial ? 0.0 : f.position.z[0], hi = lo;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        const double c = coordinate(f.position.x[i], f.position.y[i], f.position.z[i]);
+        lo = std::min(lo, c), hi = std::max(hi, c);
+    }
+    const double width = (hi - lo) / bins;
+    const auto bin_of = [&](double c) {
+        return width > 0 ? std::clamp(static_cast<int>((c - lo) / width), 0, bins - 1) : 0;
     };
     std::vector<std::uint64_t> particles(bins), fragments(bins), breakages(bins);
     for (std::size_t i = 0; i < f.size(); ++i) {
-        ++particles[bin_of(f.position.z[i])];
-        fragments[bin_of(f.position.z[i])] += f.generation_of(i) > 0;
+        const int b = bin_of(coordinate(f.position.x[i], f.position.y[i], f.position.z[i]));
+        ++particles[b];
+        fragments[b] += f.generation_of(i) > 0;
     }
     for (const BreakageEvent& e : reader.events())
         if (e.time <= f.time)
-            ++breakages[bin_of(e.position.z)];
-    std::string s = "z_low,z_high,particles,fragments,breakages\n";
+            ++breakages[bin_of(coordinate(e.position.x, e.position.y, e.position.z))];
+    std::string s = radial ? "r_low,r_high,particles,fragments,breakages\n"
+                           : "z_low,z_high,particles,fragments,breakages\n";
     for (int b = 0; b < bins; ++b) {
         put_number(s, lo + b * width);
         s += ',', put_number(s, lo + (b + 1) * width);
@@ -98,13 +135,93 @@ std::string height_histogram(TrajectoryReader& reader, std::size_t k, int bins) 
     return s;
 }
 
+// The void ratio of frame k in coaxial shells about the specimen's axis,
+// over its height less `margin` at either end. Each sphere's volume is
+// shared among the shells by a 24^3 lattice of points over its bounding
+// cube, scaled so that the sphere's whole volume inside the height is
+// counted (in a shell, the share is within ~1 % of the exact lens).
+// `void_ratio_within` is the void ratio of the whole cylinder inside r_high:
+// the interior of the specimen, clear of the loose layer at its boundary.
+std::string void_ratio_profile(TrajectoryReader& reader, std::size_t k, double margin, int bins) {
+    const Frame f = nonempty_frame(reader, k, "--void-ratio");
+    const Axis axis = specimen_axis(f);
+    double bottom = f.position.z[0] - f.radius[0], top = f.position.z[0] + f.radius[0], outer = 0;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        bottom = std::min(bottom, f.position.z[i] - f.radius[i]);
+        top = std::max(top, f.position.z[i] + f.radius[i]);
+        outer = std::max(outer, axis.distance(f.position.x[i], f.position.y[i]) + f.radius[i]);
+    }
+    const double lo = bottom + margin, hi = top - margin;
+    if (!(hi > lo))
+        throw InputError("--margin " + std::to_string(margin) +
+                         " m leaves nothing of a specimen " + std::to_string(top - bottom) +
+                         " m high");
+    const double width = outer / bins;
+    std::vector<double> solid(bins, 0.0);
+    constexpr int n = 24;
+    std::vector<int> hits(bins);
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        const double r = f.radius[i], cx = f.position.x[i], cy = f.position.y[i],
+                     cz = f.position.z[i];
+        if (cz + r <= lo || cz - r >= hi)
+            continue;
+        std::fill(hits.begin(), hits.end(), 0);
+        int inside = 0;
+        for (int a = 0; a < n; ++a)
+            for (int b = 0; b < n; ++b)
+                for (int c = 0; c < n; ++c) {
+                    const double u = (a + 0.5) / n * 2 - 1, v = (b + 0.5) / n * 2 - 1,
+                                 w = (c + 0.5) / n * 2 - 1;
+                    if (u * u + v * v + w * w > 1.0)
+                        continue;
+                    ++inside;
+                    const double z = cz + r * w;
+                    if (z < lo || z > hi)
+                        continue;
+                    const double d = axis.distance(cx + r * u, cy + r * v);
+                    ++hits[std::min(bins - 1, static_cast<int>(d / width))];
+                }
+        const double per_point = sphere_volume(r) / inside;
+        for (int b = 0; b < bins; ++b)
+            solid[b] += per_point * hits[b];
+    }
+    std::string s = "r_low,r_high,solid_fraction,void_ratio,void_ratio_within\n";
+    double solid_within = 0.0;
+    for (int b = 0; b < bins; ++b) {
+        const double r0 = b * width, r1 = (b + 1) * width;
+        const double shell = std::numbers::pi * (r1 * r1 - r0 * r0) * (hi - lo);
+        solid_within += solid[b];
+        const double within = std::numbers::pi * r1 * r1 * (hi - lo);
+        put_number(s, r0);
+        s += ',', put_number(s, r1);
+        s += ',', put_number(s, solid[b] / shell);
+        s += ',';
+        if (solid[b] > 0.0)
+            put_number(s, shell / solid[b] - 1.0);
+        s += ',', put_number(s, within / solid_within - 1.0);
+        s += '\n';
+    }
+    return s;
+}
+
 } // namespace
 
 int replay_stats(const std::filesystem::path& file, const StatsOptions& o) {
     TrajectoryReader reader(file);
+    if (o.histogram_frame && o.void_ratio_frame)
+        throw InputError("stats: give --histogram or --void-ratio, not both");
+    if (o.by != "height" && o.by != "radius")
+        throw InputError("--by: \"" + o.by + "\" is not height or radius");
+    if (o.by != "height" && !o.histogram_frame)
+        throw InputError("--by needs --histogram");
+    if (!(o.margin >= 0.0))
+        throw InputError("--margin must not be negative");
     const std::string s =
-        o.histogram_frame
-            ? height_histogram(reader, frame_number(reader, *o.histogram_frame), o.bins)
+        o.histogram_frame ? histogram(reader, frame_number(reader, *o.histogram_frame), o.by,
+                                      o.bins)
+        : o.void_ratio_frame
+            ? void_ratio_profile(reader, frame_number(reader, *o.void_ratio_frame), o.margin,
+                                 o.bins)
             : series(reader);
     write_atomically(o.output, [&](std::ostream& out) { out << s; });
     return 0;

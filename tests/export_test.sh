@@ -189,4 +189,51 @@ bad "--contacts: exported as csv or vtk" "$work/x.dump" replay "$traj" export --
 "$crumble" run "$src/scenes/impact-wall.toml" -o "$work/impact" > /dev/null 2>&1
 bad "the trajectory records no contacts" "$work/x.csv" replay "$work/impact/trajectory.crumble" export --frame 0 --contacts -o "$work/x.csv"
 
+# replay stats: histograms by height and by radius, and the void ratio in
+# coaxial shells, on a simple cubic lattice (solid fraction pi/6, so
+# e = 6/pi - 1 = 0.9099 inside it).
+cat > "$work/cubic.toml" <<'SCENE'
+[run]
+dt = 1e-7
+steps = 1
+[material.sand]
+shear_modulus = 28e9
+poisson = 0.25
+density = 2650.0
+[[lattice]]
+material = "sand"
+radius = 0.001
+origin = [-0.011, -0.011, 0.001]
+spacing = 0.002
+count = [12, 12, 12]
+[output]
+every = 1e-7
+SCENE
+"$crumble" run "$work/cubic.toml" -o "$work/cubic" > /dev/null 2>&1
+cubic="$work/cubic/trajectory.crumble"
+for by in height radius; do
+  "$crumble" replay "$cubic" stats --histogram 0 --by "$by" --bins 7 -o "$work/hist-$by.csv"
+  check "the $by histogram counts every particle once" \
+    '[ $(($(tail -n +2 "$work/hist-$by.csv" | cut -d, -f3 | paste -sd+))) -eq 1728 ] && [ "$(tail -n +2 "$work/hist-$by.csv" | wc -l)" -eq 7 ]'
+done
+check "the radius histogram's first bin starts on the axis" \
+  '[ "$(sed -n 2p "$work/hist-radius.csv" | cut -d, -f1)" = 0 ] && head -1 "$work/hist-radius.csv" | grep -q "^r_low,r_high,particles,fragments,breakages$"'
+"$crumble" replay "$cubic" stats --void-ratio last --bins 10 --margin 0.002 -o "$work/voids.csv"
+check "the void ratio inside the lattice is 6/pi - 1 within 3 %" \
+  'python3 -c "
+import csv, math, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+inner = [r for r in rows if float(r[\"r_high\"]) <= 0.010]
+assert len(inner) >= 4, len(inner)
+e = float(inner[-1][\"void_ratio_within\"])
+assert abs(e - (6 / math.pi - 1)) < 0.03 * (6 / math.pi - 1), e
+" "$work/voids.csv"'
+"$crumble" replay "$cubic" stats --void-ratio 0 --margin 1 -o "$work/none.csv" 2> "$work/err"
+check "a margin larger than the specimen is refused by name, no output" \
+  '[ $? -ne 0 ] && grep -q "leaves nothing of a specimen" "$work/err" && [ ! -e "$work/none.csv" ]'
+"$crumble" replay "$cubic" stats --histogram 0 --by diagonal 2> "$work/err"
+check "--by takes height or radius" '[ $? -ne 0 ] && grep -q "is not height or radius" "$work/err"'
+"$crumble" replay "$cubic" stats --histogram 0 --void-ratio 0 2> "$work/err"
+check "--histogram and --void-ratio exclude each other" '[ $? -ne 0 ] && grep -q "not both" "$work/err"'
+
 exit $fail
