@@ -1,0 +1,133 @@
+#!/usr/bin/env bash
+# The paper study (docs/reproduction.md): every case of de Bono & McDowell
+# (2014) as an ensemble of realisations, run with `crumble sweep`, its
+# finished realisations archived under results/paper/ so that the study grows
+# across sessions and can be aggregated again.
+#
+#   tools/paper_study.sh run [CASE...]  run or continue the cases' sweeps (all
+#                                       by default, cheapest first) in the
+#                                       study folder, archiving each case
+#                                       when its sweep stops
+#   tools/paper_study.sh harvest        archive every finished realisation
+#   tools/paper_study.sh list           the cases and their sweeps
+#
+# The study folder is $CRUMBLE_STUDY (default: ./study, beside results/);
+# the binary $CRUMBLE (default: build/apps/crumble). A sweep killed with the
+# session continues from its checkpoints on the next `run` (--resume).
+# The archive keeps, per realisation: summary.json, series.csv.zst (zstd -19),
+# and from its trajectory the fragment histograms by height and by radius and
+# the void ratio profile, at 10 % axial strain and at the end.
+set -euo pipefail
+
+here=$(cd "$(dirname "$0")/.." && pwd)
+crumble=${CRUMBLE:-$here/build/apps/crumble}
+study=${CRUMBLE_STUDY:-$here/study}
+archive=$here/results/paper
+jobs=${CRUMBLE_JOBS:-2}
+
+# name | scene | sweep options (seeds, then any --vary)
+cases=(
+  "preparation|scenes/triaxial/sigma1-q20.toml|--vary triaxial.compression_friction=0,0.05,0.1,0.25,0.5"
+  "unbreakable|scenes/triaxial/sigma1-unbreakable.toml|--seeds 1..5 --vary triaxial.confining_pressure=1e6,2e6,3e6,4e6"
+  "sigma1-q20|scenes/triaxial/sigma1-q20.toml|--seeds 1..5"
+  "sigma1-q10|scenes/triaxial/sigma1-q10.toml|--seeds 1..5"
+  "sigma2-q20|scenes/triaxial/sigma2-q20.toml|--seeds 1..5"
+  "sigma3-q20|scenes/triaxial/sigma3-q20.toml|--seeds 1..3"
+  "sigma4-q20|scenes/triaxial/sigma4-q20.toml|--seeds 1..3"
+)
+
+case_field() { # case_field NAME FIELD(1-3)
+  local c
+  for c in "${cases[@]}"; do
+    if [ "${c%%|*}" = "$1" ]; then
+      echo "$c" | cut -d'|' -f"$2"
+      return 0
+    fi
+  done
+  echo "paper_study: no case named '$1' (tools/paper_study.sh list)" >&2
+  return 2
+}
+
+# The realisations of a sweep that finished, as "name<TAB>output".
+finished() {
+  python3 - "$1/sweep.json" <<'PY'
+import json, sys
+for r in json.load(open(sys.argv[1]))["realisations"]:
+    if r["status"] == "completed":
+        print(r["name"] + "\t" + r["output"])
+PY
+}
+
+harvest_case() {
+  local name=$1 from=$study/$1 to=$archive/$1
+  [ -f "$from/sweep.json" ] || return 0
+  mkdir -p "$to/runs"
+  cp "$from/sweep.json" "$to/sweep.json.partial" && mv "$to/sweep.json.partial" "$to/sweep.json"
+  local run output dir traj frames
+  while IFS=$'\t' read -r run output; do
+    dir=$to/$output
+    [ -f "$dir/summary.json" ] && continue # archived by an earlier harvest
+    mkdir -p "$dir.partial"
+    cp "$from/$output/summary.json" "$dir.partial/"
+    zstd -q -19 -f "$from/$output/series.csv" -o "$dir.partial/series.csv.zst"
+    traj=$from/$output/trajectory.crumble
+    if [ -f "$traj" ]; then
+      frames=$("$crumble" replay "$traj" info | python3 -c 'import json, sys; print(json.load(sys.stdin)["frames"])')
+      # Frames come every triaxial.frame_every increments (1 % of strain in
+      # the paper's scenes) from the start of shear: frame 10 is 10 %.
+      for at in 10 last; do
+        [ "$at" = last ] || [ "$at" -lt "$frames" ] || continue
+        for by in height radius; do
+          "$crumble" replay "$traj" stats --histogram "$at" --by "$by" --bins 10 \
+            -o "$dir.partial/fragments-by-$by-$at.csv"
+        done
+        "$crumble" replay "$traj" stats --void-ratio "$at" --bins 10 --margin 0.008 \
+          -o "$dir.partial/void-ratio-$at.csv"
+      done
+    fi
+    rm -rf "$dir"
+    mv "$dir.partial" "$dir"
+    echo "paper_study: archived $name/$run"
+  done < <(finished "$from")
+  return 0
+}
+
+run_case() {
+  local name=$1 scene options
+  scene=$(case_field "$name" 2)
+  options=$(case_field "$name" 3)
+  local resume=()
+  [ -f "$study/$name/sweep.json" ] && resume=(--resume)
+  mkdir -p "$study"
+  # The options are this file's own words, split on spaces; nothing comes
+  # from the command line but case names, checked against the list above.
+  # shellcheck disable=SC2086
+  "$crumble" sweep "$here/$scene" -o "$study/$name" $options --jobs "$jobs" \
+    --threads-per-job 1 "${resume[@]}" || true
+  harvest_case "$name"
+}
+
+command=${1:-}
+shift || true
+case "$command" in
+  run)
+    names=("$@")
+    if [ ${#names[@]} -eq 0 ]; then
+      for c in "${cases[@]}"; do names+=("${c%%|*}"); done
+    fi
+    for n in "${names[@]}"; do case_field "$n" 1 > /dev/null; done
+    for n in "${names[@]}"; do run_case "$n"; done
+    ;;
+  harvest)
+    for c in "${cases[@]}"; do harvest_case "${c%%|*}"; done
+    ;;
+  list)
+    for c in "${cases[@]}"; do
+      echo "${c%%|*}: crumble sweep $(echo "$c" | cut -d'|' -f2) $(echo "$c" | cut -d'|' -f3)"
+    done
+    ;;
+  *)
+    sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'
+    [ "$command" = help ] || [ "$command" = -h ] || exit 2
+    ;;
+esac
