@@ -25,9 +25,11 @@ add_executable(crumble_tests
   checkpoint_test.cpp
   kernel_test.cpp
   ensemble_test.cpp
+  golden_test.cpp
 )
 target_link_libraries(crumble_tests PRIVATE crumble::io Catch2::Catch2)
 target_compile_definitions(crumble_tests PRIVATE CRUMBLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                           CRUMBLE_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
                            CRUMBLE_BINARY="$<TARGET_FILE:crumble>")
 add_dependencies(crumble_tests crumble) # the killed-run test runs it
 # A test name that matches nothing fails (a ";" in a name splits it in CMake).
