@@ -49,7 +49,8 @@ struct Genealogy {
         if (it != split.end()) {
             const BreakageEvent& e = it->second;
             node["broke_at"] = e.time;
-            node["q"] = e.q;
+            node["criterion"] = criterion_name(e.criterion);
+            node["measure"] = e.measure;
             node["strength"] = e.strength;
             node["position"] = {e.position.x, e.position.y, e.position.z};
             node["children"] = {tree(e.children[0], e.generation),

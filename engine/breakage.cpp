@@ -6,6 +6,10 @@
 
 namespace crumble {
 
+const char* criterion_name(BreakageCriterion c) {
+    return c == BreakageCriterion::max_contact_force ? "max_contact_force" : "octahedral_shear";
+}
+
 double characteristic_strength(const BreakageSettings& s, double diameter) {
     return s.q0 * std::pow(diameter / s.d_ref, -3.0 / s.weibull_m);
 }

@@ -35,6 +35,7 @@ struct BreakageSettings {
     std::uint64_t check_every = 1; // steps between checks in a plain run
     std::uint64_t relax_steps = 0; // steps without breakage after a round (the protocol's N)
     SiblingContact sibling_contact = SiblingContact::relaxed;
+    BreakageCriterion criterion = BreakageCriterion::octahedral_shear;
     bool density_scaling = false; // fragments keep the critical step of their original grain
     // Fragments smaller than this keep the critical step of a sphere of this
     // diameter: density rho (d_s / d)^2 (0 = off). Only the finest carry mass

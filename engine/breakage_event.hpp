@@ -6,16 +6,32 @@
 
 #include <cstdint>
 
+#include <cstdint>
+
 namespace crumble {
+
+// What a particle's strength is compared with (breakage.criterion).
+enum class BreakageCriterion : std::uint32_t {
+    // The octahedral shear stress q of its average stress (de Bono & McDowell
+    // 2014, Eq. 1): between platens q = 0.900 F/d^2.
+    octahedral_shear = 0,
+    // Its largest normal contact force over d^2. Of the four criteria that
+    // de Bono & McDowell (Geotechnique 2016) compared, only this one gave
+    // the behaviour seen in experiments.
+    max_contact_force = 1,
+};
+const char* criterion_name(BreakageCriterion c);
 
 struct BreakageEvent {
     double time = 0.0;        // s
     std::uint64_t parent = 0; // id of the particle that broke
     std::uint64_t children[2] = {0, 0};
-    double q = 0.0;               // octahedral shear stress at breakage, Pa
+    double measure = 0.0;         // the criterion's measure at breakage, Pa
+                                  // (q, or the largest contact force over d^2)
     double strength = 0.0;        // the parent's strength, Pa
     Vec3 position;                // the parent's centre
     std::uint32_t generation = 0; // of the children (1 for fragments of an original grain)
+    BreakageCriterion criterion = BreakageCriterion::octahedral_shear;
 };
 
 } // namespace crumble

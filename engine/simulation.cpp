@@ -477,9 +477,15 @@ std::size_t Simulation::check_breakage() {
     const BreakageSettings& b = *breakage_;
     // Candidates in id order, so that new ids (and the strengths keyed by
     // them) do not depend on storage order.
+    const bool by_force = b.criterion == BreakageCriterion::max_contact_force;
+    const LargestContacts largest = by_force ? largest_contacts() : LargestContacts{};
+    const auto measure = [&](std::size_t i) {
+        return by_force ? largest.force[i] / (4.0 * p.radius[i] * p.radius[i])
+                        : p.octahedral_shear[i];
+    };
     std::vector<std::pair<std::uint64_t, std::size_t>> breaking;
     for (std::size_t i = 0; i < p.size(); ++i) {
-        if (p.octahedral_shear[i] < p.strength[i] || p.inv_mass[i] == 0.0)
+        if (measure(i) < p.strength[i] || p.inv_mass[i] == 0.0)
             continue;
         if (b.min_diameter > 0.0 && 2.0 * p.radius[i] < b.min_diameter)
             continue;
@@ -489,15 +495,29 @@ std::size_t Simulation::check_breakage() {
         return 0;
     std::sort(breaking.begin(), breaking.end());
     // All directions first: each split reads the stress of the state checked.
+    // The fragments line up with the minor principal stress; split by its
+    // largest force, a grain splits along that force's line (the fragments
+    // side by side across it), the minor direction taken square to it.
     std::vector<Vec3> minor(breaking.size());
-    for (std::size_t k = 0; k < breaking.size(); ++k)
-        minor[k] = principal_stresses(p, breaking[k].second).direction[2];
+    std::vector<double> measures(breaking.size());
+    for (std::size_t k = 0; k < breaking.size(); ++k) {
+        const std::size_t i = breaking[k].second;
+        minor[k] = principal_stresses(p, i).direction[2];
+        measures[k] = measure(i);
+        if (by_force) {
+            const Vec3 n = largest.normal[i];
+            Vec3 across = minor[k] - dot(minor[k], n) * n;
+            if (norm(across) < 1e-6) // the minor direction along the force: any square to it
+                across = cross(n, std::abs(n.x) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0});
+            minor[k] = (1.0 / norm(across)) * across;
+        }
+    }
     std::vector<double> held; // by each breaking grain's contacts, for sibling_contact = "energy"
     if (b.sibling_contact == SiblingContact::energy)
         held = contact_energy(breaking);
     const std::size_t events_before = breakage_events_.size();
     for (std::size_t k = 0; k < breaking.size(); ++k)
-        split(breaking[k].second, minor[k], p.octahedral_shear[breaking[k].second]);
+        split(breaking[k].second, minor[k], measures[k]);
 
     rebuild_lists();
     if (pair_contacts_.tracks_birth_overlap) {
@@ -631,17 +651,51 @@ Simulation::contact_energy(const std::vector<std::pair<std::uint64_t, std::size_
     return held;
 }
 
-void Simulation::split(std::size_t i, Vec3 minor_direction, double q) {
+Simulation::LargestContacts Simulation::largest_contacts() const {
+    const Particles& p = particles_;
+    LargestContacts out{std::vector<double>(p.size(), 0.0), std::vector<Vec3>(p.size())};
+    // A contact's normal force is its force along its normal (both on the
+    // first particle, the normal pointing to it): positive in compression.
+    const auto offer = [&](std::size_t i, double fn, Vec3 n) {
+        if (fn > out.force[i])
+            out.force[i] = fn, out.normal[i] = n;
+    };
+    const auto& pairs = broad_phase_.pairs();
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+        if (pair_contacts_.overlap(k) <= 0.0)
+            continue;
+        const Vec3 n = pair_contacts_.normal(k);
+        const double fn = dot(pair_contacts_.force(k), n);
+        offer(pairs.first[k], fn, n);
+        offer(pairs.partner[k], fn, n);
+    }
+    const auto& wp = broad_phase_.wall_pairs();
+    for (std::size_t k = 0; k < wp.size(); ++k)
+        if (wall_contacts_.overlap[k] > 0.0)
+            offer(wp.particle[k], dot(wall_contacts_.force.get(k), wall_contacts_.normal.get(k)),
+                  wall_contacts_.normal.get(k));
+    if (membrane_) {
+        const auto& mp = membrane_->candidates();
+        const ContactColumns& mc = membrane_->contacts();
+        for (std::size_t k = 0; k < mp.size(); ++k)
+            if (mc.overlap[k] > 0.0)
+                offer(mp.particle[k], dot(mc.force.get(k), mc.normal.get(k)), mc.normal.get(k));
+    }
+    return out;
+}
+
+void Simulation::split(std::size_t i, Vec3 direction, double measure) {
     Particles& p = particles_;
     const BreakageSettings& b = *breakage_;
-    const Split s = split_along(p.radius[i], minor_direction);
+    const Split s = split_along(p.radius[i], direction);
     const std::size_t j = p.size();
     p.push_copy(i);
 
     BreakageEvent e;
     e.time = time_;
     e.parent = p.id[i];
-    e.q = q;
+    e.criterion = b.criterion;
+    e.measure = measure;
     e.strength = p.strength[i];
     e.position = p.position.get(i);
     e.generation = p.generation[i] + 1;

@@ -207,7 +207,14 @@ private:
     void fit_to_lists();
     // After the storage or the sizes changed: lists, time step, forces, stresses.
     void refresh();
-    void split(std::size_t i, Vec3 minor_direction, double q);
+    void split(std::size_t i, Vec3 direction, double measure);
+    // Each particle's largest normal contact force (grains, walls, membrane)
+    // and that contact's normal, for breakage.criterion = "max_contact_force".
+    struct LargestContacts {
+        std::vector<double> force;
+        std::vector<Vec3> normal;
+    };
+    LargestContacts largest_contacts() const;
     // The normal elastic energy each of `grains` (id, index) holds in its
     // contacts with grains, walls and the membrane.
     std::vector<double>

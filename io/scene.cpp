@@ -341,6 +341,10 @@ Scene parse_scene(const std::string& text, const std::string& source,
                                         {"full", SiblingContact::full},
                                         {"energy", SiblingContact::energy}},
                                        SiblingContact::relaxed);
+        b.criterion = br->choice("criterion",
+                                 {{"octahedral_shear", BreakageCriterion::octahedral_shear},
+                                  {"max_contact_force", BreakageCriterion::max_contact_force}},
+                                 BreakageCriterion::octahedral_shear);
         b.density_scaling = br->boolean("density_scaling").value_or(false);
         b.density_scaling_below = br->number("density_scaling_below", 0.0);
         if (!(b.density_scaling_below >= 0.0))

@@ -380,10 +380,10 @@ Bytes encode_event(const BreakageEvent& e) {
     put64(out, e.parent);
     put64(out, e.children[0]);
     put64(out, e.children[1]);
-    for (double v : {e.q, e.strength, e.position.x, e.position.y, e.position.z})
+    for (double v : {e.measure, e.strength, e.position.x, e.position.y, e.position.z})
         put64(out, bits(v));
     put32(out, e.generation);
-    put32(out, 0);
+    put32(out, static_cast<std::uint32_t>(e.criterion));
     return out;
 }
 
@@ -393,10 +393,14 @@ BreakageEvent decode_event(const unsigned char* p) {
     e.parent = get64(p + 8);
     e.children[0] = get64(p + 16);
     e.children[1] = get64(p + 24);
-    e.q = real(get64(p + 32));
+    e.measure = real(get64(p + 32));
     e.strength = real(get64(p + 40));
     e.position = {real(get64(p + 48)), real(get64(p + 56)), real(get64(p + 64))};
     e.generation = get32(p + 72);
+    const std::uint32_t criterion = get32(p + 76);
+    if (criterion > static_cast<std::uint32_t>(BreakageCriterion::max_contact_force))
+        throw InputError("breakage event: unknown criterion " + std::to_string(criterion));
+    e.criterion = static_cast<BreakageCriterion>(criterion);
     return e;
 }
 

@@ -60,13 +60,19 @@ double ks_weibull(std::vector<double> sample, double scale) {
 
 } // namespace
 
-TEST_CASE("A grain between platens breaks at F = s d^2 / 0.900, across the platens' axis",
+TEST_CASE("A grain between platens breaks at F = s d^2 / 0.900 by its octahedral shear stress "
+          "and at F = s d^2 by its largest contact force, across the platens' axis",
           "[breakage]") {
+    const std::string criterion = GENERATE(as<std::string>{}, "octahedral_shear",
+                                           "max_contact_force");
+    const bool by_force = criterion == "max_contact_force";
+    INFO("criterion " << criterion);
     for (double s : {3e6, 12e6}) {
         auto sim = simulation_from(platen_scene(
             "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.002]\n"
             "strength = " +
-            num(s) + "\n"));
+                num(s) + "\n",
+            "criterion = \"" + criterion + "\"\n"));
         const Particles& p = sim->particles();
         const double mass = p.mass[0];
         double force_before = 0.0;
@@ -78,15 +84,17 @@ TEST_CASE("A grain between platens breaks at F = s d^2 / 0.900, across the plate
         const double d = 0.004;
         INFO("strength " << s << ": platen force " << force_before
                          << " N at the last check before breaking");
-        CHECK(force_before == Approx(s * d * d / 0.900).epsilon(0.01));
+        CHECK(force_before == Approx(s * d * d / (by_force ? 1.0 : 0.900)).epsilon(0.01));
 
         REQUIRE(p.size() == 2);
         const auto events = sim->take_breakage_events();
         REQUIRE(events.size() == 1);
         CHECK(events[0].parent == 0);
         CHECK(events[0].generation == 1);
-        CHECK(events[0].q >= s);
-        CHECK(events[0].q == Approx(s).epsilon(1e-3));
+        CHECK(events[0].criterion == (by_force ? BreakageCriterion::max_contact_force
+                                               : BreakageCriterion::octahedral_shear));
+        CHECK(events[0].measure >= s);
+        CHECK(events[0].measure == Approx(s).epsilon(1e-3));
         const Vec3 axis = p.position.get(1) - p.position.get(0);
         CHECK(std::abs(axis.z) <
               1e-9 * norm(axis)); // the minor principal stress lies in the platens' plane
@@ -150,7 +158,7 @@ TEST_CASE("Grains crushed between platens fail with Weibull-distributed stresses
         sim->step();
         for (const BreakageEvent& e : sim->take_breakage_events())
             if (e.generation == 1)
-                failure.push_back(e.q);
+                failure.push_back(e.measure);
     }
     REQUIRE(failure.size() == 100);
     const double d = ks_weibull(failure, q0);
@@ -260,7 +268,7 @@ TEST_CASE("Breakage events are the same at one and two threads", "[breakage][det
         CHECK(events[0][k].parent == events[1][k].parent);
         CHECK(events[0][k].children[0] == events[1][k].children[0]);
         CHECK(events[0][k].time == events[1][k].time);
-        CHECK(events[0][k].q == events[1][k].q);
+        CHECK(events[0][k].measure == events[1][k].measure);
     }
 }
 
@@ -385,4 +393,13 @@ TEST_CASE("Breakage scene keys are checked", "[breakage][scene]") {
     Simulation sim(on.world);
     CHECK(sim.particles().has_stress());
     CHECK(sim.particles().strength[0] > 0.0);
+}
+
+TEST_CASE("An unknown breakage criterion is refused with the choices", "[breakage][scene]") {
+    CHECK_THROWS_WITH(
+        parse_scene("[run]\nduration = 1.0\n" + material("sand") +
+                        breakage_table("criterion = \"tensile\"\n"),
+                    "b.toml", "."),
+        Catch::Contains("breakage.criterion") && Catch::Contains("\"octahedral_shear\"") &&
+            Catch::Contains("\"max_contact_force\""));
 }

@@ -125,7 +125,14 @@ std::vector<Frame> synthetic_frames(std::size_t frames, std::size_t n0, const Fr
 std::vector<BreakageEvent> synthetic_events(std::size_t n) {
     std::vector<BreakageEvent> e(n);
     for (std::size_t k = 0; k < n; ++k)
-        e[k] = {1e-4 * k, k, {100 + 2 * k, 101 + 2 * k}, 1e7 + k, 2e7, {0.1 * k, -0.2, 0.3}, 1};
+        e[k] = {1e-4 * k,
+                k,
+                {100 + 2 * k, 101 + 2 * k},
+                1e7 + k,
+                2e7,
+                {0.1 * k, -0.2, 0.3},
+                1,
+                k % 2 ? BreakageCriterion::max_contact_force : BreakageCriterion::octahedral_shear};
     return e;
 }
 

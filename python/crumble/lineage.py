@@ -4,6 +4,9 @@ lineage` (apps/replay_lineage.cpp)."""
 
 import numpy as np
 
+# BreakageCriterion codes in an event record (engine/breakage_event.hpp).
+CRITERIA = ("octahedral_shear", "max_contact_force")
+
 
 class Lineage:
     """Built from a trajectory's events (Trajectory.lineage). Ids are ints;
@@ -88,14 +91,16 @@ class Lineage:
 
     def tree(self, particle_id, generation=None):
         """Its breakage tree as nested dicts: id, generation, and for one that
-        broke broke_at, q, strength, position and its two children's trees."""
+        broke broke_at, criterion, measure, strength, position and its two children's trees."""
         particle_id = int(particle_id)
         if generation is None:
             generation = self.generation_of(particle_id)
         node = {"id": particle_id, "generation": generation}
         e = self.breakage_of(particle_id)
         if e is not None:
-            node.update({"broke_at": float(e["time"]), "q": float(e["q"]),
+            node.update({"broke_at": float(e["time"]),
+                         "criterion": CRITERIA[int(e["criterion"])],
+                         "measure": float(e["measure"]),
                          "strength": float(e["strength"]),
                          "position": [float(e["x"]), float(e["y"]), float(e["z"])],
                          "children": [self.tree(e["child_a"], int(e["generation"])),

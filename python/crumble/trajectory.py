@@ -37,10 +37,10 @@ CONTACT_COLUMNS = ("a", "b", "fn", "ftx", "fty", "ftz")
 # One 80-byte breakage record. Ids are read as int64 (they are counted up
 # from 0, far below 2^63), so they mix with numpy's other integers.
 EVENT_DTYPE = np.dtype({
-    "names": ["time", "parent", "child_a", "child_b", "q", "strength", "x", "y", "z",
-              "generation"],
-    "formats": ["<f8", "<i8", "<i8", "<i8", "<f8", "<f8", "<f8", "<f8", "<f8", "<u4"],
-    "offsets": [0, 8, 16, 24, 32, 40, 48, 56, 64, 72],
+    "names": ["time", "parent", "child_a", "child_b", "measure", "strength", "x", "y", "z",
+              "generation", "criterion"],
+    "formats": ["<f8", "<i8", "<i8", "<i8", "<f8", "<f8", "<f8", "<f8", "<f8", "<u4", "<u4"],
+    "offsets": [0, 8, 16, 24, 32, 40, 48, 56, 64, 72, 76],
     "itemsize": EVENT_RECORD_BYTES,
 })
 
