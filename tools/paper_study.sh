@@ -5,7 +5,8 @@
 # across sessions and can be aggregated again.
 #
 #   tools/paper_study.sh run [CASE...]  run or continue the cases' sweeps (all
-#                                       by default, cheapest first) in the
+#                                       but `policies` by default, cheapest
+#                                       first) in the
 #                                       study folder, archiving each case
 #                                       when its sweep stops
 #   tools/paper_study.sh harvest        archive every finished realisation
@@ -27,6 +28,7 @@ jobs=${CRUMBLE_JOBS:-2}
 
 # name | scene | sweep options (seeds, then any --vary)
 cases=(
+  'policies|scenes/triaxial/sigma4-q20.toml|--vary breakage.sibling_contact="relaxed","full","energy" --set triaxial.axial_strain_max=0.13 --set output.checkpoint_every=0.02'
   "preparation|scenes/triaxial/sigma1-q20.toml|--vary triaxial.compression_friction=0,0.05,0.1,0.25,0.5"
   "unbreakable|scenes/triaxial/sigma1-unbreakable.toml|--seeds 1..5 --vary triaxial.confining_pressure=1e6,2e6,3e6,4e6"
   "sigma1-q20|scenes/triaxial/sigma1-q20.toml|--seeds 1..5"
@@ -113,7 +115,9 @@ case "$command" in
   run)
     names=("$@")
     if [ ${#names[@]} -eq 0 ]; then
-      for c in "${cases[@]}"; do names+=("${c%%|*}"); done
+      # The sibling-contact comparison (docs/reproduction-notes.md) chose
+      # the default; it runs only when named.
+      for c in "${cases[@]}"; do [ "${c%%|*}" = policies ] || names+=("${c%%|*}"); done
     fi
     for n in "${names[@]}"; do case_field "$n" 1 > /dev/null; done
     for n in "${names[@]}"; do run_case "$n"; done
