@@ -38,7 +38,7 @@ struct LineageOptions {
 };
 
 struct StatsOptions {
-    std::optional<std::string> histogram_frame; // the histogram of fragments in this frame
+    std::optional<std::string> histogram_frame;  // the histogram of fragments in this frame
     std::string by = "height";                   // the histogram's axis: "height" | "radius"
     std::optional<std::string> void_ratio_frame; // the radial void ratio profile of this frame
     double margin = 0.0; // m: the profile leaves out this much at either end of the specimen

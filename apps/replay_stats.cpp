@@ -97,8 +97,7 @@ Frame nonempty_frame(TrajectoryReader& reader, std::size_t k, const char* option
 // The distribution of fragments in frame k along the height or the distance
 // from the axis (paper Figs. 4b and 12): bins over the span of the frame's
 // particle centres, and the breakages so far by where they happened.
-std::string histogram(TrajectoryReader& reader, std::size_t k, const std::string& by,
-                      int bins) {
+std::string histogram(TrajectoryReader& reader, std::size_t k, const std::string& by, int bins) {
     const Frame f = nonempty_frame(reader, k, "--histogram");
     const bool radial = by == "radius";
     const Axis axis = specimen_axis(f);
@@ -153,9 +152,8 @@ std::string void_ratio_profile(TrajectoryReader& reader, std::size_t k, double m
     }
     const double lo = bottom + margin, hi = top - margin;
     if (!(hi > lo))
-        throw InputError("--margin " + std::to_string(margin) +
-                         " m leaves nothing of a specimen " + std::to_string(top - bottom) +
-                         " m high");
+        throw InputError("--margin " + std::to_string(margin) + " m leaves nothing of a specimen " +
+                         std::to_string(top - bottom) + " m high");
     const double width = outer / bins;
     std::vector<double> solid(bins, 0.0);
     constexpr int n = 24;
@@ -217,12 +215,11 @@ int replay_stats(const std::filesystem::path& file, const StatsOptions& o) {
     if (!(o.margin >= 0.0))
         throw InputError("--margin must not be negative");
     const std::string s =
-        o.histogram_frame ? histogram(reader, frame_number(reader, *o.histogram_frame), o.by,
-                                      o.bins)
-        : o.void_ratio_frame
-            ? void_ratio_profile(reader, frame_number(reader, *o.void_ratio_frame), o.margin,
-                                 o.bins)
-            : series(reader);
+        o.histogram_frame
+            ? histogram(reader, frame_number(reader, *o.histogram_frame), o.by, o.bins)
+        : o.void_ratio_frame ? void_ratio_profile(reader, frame_number(reader, *o.void_ratio_frame),
+                                                  o.margin, o.bins)
+                             : series(reader);
     write_atomically(o.output, [&](std::ostream& out) { out << s; });
     return 0;
 }

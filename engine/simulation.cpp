@@ -237,7 +237,8 @@ Simulation::Simulation(WorldDef def)
                 // Positive speed moves towards the particles.
                 double load = wall_load_[k].normal_load, stiffness = wall_load_[k].stiffness;
                 if (w.servo->paired_with >= 0) {
-                    const WallLoad& partner = wall_load_[static_cast<std::size_t>(w.servo->paired_with)];
+                    const WallLoad& partner =
+                        wall_load_[static_cast<std::size_t>(w.servo->paired_with)];
                     load = 0.5 * (load + partner.normal_load);
                     stiffness = 0.5 * (stiffness + partner.stiffness);
                 }

@@ -339,8 +339,8 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
             std::string(settled ? "reached" : "did not settle at") + " sigma3 = " + fmt(s3) +
                 " Pa: platens " + fmt(load(top) * height() / volume()) + " Pa, " +
                 (membrane ? "membrane " : "cell ") + fmt(radial_stress()) + " Pa, void ratio " +
-                fmt(void_ratio()) + ", " +
-                std::to_string(iso_breakages) + " breakages, step " + std::to_string(sim.steps()) +
+                fmt(void_ratio()) + ", " + std::to_string(iso_breakages) + " breakages, step " +
+                std::to_string(sim.steps()) +
                 (def.compression_friction
                      ? ", grain friction " + fmt(*def.compression_friction) + " (restored to " +
                            fmt(world.materials.at(def.material).friction) + " for shear)"

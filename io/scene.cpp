@@ -155,7 +155,8 @@ void pair_servo_walls(std::vector<WallDef>& walls, std::vector<TomlTable>& table
             tables[k].fail("servo_partner", "'" + o.name +
                                                 "' must be a servo plane facing this one "
                                                 "(opposite normals)");
-        if (o.servo->paired_with >= 0 && o.servo->paired_with != static_cast<std::int64_t>(first + k))
+        if (o.servo->paired_with >= 0 &&
+            o.servo->paired_with != static_cast<std::int64_t>(first + k))
             tables[k].fail("servo_partner", "'" + o.name + "' is paired with another wall");
         if (std::abs(o.servo->target_force - w.servo->target_force) >
             1e-9 * std::abs(w.servo->target_force))

@@ -12,10 +12,10 @@
 #include <memory>
 #include <vector>
 
-#include <zstd.h>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <zstd.h>
 
 namespace crumble {
 
@@ -57,9 +57,10 @@ std::string decompress_file(const std::filesystem::path& path) {
     std::ifstream in(path, std::ios::binary);
     if (!in)
         throw InputError(path.string() + ": cannot open: " + std::strerror(errno));
-    const std::string packed((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string packed((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
     std::unique_ptr<ZSTD_DStream, decltype(&ZSTD_freeDStream)> z(ZSTD_createDStream(),
-                                                                   ZSTD_freeDStream);
+                                                                 ZSTD_freeDStream);
     ZSTD_inBuffer src{packed.data(), packed.size(), 0};
     std::string out;
     std::vector<char> chunk(ZSTD_DStreamOutSize());
@@ -85,8 +86,8 @@ bool series_table_exists(const std::filesystem::path& path) {
 
 SeriesTable read_series_table(const std::filesystem::path& path) {
     std::error_code ec;
-    const bool packed = !std::filesystem::exists(path, ec) &&
-                        std::filesystem::exists(compressed(path), ec);
+    const bool packed =
+        !std::filesystem::exists(path, ec) && std::filesystem::exists(compressed(path), ec);
     std::ifstream file;
     std::istringstream unpacked;
     if (packed) {

@@ -63,8 +63,8 @@ double ks_weibull(std::vector<double> sample, double scale) {
 TEST_CASE("A grain between platens breaks at F = s d^2 / 0.900 by its octahedral shear stress "
           "and at F = s d^2 by its largest contact force, across the platens' axis",
           "[breakage]") {
-    const std::string criterion = GENERATE(as<std::string>{}, "octahedral_shear",
-                                           "max_contact_force");
+    const std::string criterion =
+        GENERATE(as<std::string>{}, "octahedral_shear", "max_contact_force");
     const bool by_force = criterion == "max_contact_force";
     INFO("criterion " << criterion);
     for (double s : {3e6, 12e6}) {
@@ -396,10 +396,10 @@ TEST_CASE("Breakage scene keys are checked", "[breakage][scene]") {
 }
 
 TEST_CASE("An unknown breakage criterion is refused with the choices", "[breakage][scene]") {
-    CHECK_THROWS_WITH(
-        parse_scene("[run]\nduration = 1.0\n" + material("sand") +
-                        breakage_table("criterion = \"tensile\"\n"),
-                    "b.toml", "."),
-        Catch::Contains("breakage.criterion") && Catch::Contains("\"octahedral_shear\"") &&
-            Catch::Contains("\"max_contact_force\""));
+    CHECK_THROWS_WITH(parse_scene("[run]\nduration = 1.0\n" + material("sand") +
+                                      breakage_table("criterion = \"tensile\"\n"),
+                                  "b.toml", "."),
+                      Catch::Contains("breakage.criterion") &&
+                          Catch::Contains("\"octahedral_shear\"") &&
+                          Catch::Contains("\"max_contact_force\""));
 }

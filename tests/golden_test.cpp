@@ -40,7 +40,9 @@ struct StateHash {
         for (std::size_t k = 0; k < n; ++k)
             h = (h ^ b[k]) * 1099511628211ull;
     }
-    template <class T> void column(const std::vector<T>& v) { bytes(v.data(), v.size() * sizeof(T)); }
+    template <class T> void column(const std::vector<T>& v) {
+        bytes(v.data(), v.size() * sizeof(T));
+    }
     void column(const Vec3Column& v) { column(v.x), column(v.y), column(v.z); }
     template <class T> void value(const T& v) { bytes(&v, sizeof(T)); }
 

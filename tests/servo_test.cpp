@@ -134,8 +134,8 @@ TEST_CASE("Paired servo platens close on the grains at one speed and hold their 
         // the specimen cannot drift between them.
         REQUIRE(sim->walls()[lid].velocity.z == -sim->walls()[floor].velocity.z);
         if (s >= 30000) {
-            const double mean = 0.5 * (sim->wall_loads()[lid].normal_load +
-                                       sim->wall_loads()[floor].normal_load);
+            const double mean =
+                0.5 * (sim->wall_loads()[lid].normal_load + sim->wall_loads()[floor].normal_load);
             worst_mean = std::max(worst_mean, std::abs(mean - target) / target);
         }
     }

@@ -40,7 +40,9 @@ Run triaxial(const std::string& breakage, const std::string& boundary,
         "[run]\nseed = 1\n" + material("sand", "local", 0.5, 0.5) + breakage +
         "[triaxial]\ngrains = 400\ngrain_diameter = 0.004\nheight = 0.049254\n"
         "diameter = 0.024627\nvoid_ratio = 0.75\nconfining_pressure = 1e6\n"
-        "axial_strain_max = " + num(axial_strain_max) + "\nincrement_steps = 100\nexpansion_steps = 20000\n"
+        "axial_strain_max = " +
+        num(axial_strain_max) +
+        "\nincrement_steps = 100\nexpansion_steps = 20000\n"
         "settle_steps = 300\nboundary = \"" +
         boundary + "\"\n" + extra;
     const Scene s = parse_scene(scene, "triaxial.toml", ".");
@@ -154,14 +156,14 @@ TEST_CASE("A frictionless isotropic compression packs the specimen denser, and s
 }
 
 TEST_CASE("Triaxial definitions that cannot run are refused", "[triaxial][scene]") {
-    CHECK_THROWS_WITH(parse_scene("[run]\n" + material("sand") +
-                                      "[triaxial]\ncompression_friction = -0.1\n",
-                                  "t.toml", "."),
-                      Catch::Contains("triaxial.compression_friction") &&
-                          Catch::Contains("must not be negative"));
     CHECK_THROWS_WITH(
-        parse_scene("[run]\n" + material("sand") + "[triaxial]\nsettle_void_ratio = 0\n",
+        parse_scene("[run]\n" + material("sand") + "[triaxial]\ncompression_friction = -0.1\n",
                     "t.toml", "."),
+        Catch::Contains("triaxial.compression_friction") &&
+            Catch::Contains("must not be negative"));
+    CHECK_THROWS_WITH(
+        parse_scene("[run]\n" + material("sand") + "[triaxial]\nsettle_void_ratio = 0\n", "t.toml",
+                    "."),
         Catch::Contains("triaxial.settle_void_ratio") && Catch::Contains("must be positive"));
     const std::string base = "[run]\n" + material("sand");
     CHECK_THROWS_WITH(parse_scene(base + "[triaxial]\nboundary = \"paper\"\n", "t.toml", "."),
