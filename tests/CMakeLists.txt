@@ -82,6 +82,10 @@ set_tests_properties(slurm_sweep PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 RESO
 add_test(NAME full_disk COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/full_disk_test.sh
          $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
 
+# The paper study's archive and comparison page (tools/), on a stand-in study.
+add_test(NAME paper_study COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/paper_study_test.sh
+         $<TARGET_FILE:crumble> ${CMAKE_SOURCE_DIR})
+
 # The shell tests' python3 is the one found above.
-set_tests_properties(cli sweep replay_export paraview slurm_sweep install PROPERTIES
+set_tests_properties(cli sweep replay_export paraview slurm_sweep install paper_study PROPERTIES
                      ENVIRONMENT "CRUMBLE_PYTHON=${CRUMBLE_PYTHON}")

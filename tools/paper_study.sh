@@ -12,8 +12,9 @@
 #   tools/paper_study.sh harvest        archive every finished realisation
 #   tools/paper_study.sh list           the cases and their sweeps
 #
-# The study folder is $CRUMBLE_STUDY (default: ./study, beside results/);
-# the binary $CRUMBLE (default: build/apps/crumble). A sweep killed with the
+# The study folder is $CRUMBLE_STUDY (default: ./study, beside results/),
+# the archive $CRUMBLE_ARCHIVE (default: ./results/paper), the binary
+# $CRUMBLE (default: build/apps/crumble); it needs python3 and zstd. A sweep killed with the
 # session continues from its checkpoints on the next `run` (--resume).
 # The archive keeps, per realisation: summary.json, series.csv.zst (zstd -19),
 # and from its trajectory the fragment histograms by height and by radius and
@@ -23,7 +24,7 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 crumble=${CRUMBLE:-$here/build/apps/crumble}
 study=${CRUMBLE_STUDY:-$here/study}
-archive=$here/results/paper
+archive=${CRUMBLE_ARCHIVE:-$here/results/paper}
 jobs=${CRUMBLE_JOBS:-2}
 
 # name | scene | sweep options (seeds, then any --vary)
@@ -131,7 +132,7 @@ case "$command" in
     done
     ;;
   *)
-    sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'
     [ "$command" = help ] || [ "$command" = -h ] || exit 2
     ;;
 esac

@@ -15,6 +15,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import re
 import subprocess
 import sys
@@ -99,8 +100,11 @@ class Group:
         self.summary_rows = []
 
     def figure(self, key):
-        """One summary.csv figure over the completed realisations."""
-        return np.array([number(r[key]) for r in self.summary_rows if r["status"] == "completed"])
+        """One summary.csv figure over the completed realisations; a figure
+        at the end counts only for those that reached 20 %."""
+        rows = [r for r in self.summary_rows if r["status"] == "completed"]
+        return np.array([number(r[key]) if not key.endswith("_end") or number(r["axial_strain_end"]) >= 0.199
+                         else math.nan for r in rows])
 
 
 class Case:
@@ -505,8 +509,12 @@ def charts(cases):
         fig, ax = plt.subplots(figsize=(5.6, 4.0))
         for key, label, color, k in [("breakages_10pct", "breakages", COLORS[0], 0),
                                      ("originals_broken_10pct", "originals broken", COLORS[1], 1)]:
-            s_ = [stats(g.figure(key)) for _, g in have]
-            x = [s for s, _ in have]
+            pairs = [(s, stats(g.figure(key))) for s, g in have]
+            pairs = [(s, v) for s, v in pairs if v is not None]  # those that reached 10 %
+            if not pairs:
+                continue
+            x = [s for s, _ in pairs]
+            s_ = [v for _, v in pairs]
             mean = np.array([v[0] for v in s_])
             lo = mean - np.array([v[2] for v in s_])
             hi = np.array([v[3] for v in s_]) - mean
@@ -516,7 +524,8 @@ def charts(cases):
         ax.set_ylabel("count at 10 % axial strain")
         ax.set_title("Fig. 9", fontsize=10)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
         fig.tight_layout()
         fig.savefig(FIGURES / "fig9.png", dpi=110)
         plt.close(fig)
@@ -587,9 +596,14 @@ def preparation_section(cases):
 
 
 def main():
+    global ARCHIVE, DOC, FIGURES
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--crumble", default=str(ROOT / "build" / "apps" / "crumble"))
+    parser.add_argument("--archive", default=str(ARCHIVE), help="the archived study (results/paper)")
+    parser.add_argument("--doc", default=str(DOC), help="the page to write (docs/reproduction.md)")
+    parser.add_argument("--figures", default=str(FIGURES), help="its charts' folder")
     args = parser.parse_args()
+    ARCHIVE, DOC, FIGURES = Path(args.archive), Path(args.doc), Path(args.figures)
     cases = load_cases(args.crumble)
     made, slope = charts(cases)
     out = ["# The paper, reproduced", ""]
@@ -620,10 +634,10 @@ def main():
         )
         out.append("")
     for m in made:
-        out.append(f"![{m}](figures/reproduction/{m}.png)")
+        out.append(f"![{m}]({os.path.relpath(FIGURES / (m + '.png'), DOC.parent)})")
         out.append("")
     DOC.write_text("\n".join(out))
-    print(f"reproduction: wrote {DOC.relative_to(ROOT)} and {len(made)} charts")
+    print(f"reproduction: wrote {DOC} and {len(made)} charts")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# tools/paper_study.sh and tools/reproduction.py on a small stand-in study:
+# a two-seed sweep of the quick triaxial scene, placed where the study keeps
+# the σ3 = 1 MPa, q0 = 20 MPa case, is archived (summary, compressed series,
+# histograms, void ratio profiles), archived again without change, and
+# turned into the comparison page with its charts. Bad case names exit 2.
+set -u
+python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
+crumble=$1
+src=$2
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail=0
+check() { if ! eval "$2"; then echo "FAILED: $1"; fail=1; fi; }
+export CRUMBLE="$crumble" CRUMBLE_STUDY="$work/study" CRUMBLE_ARCHIVE="$work/archive"
+
+"$crumble" sweep "$src/scenes/triaxial-quick.toml" -o "$work/study/sigma1-q20" --seeds 1..2 \
+  --set triaxial.axial_strain_max=0.012 --set triaxial.frame_every=10 > "$work/sweep.log" 2>&1
+check "the stand-in sweep runs" '[ $? -eq 0 ]'
+
+bash "$src/tools/paper_study.sh" harvest > "$work/harvest.log" 2>&1
+check "harvest exits 0" '[ $? -eq 0 ]'
+check "harvest archives both realisations" '[ "$(grep -c "archived sigma1-q20/" "$work/harvest.log")" -eq 2 ]'
+run=$work/archive/sigma1-q20/runs/run.seed=1
+for f in summary.json series.csv.zst fragments-by-height-last.csv fragments-by-radius-last.csv \
+  void-ratio-last.csv fragments-by-height-10.csv void-ratio-10.csv; do
+  check "the archive holds $f" '[ -s "$run/$f" ]'
+done
+check "the archived series is the run's, compressed" \
+  'cmp <(zstd -dc "$run/series.csv.zst") "$work/study/sigma1-q20/runs/run.seed=1/series.csv"'
+check "no .partial is left in the archive" '[ -z "$(find "$work/archive" -name "*.partial")" ]'
+bash "$src/tools/paper_study.sh" harvest > "$work/again.log" 2>&1
+check "a second harvest archives nothing again" '[ $? -eq 0 ] && ! grep -q archived "$work/again.log"'
+
+python3 "$src/tools/reproduction.py" --crumble "$crumble" --archive "$work/archive" \
+  --doc "$work/doc/reproduction.md" --figures "$work/doc/figures" > "$work/repro.log" 2>&1
+check "reproduction.py writes the page" '[ $? -eq 0 ] && [ -s "$work/doc/reproduction.md" ]'
+check "the page counts the case's realisations" 'grep -q "| sigma1-q20 | 2 of 2 |" "$work/doc/reproduction.md"'
+check "the page gives the case's void ratios over both seeds" \
+  'grep "| q0 = 20 MPa, σ3 = 1 MPa |" "$work/doc/reproduction.md" | grep -q "n = 2"'
+check "the page says what is not run yet" 'grep -q "| 4 MPa | breakages | 1949 | — | not run yet |" "$work/doc/reproduction.md"'
+check "the Fig. 5 chart is drawn and linked" \
+  '[ -s "$work/doc/figures/fig5.png" ] && grep -q "](figures/fig5.png)" "$work/doc/reproduction.md"'
+
+bash "$src/tools/paper_study.sh" run nosuch > /dev/null 2> "$work/err"
+check "an unknown case exits 2 by name" '[ $? -eq 2 ] && grep -q "no case named '\''nosuch'\''" "$work/err"'
+check "and runs nothing" '[ ! -e "$work/study/nosuch" ]'
+
+exit $fail
