@@ -622,6 +622,9 @@ def main():
         out.append(f"| {name} | {case.completed()} of {case.planned} | {case.wall_seconds() / 3600:.2f} |")
     out.append(f"| all | | {total / 3600:.2f} |")
     out.append("")
+    if not cases:
+        out.append("No case is archived yet: `tools/paper_study.sh run` runs them.")
+        out.append("")
     out += preparation_section(cases)
     out += numbers_section(cases)
     out += verdicts_section(cases)
