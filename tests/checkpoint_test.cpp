@@ -20,26 +20,6 @@ using namespace crumble::test;
 
 namespace {
 
-// A pre-stressed frictional lattice of weak grains under a servo platen,
-// with gravity: breakage, springs, spin, stress and a moving wall.
-std::string crushing_scene() {
-    const double a = 0.003996, o = 0.002 - 2e-6, top = 3 * a + 2 * o;
-    return "[run]\nduration = 1.0\nseed = 3\ngravity = [0.0, 0.0, -9.81]\n" +
-           material("sand", "local", 0.5, 0.5) +
-           "[breakage]\nq0 = 2e5\ncheck_every = 50\n"
-           "[[lattice]]\nmaterial = \"sand\"\nradius = 0.002\norigin = [" +
-           num(o) + ", " + num(o) + ", " + num(o) + "]\nspacing = " + num(a) +
-           "\ncount = [3, 3, 4]\nrandom_speed = 0.01\n"
-           "[[wall]]\nname = \"base\"\nkind = \"plane\"\nmaterial = \"sand\"\n"
-           "normal = [0.0, 0.0, 1.0]\n"
-           "[[wall]]\nname = \"platen\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, "
-           "0.0, " +
-           num(top) +
-           "]\nnormal = [0.0, 0.0, -1.0]\nservo_force = 3000.0\nservo_max_speed = 0.5\n"
-           "[[wall]]\nname = \"cell\"\nkind = \"cylinder\"\nmaterial = \"sand\"\npoint = [" +
-           num(1.5 * a) + ", " + num(1.5 * a) + ", 0.0]\nradius = 0.02\nheight = 0.05\n";
-}
-
 template <class T> bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
     return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
 }
@@ -95,7 +75,7 @@ std::unique_ptr<Simulation> restored_copy(const Simulation& sim, const std::stri
 } // namespace
 
 TEST_CASE("Checkpoint: a restored simulation continues with the same bits", "[checkpoint]") {
-    const std::string scene = crushing_scene();
+    const std::string scene = crushing_lattice();
     auto a = simulation_from(scene);
     for (int s = 0; s < 30; ++s)
         a->step();
@@ -116,7 +96,7 @@ TEST_CASE("Checkpoint: a restored simulation continues with the same bits", "[ch
 }
 
 TEST_CASE("Checkpoint: a damaged or foreign file is refused by name", "[checkpoint]") {
-    auto a = simulation_from(crushing_scene());
+    auto a = simulation_from(crushing_lattice());
     const auto file = temp_path("damaged");
     Checkpoint c;
     c.state = a->state();

@@ -56,4 +56,25 @@ inline double sand_e_star() {
     return 1.0 / (2.0 * (1.0 - 0.25 * 0.25) / e);
 }
 
+// A pre-stressed frictional lattice of weak grains under a servo platen,
+// with gravity: breakage, springs, spin, stress and a moving wall (the
+// checkpoint and golden tests).
+inline std::string crushing_lattice() {
+    const double a = 0.003996, o = 0.002 - 2e-6, top = 3 * a + 2 * o;
+    return "[run]\nduration = 1.0\nseed = 3\ngravity = [0.0, 0.0, -9.81]\n" +
+           material("sand", "local", 0.5, 0.5) +
+           "[breakage]\nq0 = 2e5\ncheck_every = 50\n"
+           "[[lattice]]\nmaterial = \"sand\"\nradius = 0.002\norigin = [" +
+           num(o) + ", " + num(o) + ", " + num(o) + "]\nspacing = " + num(a) +
+           "\ncount = [3, 3, 4]\nrandom_speed = 0.01\n"
+           "[[wall]]\nname = \"base\"\nkind = \"plane\"\nmaterial = \"sand\"\n"
+           "normal = [0.0, 0.0, 1.0]\n"
+           "[[wall]]\nname = \"platen\"\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, "
+           "0.0, " +
+           num(top) +
+           "]\nnormal = [0.0, 0.0, -1.0]\nservo_force = 3000.0\nservo_max_speed = 0.5\n"
+           "[[wall]]\nname = \"cell\"\nkind = \"cylinder\"\nmaterial = \"sand\"\npoint = [" +
+           num(1.5 * a) + ", " + num(1.5 * a) + ", 0.0]\nradius = 0.02\nheight = 0.05\n";
+}
+
 } // namespace crumble::test

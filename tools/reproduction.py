@@ -198,6 +198,24 @@ def outside(s, paper, scale=1.0):
     return "inside"
 
 
+def breakage_rows(label, g, paper, at):
+    """Breakages, originals broken and broken mass at `at` ("10pct", "end"), beside the paper's."""
+    rows = []
+    for k, (quantity, key, scale, digits) in enumerate(
+        [
+            ("breakages", "breakages_" + at, 1.0, 0),
+            ("originals broken", "originals_broken_" + at, 1.0, 0),
+            ("broken mass (%)", "broken_mass_fraction_" + at, 100.0, 2),
+        ]
+    ):
+        s = stats(g.figure(key)) if g else None
+        rows.append(
+            f"| {label} | {quantity} | {paper[k]} | {fmt_stats(s, scale, digits)} | "
+            f"{outside(s, paper[k], scale) if s else 'not run yet'} |"
+        )
+    return rows
+
+
 def numbers_section(cases):
     out = ["## Numbers", ""]
     out.append(
@@ -211,20 +229,7 @@ def numbers_section(cases):
     out.append("| σ3 | quantity | paper | crumble | paper against range |")
     out.append("|---|---|---|---|---|")
     for sigma in SIGMAS:
-        g = crushable(cases, sigma)
-        paper = PAPER_10PCT[sigma]
-        for k, (label, key, scale, digits) in enumerate(
-            [
-                ("breakages", "breakages_10pct", 1.0, 0),
-                ("originals broken", "originals_broken_10pct", 1.0, 0),
-                ("broken mass (%)", "broken_mass_fraction_10pct", 100.0, 2),
-            ]
-        ):
-            s = stats(g.figure(key)) if g else None
-            out.append(
-                f"| {sigma} MPa | {label} | {paper[k]} | {fmt_stats(s, scale, digits)} | "
-                f"{outside(s, paper[k], scale) if s else 'not run yet'} |"
-            )
+        out += breakage_rows(f"{sigma} MPa", crushable(cases, sigma), PAPER_10PCT[sigma], "10pct")
     out.append("")
     out.append("### At 20 % axial strain, σ3 = 1 MPa")
     out.append("")
@@ -233,18 +238,7 @@ def numbers_section(cases):
     for name, paper in PAPER_20PCT.items():
         case = cases.get(name)
         g = next(iter(case.groups.values())) if case and case.groups else None
-        for k, (label, key, scale, digits) in enumerate(
-            [
-                ("breakages", "breakages_end", 1.0, 0),
-                ("originals broken", "originals_broken_end", 1.0, 0),
-                ("broken mass (%)", "broken_mass_fraction_end", 100.0, 2),
-            ]
-        ):
-            s = stats(g.figure(key)) if g else None
-            out.append(
-                f"| {name} | {label} | {paper[k]} | {fmt_stats(s, scale, digits)} | "
-                f"{outside(s, paper[k], scale) if s else 'not run yet'} |"
-            )
+        out += breakage_rows(name, g, paper, "end")
     out.append("")
     out.append("### Isotropic compression and void ratios")
     out.append("")
