@@ -427,6 +427,17 @@ def breakage_places(cases):
 # ---------------------------------------------------------------- charts
 
 
+def legend(ax):
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+
+
+def save(fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def band_plot(ax, g, column, label, color, scale=1.0):
     b = g.bands if g else None
     if b is None or column + "_mean" not in b:
@@ -449,12 +460,9 @@ def two_panel(path, title, groups, columns_):
         ax.set_xlabel("axial strain (%)")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
+        legend(ax)
     fig.suptitle(title + " — mean and min–max band over realisations", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def ultimate(g, column):
@@ -491,11 +499,8 @@ def charts(cases):
             ax.set_ylabel("q/p'")
             ax.set_title(f"Fig. 7{'a' if title == 'crushable' else 'b'}: {title} (means)", fontsize=10)
             ax.grid(alpha=0.3)
-            if ax.get_legend_handles_labels()[0]:
-                ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(FIGURES / "fig7.png", dpi=110)
-        plt.close(fig)
+            legend(ax)
+        save(fig, FIGURES / "fig7.png")
         made.append("fig7")
 
     have = [(s, g) for s, (_, g) in zip(SIGMAS, cs) if g and g.runs]
@@ -518,11 +523,8 @@ def charts(cases):
         ax.set_ylabel("count at 10 % axial strain")
         ax.set_title("Fig. 9", fontsize=10)
         ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(FIGURES / "fig9.png", dpi=110)
-        plt.close(fig)
+        legend(ax)
+        save(fig, FIGURES / "fig9.png")
         made.append("fig9")
 
     slope = None
@@ -553,12 +555,9 @@ def charts(cases):
         axes[2].set_xlabel("p' (MPa)"), axes[2].set_ylabel("e"), axes[2].set_title("Fig. 14", fontsize=10)
         for ax in axes:
             ax.grid(alpha=0.3, which="both")
-            if ax.get_legend_handles_labels()[0]:
-                ax.legend(fontsize=8)
+            legend(ax)
         fig.suptitle("Ultimate states: means over the last 2 % of axial strain", fontsize=10)
-        fig.tight_layout()
-        fig.savefig(FIGURES / "fig13-14.png", dpi=110)
-        plt.close(fig)
+        save(fig, FIGURES / "fig13-14.png")
         made.append("fig13-14")
     return made, slope
 
