@@ -54,6 +54,40 @@ nlohmann::json time_step_report(const Simulation& sim) {
             {"rayleigh_time_final", sim.smallest_rayleigh_time()}};
 }
 
+// Where the contact law stops holding (Simulation::overlap_record): one
+// stderr line the first time a contact goes past the law's valid overlap,
+// and summary.json's largest_overlap, valid_overlap and warnings.
+class LawRange {
+public:
+    void look(const Simulation& sim) {
+        if (!told_ && sim.overlap_record().first_invalid) {
+            told_ = true;
+            std::fprintf(stderr, "crumble: warning: %s\n", warning(sim).c_str());
+        }
+    }
+    static void report(const Simulation& sim, nlohmann::json& summary) {
+        const OverlapRecord& r = sim.overlap_record();
+        summary["largest_overlap"] = r.largest;
+        summary["valid_overlap"] = r.valid;
+        summary["warnings"] = nlohmann::json::array();
+        if (r.first_invalid)
+            summary["warnings"].push_back(warning(sim));
+    }
+
+private:
+    static std::string warning(const Simulation& sim) {
+        const OverlapRecord& r = sim.overlap_record();
+        const auto percent = [](double ratio) { return number_text(100.0 * ratio, 3) + " %"; };
+        const std::string law = contact_law_names()[sim.materials().law()];
+        return "at step " + std::to_string(r.first_invalid->step) +
+               " (t = " + number_text(r.first_invalid->time, 4) + " s) a contact overlapped by " +
+               percent(r.first_invalid->ratio) + " of the smaller radius, past the " +
+               percent(r.valid) + " where law = \"" + law + "\" holds (largest " +
+               percent(r.largest) + "); the forces there are outside the law's range";
+    }
+    bool told_ = false;
+};
+
 // "4.21 s" below a minute, "12:05" or "3:02:11" above.
 std::string wall_text(double seconds) {
     if (seconds >= 60.0)
@@ -202,7 +236,7 @@ private:
 // Counts the particle-steps done in `work`, also when a check stops it.
 void run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
                TrajectoryOutput& trajectory, std::optional<Checkpoint> resume, double& work,
-               ProgressStyle style) {
+               ProgressStyle style, LawRange& range) {
     // The cadences follow the scene's first step, also when resumed.
     const double dt = sim.dt();
     const std::uint64_t total =
@@ -249,6 +283,7 @@ void run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path&
         for (std::uint64_t s = first; s <= total; ++s) {
             sim.step();
             work += static_cast<double>(sim.particles().size());
+            range.look(sim);
             record(s);
             if (checkpoint_every && s % checkpoint_every == 0 && s < total)
                 checkpoint();
@@ -261,7 +296,8 @@ void run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path&
 // checkpoint, when due, after a stage.
 void run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
                             TrajectoryOutput& trajectory, const nlohmann::json& summary,
-                            std::optional<Checkpoint> resume, double& work, ProgressStyle style) {
+                            std::optional<Checkpoint> resume, double& work, ProgressStyle style,
+                            LawRange& range) {
     const OedometerDef& def = *scene.oedometer;
     std::optional<CsvWriter> series;
     std::uint64_t stage = 0;
@@ -306,6 +342,7 @@ void run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::file
             },
             [&] {
                 work += static_cast<double>(sim.particles().size());
+                range.look(sim);
                 progress.update(stage, work);
             },
             stage);
@@ -317,7 +354,8 @@ void run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::file
 // due, at the start of shear or after an increment.
 void run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
                            TrajectoryOutput& trajectory, nlohmann::json& summary,
-                           std::optional<Checkpoint> resume, double& work, ProgressStyle style) {
+                           std::optional<Checkpoint> resume, double& work, ProgressStyle style,
+                           LawRange& range) {
     const TriaxialDef& def = *scene.triaxial;
     std::optional<CsvWriter> series;
     std::optional<TriaxialResume> continued;
@@ -361,9 +399,11 @@ void run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
         summary["particles_by_generation"] = sim.particles_by_generation();
         if (sim.breakable())
             summary.update(time_step_report(sim));
+        LawRange::report(sim, summary);
     };
     cb.on_step = [&](const Simulation& sim) {
         work += static_cast<double>(sim.particles().size());
+        range.look(sim);
         progress.update(done, work);
     };
     cb.on_resumable = [&](const Simulation& sim, const TriaxialProgress& at) {
@@ -465,14 +505,16 @@ int run_command(const RunOptions& o) {
     double work = 0.0;
     std::optional<Instability> unstable;
     const ProgressStyle style{o.progress_every, o.quiet};
+    LawRange range;
     try {
         if (scene.triaxial)
-            run_triaxial_protocol(scene, dir, trajectory, summary, std::move(resume), work, style);
+            run_triaxial_protocol(scene, dir, trajectory, summary, std::move(resume), work, style,
+                                  range);
         else if (scene.oedometer)
             run_oedometer_protocol(scene, *sim, dir, trajectory, summary, std::move(resume), work,
-                                   style);
+                                   style, range);
         else
-            run_plain(scene, *sim, dir, trajectory, std::move(resume), work, style);
+            run_plain(scene, *sim, dir, trajectory, std::move(resume), work, style, range);
     } catch (const InstabilityError& e) {
         // The outputs hold the states before it, all of which passed the checks.
         unstable = e.what_happened;
@@ -500,6 +542,7 @@ int run_command(const RunOptions& o) {
         summary["contacts_final"] = sim->touching_contacts();
         summary["neighbor_rebuilds"] = sim->broad_phase().rebuilds();
         summary["breakages"] = sim->breakages();
+        LawRange::report(*sim, summary);
         if (sim->breakable()) {
             summary["originals_broken"] = sim->originals_broken();
             summary["broken_mass_fraction"] = sim->broken_mass_fraction();

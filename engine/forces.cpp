@@ -16,22 +16,22 @@ template <class T> T reduced_mass(T inv_a, T inv_b) {
     return select(sum > T(0.0), T(1.0) / sum, T(0.0));
 }
 
-// The material constants of each lane's contact, `of(l)` giving lane l's
+// The law's constants of each lane's contact, `of(l)` giving lane l's pair
 // (MaterialTable::pair): one broadcast in a single-material scene, else
 // looked up lane by lane. The pair and wall stages both take them so.
-template <class T, class Of>
-ContactConstantsT<T> lane_constants(const MaterialTable& materials, Of of) {
+template <class Law, class T, class Of>
+typename Law::template ConstantsT<T> lane_constants(const MaterialTable& materials, Of of) {
     using L = Lanes<T>;
-    if (materials.size() == 1 || L::width == 1) {
-        const ContactConstants& c = of(0);
-        return {T(c.e_star), T(c.g_star), T(c.friction), T(c.viscous)};
-    }
-    alignas(64) double e[L::width], g[L::width], mu[L::width], visc[L::width];
-    for (std::size_t l = 0; l < L::width; ++l) {
-        const ContactConstants& c = of(l);
-        e[l] = c.e_star, g[l] = c.g_star, mu[l] = c.friction, visc[l] = c.viscous;
-    }
-    return {L::load(e), L::load(g), L::load(mu), L::load(visc)};
+    const bool uniform = materials.size() == 1;
+    const typename Law::Constants* pair[L::width];
+    for (std::size_t l = 0; l < (uniform ? 1 : L::width); ++l)
+        pair[l] = &of(l);
+    return Law::template lanes<T>(pair, uniform);
+}
+
+// The larger of the lanes' running largest overlap ratios and this batch's.
+template <class T> T running_max(const T& largest, const T& ratio) {
+    return select(ratio > largest, ratio, largest);
 }
 
 // Fields f ... f + 2 of a lane's partner record, as a vector.
@@ -39,12 +39,14 @@ template <class T> Vec3T<T> record_vec(const T* record, std::size_t f) {
     return {record[f], record[f + 1], record[f + 2]};
 }
 
-// Pairs k ... k + width - 1 of the list: geometry, Hertz–Mindlin, the
-// pairs' springs and their load lines. Written once for a scalar (the reference) and a batch
-// (the SIMD kernel); the lanes fetch their particles' partner records.
-template <class T>
+// Pairs k ... k + width - 1 of the list: geometry, the contact law, the
+// pairs' springs and their load lines, and each lane's largest elastic
+// overlap over the smaller radius so far (`largest`). Written once for a
+// scalar (the reference) and a batch (the SIMD kernel); the lanes fetch
+// their particles' partner records.
+template <class Law, class T>
 void pair_lanes(const Particles& p, const MaterialTable& materials, const PairList& pairs,
-                PairContacts& c, const double* partners, double dt, std::size_t k) {
+                PairContacts& c, const double* partners, double dt, std::size_t k, T& largest) {
     using L = Lanes<T>;
     using V = Vec3T<T>;
     using R = PairPacking;
@@ -117,15 +119,17 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
                                  vi - vj,
                                  vi_end - vj_end};
         V advanced = shear;
-        const ContactForceT<T> f =
-            hertz_mindlin(lane_constants<T>(materials,
-                                            [&](std::size_t l) -> const ContactConstants& {
-                                                return materials.pair(p.material[L::lane(i, l)],
-                                                                      p.material[L::lane(j, l)]);
-                                            }),
-                          s, advanced, dt);
+        const ContactForceT<T> f = Law::evaluate(
+            lane_constants<Law, T>(materials,
+                                   [&](std::size_t l) -> const typename Law::Constants& {
+                                       return materials.pair<Law>(p.material[L::lane(i, l)],
+                                                                  p.material[L::lane(j, l)]);
+                                   }),
+            s, advanced, dt);
         force = select(pushing, f.force, V{});
         shear = select(pushing, advanced, shear);
+        using std::min;
+        largest = running_max(largest, select(pushing, elastic_overlap, zero) / min(ri, rj));
     }
     // A pair that no longer touches forgets its spring.
     store3(c.shear, select(touching, shear, V{}));
@@ -199,9 +203,12 @@ void kick_drift_and_pack(Particles& p, std::size_t first, std::size_t last, doub
     pack<true>(p, first, last, dt, packing);
 }
 
-void pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
-                 PairContacts& c, const PairPacking& packing, double dt, std::size_t first,
-                 std::size_t last, ForceKernel kernel) {
+namespace {
+
+template <class Law>
+double law_pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
+                       PairContacts& c, const PairPacking& packing, double dt, std::size_t first,
+                       std::size_t last, ForceKernel kernel) {
     const std::size_t width = kernel == ForceKernel::simd ? Lanes<SimdDouble>::width : 1;
     const std::size_t total = pairs.offset[p.size()];
     const std::size_t batched = total - total % width;
@@ -215,6 +222,8 @@ void pair_forces(const Particles& p, const MaterialTable& materials, const PairL
     const double* partners = packing.partners.data();
     const bool several_materials = materials.size() > 1;
     const std::size_t end = aligned(pairs.offset[last]);
+    double largest = 0.0;
+    SimdDouble largest_lanes(0.0);
     for (std::size_t k = aligned(pairs.offset[first]); k < end; k += width) {
         // The partners' records are where the kernel misses cache when the
         // table outgrows it (27.6 MB on dense-60): ask for those of the pairs
@@ -237,14 +246,25 @@ void pair_forces(const Particles& p, const MaterialTable& materials, const PairL
                     __builtin_prefetch(&p.material[j]);
             }
         if (kernel == ForceKernel::simd)
-            pair_lanes<SimdDouble>(p, materials, pairs, c, partners, dt, k);
+            pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest_lanes);
         else
-            pair_lanes<double>(p, materials, pairs, c, partners, dt, k);
+            pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest);
     }
     // The pairs after the last full batch take the scalar lane.
     if (last == p.size() && first != last)
         for (std::size_t k = batched; k < total; ++k)
-            pair_lanes<double>(p, materials, pairs, c, partners, dt, k);
+            pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest);
+    return std::max(largest, Lanes<SimdDouble>::reduce_max(largest_lanes));
+}
+
+} // namespace
+
+double pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
+                   PairContacts& c, const PairPacking& packing, double dt, std::size_t first,
+                   std::size_t last, ForceKernel kernel) {
+    return with_law(materials.law(), [&]<class Law>() {
+        return law_pair_forces<Law>(p, materials, pairs, c, packing, dt, first, last, kernel);
+    });
 }
 
 void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
@@ -278,13 +298,14 @@ struct WallColumns {
 
 // Wall contacts k ... k + width - 1 of the list: each lane's sphere against
 // its wall (a plane, or a cylinder's mantle from inside; both are computed
-// and each lane keeps its own), Hertz–Mindlin, the spring and the contact's
-// columns. Written once for a scalar (the reference) and a batch.
-template <class T>
+// and each lane keeps its own), the contact law, the spring, the contact's
+// columns and the largest overlap over the radius (`largest`, as in
+// pair_lanes). Written once for a scalar (the reference) and a batch.
+template <class Law, class T>
 void wall_lanes(const Particles& p, const MaterialTable& materials,
                 const std::vector<WallDef>& walls, const WallColumns& wc,
                 const WallPairList& wall_pairs, ContactColumns& c, const double* partners,
-                double dt, std::size_t k) {
+                double dt, std::size_t k, T& largest) {
     using L = Lanes<T>;
     using V = Vec3T<T>;
     using R = PairPacking;
@@ -342,12 +363,13 @@ void wall_lanes(const Particles& p, const MaterialTable& materials,
     const V wall_velocity{at(wc.vx, w), at(wc.vy, w), at(wc.vz, w)};
     const ContactStateT<T> s{
         n, overlap, radius, at(p.mass, i), v_mid - wall_velocity, v_end - wall_velocity};
-    const ContactConstantsT<T> constants =
-        lane_constants<T>(materials, [&](std::size_t l) -> const ContactConstants& {
-            return materials.pair(p.material[L::lane(i, l)], walls[L::lane(w, l)].material);
+    const auto constants =
+        lane_constants<Law, T>(materials, [&](std::size_t l) -> const typename Law::Constants& {
+            return materials.pair<Law>(p.material[L::lane(i, l)], walls[L::lane(w, l)].material);
         });
     V shear{L::load(&c.shear.x[k]), L::load(&c.shear.y[k]), L::load(&c.shear.z[k])};
-    const ContactForceT<T> f = hertz_mindlin(constants, s, shear, dt);
+    const ContactForceT<T> f = Law::evaluate(constants, s, shear, dt);
+    largest = running_max(largest, overlap / radius);
     // A contact that no longer touches forgets its spring.
     store3(c.shear, select(touching, shear, V{}));
     store3(c.force, select(touching, f.force, V{}));
@@ -357,10 +379,13 @@ void wall_lanes(const Particles& p, const MaterialTable& materials,
 
 } // namespace
 
-void wall_forces(const Particles& p, const MaterialTable& materials,
-                 const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
-                 ContactColumns& c, const PairPacking& packing, double dt, std::size_t first,
-                 std::size_t last, ForceKernel kernel) {
+namespace {
+
+template <class Law>
+double law_wall_forces(const Particles& p, const MaterialTable& materials,
+                       const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
+                       ContactColumns& c, const PairPacking& packing, double dt, std::size_t first,
+                       std::size_t last, ForceKernel kernel) {
     const double* partners = packing.partners.data();
     const WallColumns wc(walls);
     // Batches along the whole list, as in pair_forces: the same lanes, and
@@ -372,15 +397,30 @@ void wall_forces(const Particles& p, const MaterialTable& materials,
         return std::min(batched, (k + width - 1) / width * width);
     };
     const std::size_t end = aligned(wall_pairs.offset[last]);
+    double largest = 0.0;
+    SimdDouble largest_lanes(0.0);
     for (std::size_t k = aligned(wall_pairs.offset[first]); k < end; k += width) {
         if (kernel == ForceKernel::simd)
-            wall_lanes<SimdDouble>(p, materials, walls, wc, wall_pairs, c, partners, dt, k);
+            wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest_lanes);
         else
-            wall_lanes<double>(p, materials, walls, wc, wall_pairs, c, partners, dt, k);
+            wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest);
     }
     if (last == p.size() && first != last)
         for (std::size_t k = batched; k < total; ++k)
-            wall_lanes<double>(p, materials, walls, wc, wall_pairs, c, partners, dt, k);
+            wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest);
+    return std::max(largest, Lanes<SimdDouble>::reduce_max(largest_lanes));
+}
+
+} // namespace
+
+double wall_forces(const Particles& p, const MaterialTable& materials,
+                   const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
+                   ContactColumns& c, const PairPacking& packing, double dt, std::size_t first,
+                   std::size_t last, ForceKernel kernel) {
+    return with_law(materials.law(), [&]<class Law>() {
+        return law_wall_forces<Law>(p, materials, walls, wall_pairs, c, packing, dt, first, last,
+                                    kernel);
+    });
 }
 
 void sum_wall_loads(const Particles& p, const MaterialTable& materials,
@@ -390,17 +430,19 @@ void sum_wall_loads(const Particles& p, const MaterialTable& materials,
     // thousand wall contacts take microseconds, less than a parallel
     // reduction's fork and join.
     wall_load.assign(walls.size(), WallLoad{});
-    for (std::size_t k = 0; k != wall_pairs.size(); ++k) {
-        WallLoad& load = wall_load[wall_pairs.wall[k]];
-        load.force -= c.force.get(k);
-        load.normal_load += dot(c.force.get(k), c.normal.get(k));
-        if (c.overlap[k] > 0.0) {
-            const std::size_t i = wall_pairs.particle[k];
-            const double e_star =
-                materials.pair(p.material[i], walls[wall_pairs.wall[k]].material).e_star;
-            load.stiffness += 2.0 * e_star * std::sqrt(p.radius[i] * c.overlap[k]);
+    with_law(materials.law(), [&]<class Law>() {
+        for (std::size_t k = 0; k != wall_pairs.size(); ++k) {
+            WallLoad& load = wall_load[wall_pairs.wall[k]];
+            load.force -= c.force.get(k);
+            load.normal_load += dot(c.force.get(k), c.normal.get(k));
+            if (c.overlap[k] > 0.0) {
+                const std::size_t i = wall_pairs.particle[k];
+                const auto& constants =
+                    materials.pair<Law>(p.material[i], walls[wall_pairs.wall[k]].material);
+                load.stiffness += Law::normal_stiffness(constants, p.radius[i], c.overlap[k]);
+            }
         }
-    }
+    });
 }
 
 void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,

@@ -56,17 +56,21 @@ void pack_partners(const Particles& p, std::size_t first, std::size_t last, doub
 // in one run of 6 alternating rounds, 0.95x and 0.95x in another.
 void kick_drift_and_pack(Particles& p, std::size_t first, std::size_t last, double dt,
                          PairPacking& packing);
-// Hertz–Mindlin on the block's candidate pairs; every partner must be packed.
-// `dt` advances the springs (0 evaluates forces without advancing them).
-void pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
-                 PairContacts& contacts, const PairPacking& packing, double dt, std::size_t first,
-                 std::size_t last, ForceKernel kernel = ForceKernel::simd);
-// Hertz–Mindlin on the block's candidate sphere–wall pairs; the walled
-// particles must be packed, as for the pair stage.
-void wall_forces(const Particles& p, const MaterialTable& materials,
-                 const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
-                 ContactColumns& contacts, const PairPacking& packing, double dt, std::size_t first,
-                 std::size_t last, ForceKernel kernel = ForceKernel::simd);
+// The scene's contact law (MaterialTable::law) on the block's candidate
+// pairs; every partner must be packed. `dt` advances the springs (0
+// evaluates forces without advancing them). Returns the largest elastic
+// overlap over the smaller radius of the block's pairs, what the law's
+// valid_overlap is held to.
+double pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
+                   PairContacts& contacts, const PairPacking& packing, double dt, std::size_t first,
+                   std::size_t last, ForceKernel kernel = ForceKernel::simd);
+// The contact law on the block's candidate sphere–wall pairs; the walled
+// particles must be packed, as for the pair stage. Returns the largest
+// overlap over the grain's radius.
+double wall_forces(const Particles& p, const MaterialTable& materials,
+                   const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
+                   ContactColumns& contacts, const PairPacking& packing, double dt,
+                   std::size_t first, std::size_t last, ForceKernel kernel = ForceKernel::simd);
 // Per particle: gravity plus its contacts' forces and moments, then local
 // damping for materials that use it (the particles' stress is its own pass,
 // engine/stress.hpp). The SIMD and scalar kernels give the same bits.

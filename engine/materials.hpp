@@ -1,29 +1,15 @@
 #pragma once
 // Materials by name and the per-pair contact constants precomputed from them.
 
-#include "kernels/hertz_mindlin.hpp"
+#include "engine/contact_laws.hpp"
 
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace crumble {
-
-enum class Damping { none, viscous, local };
-
-struct MaterialDef {
-    std::string name;
-    double shear_modulus = 0.0; // G, Pa
-    double poisson = 0.0;       // nu
-    double density = 0.0;       // kg/m^3
-    double friction = 0.0;      // mu
-    Damping damping = Damping::none;
-    double restitution = 0.5;   // e, for viscous damping
-    double local_damping = 0.7; // alpha, for local damping
-
-    double youngs_modulus() const { return 2.0 * shear_modulus * (1.0 + poisson); }
-};
 
 // Explicit values for one pair of materials, overriding the mixing rules.
 struct PairDef {
@@ -35,25 +21,37 @@ struct PairDef {
 class MaterialTable {
 public:
     MaterialTable() = default;
+    // Throws InputError when the materials do not share one contact law.
     MaterialTable(std::vector<MaterialDef> materials, const std::vector<PairDef>& pairs);
 
-    const ContactConstants& pair(std::uint32_t a, std::uint32_t b) const {
-        return pairs_[a * materials_.size() + b];
+    // The scene's contact law, an index in ContactLaws (with_law).
+    std::uint32_t law() const { return law_; }
+    template <class Law>
+    const typename Law::Constants& pair(std::uint32_t a, std::uint32_t b) const {
+        return std::get<std::vector<typename Law::Constants>>(pairs_)[a * materials_.size() + b];
     }
     const MaterialDef& material(std::uint32_t m) const { return materials_[m]; }
     std::size_t size() const { return materials_.size(); }
     // Local (PFC) damping coefficient of particles of this material; 0 if none.
     double local_damping(std::uint32_t m) const { return local_[m]; }
-    bool any_friction() const;
+    bool any_friction() const { return any_friction_; }
     bool any_local_damping() const;
+    // The time scale that run.dt_fraction multiplies, of a particle of this
+    // material, radius, density and mass (the law's critical_step).
+    double critical_step(std::uint32_t m, double radius, double density, double mass) const;
 
 private:
-    std::vector<MaterialDef> materials_;
-    std::vector<ContactConstants> pairs_;
-    std::vector<double> local_;
-};
+    template <class Laws> struct PairTables;
+    template <class... Law> struct PairTables<std::tuple<Law...>> {
+        using type = std::tuple<std::vector<typename Law::Constants>...>;
+    };
 
-// Rayleigh time of a sphere: pi R sqrt(rho/G) / (0.1631 nu + 0.8766).
-double rayleigh_time(double radius, double density, double shear_modulus, double poisson);
+    std::vector<MaterialDef> materials_;
+    std::uint32_t law_ = 0;
+    // Only the scene's law's table is filled: n x n pairs.
+    PairTables<ContactLaws>::type pairs_;
+    std::vector<double> local_;
+    bool any_friction_ = false;
+};
 
 } // namespace crumble

@@ -1,7 +1,6 @@
 #include "engine/membrane.hpp"
 
 #include "engine/errors.hpp"
-#include "kernels/hertz_mindlin.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -469,10 +468,14 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
                 const ContactState s{normal,        overlap,
                                      p.radius[i],   1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass),
                                      v - surface_v, v_end - surface_v_end};
-                ContactConstants law = materials.pair(p.material[i], def_.material);
-                law.friction = 0.0;
-                Vec3 no_spring{};
-                contacts_.force.set(k, hertz_mindlin(law, s, no_spring, dt).force);
+                // The membrane is frictionless: its contacts take no spring.
+                const Vec3 force = with_law(materials.law(), [&]<class Law>() {
+                    auto law = materials.pair<Law>(p.material[i], def_.material);
+                    law.friction = 0.0;
+                    Vec3 no_spring{};
+                    return Law::evaluate(law, s, no_spring, dt).force;
+                });
+                contacts_.force.set(k, force);
                 contacts_.normal.set(k, normal);
                 contacts_.overlap[k] = overlap;
                 weight_.set(k, {n.at.weight[0], n.at.weight[1], n.at.weight[2]});

@@ -128,7 +128,7 @@ Simulation::Simulation(WorldDef def)
             p.strength[i] =
                 d.strength ? *d.strength : weibull_strength(*breakage_, seed_, i, 2.0 * d.radius);
         }
-        const double tr = rayleigh_time(d.radius, density, m.shear_modulus, m.poisson);
+        const double tr = materials_.critical_step(d.material, d.radius, density, mass);
         if (tr < rayleigh_min_) {
             rayleigh_min_ = tr;
             smallest = i;
@@ -136,23 +136,25 @@ Simulation::Simulation(WorldDef def)
     }
 
     allow_dt_above_rayleigh_ = def.stability.allow_dt_above_rayleigh;
+    const std::string critical = critical_step_name();
     if (def.dt) {
         if (!(*def.dt > 0.0))
             throw InputError("run.dt must be positive, got " + fmt(*def.dt));
         if (n > 0 && *def.dt > rayleigh_min_ && !allow_dt_above_rayleigh_)
-            throw InputError("run.dt = " + fmt(*def.dt) +
-                             " s is unstable: it exceeds the Rayleigh time " + fmt(rayleigh_min_) +
-                             " s of the smallest particle (" + def.particles[smallest].origin +
-                             ", radius " + fmt(def.particles[smallest].radius) +
-                             " m); use dt = \"auto\" or a step below the Rayleigh time "
+            throw InputError("run.dt = " + fmt(*def.dt) + " s is unstable: it exceeds the " +
+                             critical + " " + fmt(rayleigh_min_) + " s of the smallest particle (" +
+                             def.particles[smallest].origin + ", radius " +
+                             fmt(def.particles[smallest].radius) +
+                             " m); use dt = \"auto\" or a step below the " + critical +
+                             " "
                              "(or stability.allow_dt_above_rayleigh, for stability studies)");
         dt_ = *def.dt;
     } else {
         if (!(def.dt_fraction > 0.0 && (def.dt_fraction <= 1.0 || allow_dt_above_rayleigh_)))
             throw InputError("run.dt_fraction must be in (0, 1], got " + fmt(def.dt_fraction));
         if (n == 0)
-            throw InputError(
-                "run.dt = \"auto\" needs at least one particle to take the Rayleigh time of");
+            throw InputError("run.dt = \"auto\" needs at least one particle to take the " +
+                             critical + " of");
         dt_ = def.dt_fraction * rayleigh_min_;
     }
 
@@ -213,6 +215,7 @@ Simulation::Simulation(WorldDef def)
     const DomainBox domain =
         def.stability.domain ? *def.stability.domain : default_domain(particles_, walls_);
     stability_ = StabilityMonitor(def.stability, domain);
+    overlap_.valid = with_law(materials_.law(), []<class Law>() { return Law::valid_overlap; });
     stability_.rebase(*this);
 
     // The step graph, with only the nodes this scene needs.
@@ -265,13 +268,19 @@ Simulation::Simulation(WorldDef def)
     });
     Node* contacts = g.add([this] {
         const bool walls = !walls_.empty();
+        std::atomic<double> largest{0.0};
         blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
-            pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_, pair_packing_,
-                        dt_, first, last, force_kernel_);
+            double m = pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
+                                   pair_packing_, dt_, first, last, force_kernel_);
             if (walls)
-                wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(),
-                            wall_contacts_, pair_packing_, dt_, first, last, force_kernel_);
+                m = std::max(m, wall_forces(particles_, materials_, walls_,
+                                            broad_phase_.wall_pairs(), wall_contacts_,
+                                            pair_packing_, dt_, first, last, force_kernel_));
+            double seen = largest.load();
+            while (m > seen && !largest.compare_exchange_weak(seen, m)) {
+            }
         });
+        note_overlap(largest.load());
         if (walls)
             sum_wall_loads(particles_, materials_, walls_, broad_phase_.wall_pairs(),
                            wall_contacts_, wall_load_);
@@ -385,6 +394,19 @@ void Simulation::update_membrane(double spring_dt) {
         m.set_built_with(broad_phase_.rebuilds());
     }
     m.compute_forces(blocks_, particles_, materials_, spring_dt);
+    const ContactColumns& mc = m.contacts();
+    double largest = 0.0;
+    for (std::size_t k = 0; k < m.candidates().size(); ++k)
+        largest = std::max(largest, mc.overlap[k] / particles_.radius[m.candidates().particle[k]]);
+    note_overlap(largest);
+}
+
+void Simulation::note_overlap(double ratio) {
+    if (!(ratio > overlap_.largest))
+        return;
+    overlap_.largest = ratio;
+    if (!overlap_.first_invalid && ratio > overlap_.valid)
+        overlap_.first_invalid = OverlapRecord::Excess{steps_, time_, ratio};
 }
 
 void Simulation::move_membrane_ends() {
@@ -429,6 +451,7 @@ SimulationState Simulation::state() const {
             originals_broken_,
             automatic_breakage_,
             stability_.budget(),
+            overlap_,
             membrane_ ? std::optional(membrane_->state()) : std::nullopt};
 }
 
@@ -468,6 +491,7 @@ void Simulation::restore(SimulationState s) {
     next_id_ = s.next_id, breakages_ = s.breakages, originals_broken_ = s.originals_broken;
     automatic_breakage_ = s.automatic_breakage;
     stability_.set_budget(s.energy_budget);
+    overlap_.largest = s.overlap.largest, overlap_.first_invalid = s.overlap.first_invalid;
     breakage_events_.clear();
     stress_current_ = true; // saved by state(), which brings it up to date
 }
@@ -541,11 +565,12 @@ std::size_t Simulation::check_breakage() {
                 p.radius[a] + p.radius[c] - norm(p.position.get(a) - p.position.get(c));
             double inert = overlap;
             if (!held.empty()) {
-                // Hertz energy (8/15) E* sqrt(R*) d^(5/2) = held, solved for d.
+                // The overlap whose law's energy is what the parent held.
                 const double r_eff = p.radius[a] * p.radius[c] / (p.radius[a] + p.radius[c]);
-                const double e_star = materials_.pair(p.material[a], p.material[c]).e_star;
-                const double elastic = std::pow(
-                    15.0 * held[e - events_before] / (8.0 * e_star * std::sqrt(r_eff)), 0.4);
+                const double elastic = with_law(materials_.law(), [&]<class Law>() {
+                    return Law::overlap_storing(materials_.pair<Law>(p.material[a], p.material[c]),
+                                                r_eff, held[e - events_before]);
+                });
                 inert = overlap - std::min(elastic, overlap);
             }
             for (std::uint32_t k = pairs.offset[a]; k < pairs.offset[a + 1]; ++k)
@@ -564,10 +589,8 @@ void Simulation::refresh() {
         dt_ = dt_fraction_ * rayleigh_min_;
     } else if (dt_ > rayleigh_min_ && !allow_dt_above_rayleigh_) {
         throw std::runtime_error(
-            "run.dt = " + fmt(dt_) +
-            " s is now unstable: the smallest Rayleigh time "
-            "is down to " +
-            fmt(rayleigh_min_) +
+            "run.dt = " + fmt(dt_) + " s is now unstable: the smallest " + critical_step_name() +
+            " is down to " + fmt(rayleigh_min_) +
             " s; use dt = \"auto\" or a comminution limit (breakage.min_diameter)");
     }
     evaluate_forces(0.0);
@@ -589,7 +612,9 @@ void Simulation::stop() {
 void Simulation::reassign_material(std::uint32_t from, std::uint32_t to) {
     const MaterialDef& a = materials_.material(from);
     const MaterialDef& b = materials_.material(to);
-    if (a.shear_modulus != b.shear_modulus || a.poisson != b.poisson || a.density != b.density)
+    if (a.shear_modulus != b.shear_modulus || a.poisson != b.poisson ||
+        a.normal_stiffness != b.normal_stiffness ||
+        a.tangential_stiffness != b.tangential_stiffness || a.density != b.density)
         throw InputError("reassign_material: " + a.name + " and " + b.name +
                          " differ in elastic constants or density");
     for (std::uint32_t& m : particles_.material)
@@ -611,6 +636,45 @@ void Simulation::scale_radii(double factor) {
     refresh();
 }
 
+template <class Visit> void Simulation::visit_stored_energy(bool membrane, Visit visit) const {
+    const Particles& p = particles_;
+    with_law(materials_.law(), [&]<class Law>() {
+        const auto& pairs = broad_phase_.pairs();
+        for (std::size_t k = 0; k < pairs.size(); ++k) {
+            const double overlap = pair_contacts_.elastic_overlap(k);
+            if (overlap <= 0.0)
+                continue;
+            const std::size_t i = pairs.first[k], j = pairs.partner[k];
+            const double r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+            visit(i, j,
+                  Law::stored_energy(materials_.pair<Law>(p.material[i], p.material[j]), r_eff,
+                                     overlap));
+        }
+        const auto& wp = broad_phase_.wall_pairs();
+        for (std::size_t k = 0; k < wp.size(); ++k) {
+            if (wall_contacts_.overlap[k] <= 0.0)
+                continue;
+            const std::size_t i = wp.particle[k];
+            visit(
+                i, std::nullopt,
+                Law::stored_energy(materials_.pair<Law>(p.material[i], walls_[wp.wall[k]].material),
+                                   p.radius[i], wall_contacts_.overlap[k]));
+        }
+        if (membrane && membrane_) {
+            const auto& mp = membrane_->candidates();
+            const ContactColumns& mc = membrane_->contacts();
+            const std::uint32_t rubber = membrane_->def().material;
+            for (std::size_t k = 0; k < mp.size(); ++k) {
+                const std::size_t i = mp.particle[k];
+                if (mc.overlap[k] > 0.0)
+                    visit(i, std::nullopt,
+                          Law::stored_energy(materials_.pair<Law>(p.material[i], rubber),
+                                             p.radius[i], mc.overlap[k]));
+            }
+        }
+    });
+}
+
 std::vector<double>
 Simulation::contact_energy(const std::vector<std::pair<std::uint64_t, std::size_t>>& grains) const {
     const Particles& p = particles_;
@@ -618,37 +682,15 @@ Simulation::contact_energy(const std::vector<std::pair<std::uint64_t, std::size_
     for (std::size_t k = 0; k < grains.size(); ++k)
         slot[grains[k].second] = k;
     std::vector<double> held(grains.size(), 0.0);
-    const auto& pairs = broad_phase_.pairs();
-    for (std::size_t k = 0; k < pairs.size(); ++k) {
-        const double overlap = pair_contacts_.elastic_overlap(k);
-        const std::size_t i = pairs.first[k], j = pairs.partner[k];
-        if (overlap <= 0.0 || (slot[i] == grains.size() && slot[j] == grains.size()))
-            continue;
-        const double r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-        const double u =
-            hertz_energy(materials_.pair(p.material[i], p.material[j]).e_star, r_eff, overlap);
-        for (std::size_t g : {i, j})
-            if (slot[g] < grains.size())
-                held[slot[g]] += u;
-    }
-    const auto& wp = broad_phase_.wall_pairs();
-    for (std::size_t k = 0; k < wp.size(); ++k) {
-        const std::size_t i = wp.particle[k];
-        if (wall_contacts_.overlap[k] > 0.0 && slot[i] < grains.size())
-            held[slot[i]] +=
-                hertz_energy(materials_.pair(p.material[i], walls_[wp.wall[k]].material).e_star,
-                             p.radius[i], wall_contacts_.overlap[k]);
-    }
-    if (membrane_) {
-        // A Hertz contact holds 2/5 of its normal force times its overlap.
-        const auto& mp = membrane_->candidates();
-        const ContactColumns& mc = membrane_->contacts();
-        for (std::size_t k = 0; k < mp.size(); ++k) {
-            const std::size_t i = mp.particle[k];
-            if (mc.overlap[k] > 0.0 && slot[i] < grains.size())
-                held[slot[i]] += 0.4 * mc.overlap[k] * dot(mc.force.get(k), mc.normal.get(k));
-        }
-    }
+    const auto add = [&](std::size_t g, double u) {
+        if (slot[g] < grains.size())
+            held[slot[g]] += u;
+    };
+    visit_stored_energy(true, [&](std::size_t i, std::optional<std::size_t> j, double u) {
+        add(i, u);
+        if (j)
+            add(*j, u);
+    });
     return held;
 }
 
@@ -759,14 +801,18 @@ std::size_t Simulation::break_and_relax(std::uint64_t relax_steps) {
     });
 }
 
+std::string Simulation::critical_step_name() const {
+    return with_law(materials_.law(),
+                    []<class Law>() { return std::string(Law::critical_step_name); });
+}
+
 double Simulation::current_smallest_rayleigh_time() const {
     const Particles& p = particles_;
     double t = INFINITY;
     for (std::size_t i = 0; i < p.size(); ++i) {
-        const MaterialDef& m = materials_.material(p.material[i]);
         const double r = p.radius[i];
         const double density = p.mass[i] / (4.0 / 3.0 * std::numbers::pi * r * r * r);
-        t = std::min(t, rayleigh_time(r, density, m.shear_modulus, m.poisson));
+        t = std::min(t, materials_.critical_step(p.material[i], r, density, p.mass[i]));
     }
     return t;
 }
@@ -838,25 +884,8 @@ Energies Simulation::energies() const {
         }
         e.gravitational -= p.mass[i] * dot(gravity_, p.position.get(i));
     }
-    const auto& pairs = broad_phase_.pairs();
-    for (std::size_t k = 0; k < pairs.size(); ++k) {
-        const double overlap = pair_contacts_.elastic_overlap(k);
-        if (overlap <= 0.0)
-            continue;
-        const std::size_t i = pairs.first[k], j = pairs.partner[k];
-        const double r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-        e.elastic +=
-            hertz_energy(materials_.pair(p.material[i], p.material[j]).e_star, r_eff, overlap);
-    }
-    const auto& wp = broad_phase_.wall_pairs();
-    for (std::size_t k = 0; k < wp.size(); ++k) {
-        if (wall_contacts_.overlap[k] <= 0.0)
-            continue;
-        const std::size_t i = wp.particle[k];
-        e.elastic +=
-            hertz_energy(materials_.pair(p.material[i], walls_[wp.wall[k]].material).e_star,
-                         p.radius[i], wall_contacts_.overlap[k]);
-    }
+    visit_stored_energy(false,
+                        [&](std::size_t, std::optional<std::size_t>, double u) { e.elastic += u; });
     return e;
 }
 

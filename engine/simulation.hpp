@@ -76,6 +76,19 @@ struct Energies {
     double total() const { return translational + rotational + elastic + gravitational; }
 };
 
+// The largest overlap the contact law has been given, over the smaller
+// radius, and the first step it went past the law's valid_overlap.
+struct OverlapRecord {
+    struct Excess {
+        std::uint64_t step = 0;
+        double time = 0.0;
+        double ratio = 0.0;
+    };
+    double valid = 0.0; // the law's, from the scene
+    double largest = 0.0;
+    std::optional<Excess> first_invalid;
+};
+
 // The whole evolving state of a simulation: what a checkpoint holds. The
 // rest of a Simulation (materials, settings, the step graph) is made again
 // from the scene.
@@ -90,6 +103,7 @@ struct SimulationState {
     std::uint64_t steps = 0, next_id = 0, breakages = 0, originals_broken = 0;
     bool automatic_breakage = true;
     EnergyBudget energy_budget;
+    OverlapRecord overlap;
     std::optional<MembraneState> membrane; // in a scene with one
 };
 
@@ -149,12 +163,18 @@ public:
     double dt() const { return dt_; }
     ForceKernel force_kernel() const { return force_kernel_; }
     std::uint64_t spatial_sorts() const { return spatial_sorts_; }
+    // The smallest particle's critical step, the time scale of dt_fraction:
+    // the Rayleigh time under Hertz (the name says which).
     double smallest_rayleigh_time() const { return rayleigh_min_; }
+    std::string critical_step_name() const;
     std::uint64_t steps() const { return steps_; }
     Vec3 gravity() const { return gravity_; }
 
     std::size_t touching_contacts() const;
-    double max_overlap_ratio() const; // largest overlap / smaller radius
+    double max_overlap_ratio() const; // largest overlap / smaller radius, now
+    // The largest over every step so far, and where it first left the law's
+    // valid range (summary.json's largest_overlap and warnings).
+    const OverlapRecord& overlap_record() const { return overlap_; }
     Energies energies() const;
 
     // For checkpoints. restore() takes a state saved from a simulation of
@@ -187,9 +207,14 @@ public:
     std::vector<std::size_t> particles_by_generation() const;
 
 private:
+    // visit(i, j, u) for each touching pair's stored elastic energy u, and
+    // visit(i, nullopt, u) for each wall contact's and, with `membrane`,
+    // each membrane contact's.
+    template <class Visit> void visit_stored_energy(bool membrane, Visit visit) const;
     struct Graph;
 
     void evaluate_forces(double spring_dt);
+    void note_overlap(double ratio); // a step's largest, into overlap_
     // Stress and q from the current loads, unless they are already.
     void update_stress();
     // The membrane's candidates are rebuilt with the particles' list (the
@@ -254,6 +279,7 @@ private:
     std::uint64_t originals_broken_ = 0;
     std::unique_ptr<Graph> graph_;
     StabilityMonitor stability_;
+    OverlapRecord overlap_;
 };
 
 } // namespace crumble

@@ -142,26 +142,30 @@ struct Mechanical {
 double spring_energy(const Simulation& sim) {
     const Particles& p = sim.particles();
     const MaterialTable& m = sim.materials();
-    const auto spring = [](const ContactConstants& c, double r_eff, double overlap, Vec3 s) {
-        return overlap > 0.0 ? 4.0 * c.g_star * std::sqrt(r_eff * overlap) * dot(s, s) : 0.0;
-    };
-    double e = 0.0;
-    const PairList& pairs = sim.broad_phase().pairs();
-    const PairContacts& pc = sim.pair_contacts();
-    for (std::size_t k = 0; k < pairs.size(); ++k) {
-        const std::size_t i = pairs.first[k], j = pairs.partner[k];
-        const double r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-        e += spring(m.pair(p.material[i], p.material[j]), r_eff, pc.elastic_overlap(k),
-                    pc.shear.get(k));
-    }
-    const WallPairList& wp = sim.broad_phase().wall_pairs();
-    const ContactColumns& wc = sim.wall_contacts();
-    for (std::size_t k = 0; k < wp.size(); ++k) {
-        const std::size_t i = wp.particle[k];
-        e += spring(m.pair(p.material[i], sim.walls()[wp.wall[k]].material), p.radius[i],
-                    wc.overlap[k], wc.shear.get(k));
-    }
-    return e;
+    return with_law(m.law(), [&]<class Law>() {
+        const auto spring = [](const typename Law::Constants& c, double r_eff, double overlap,
+                               Vec3 s) {
+            return overlap > 0.0 ? 0.5 * Law::tangential_stiffness(c, r_eff, overlap) * dot(s, s)
+                                 : 0.0;
+        };
+        double e = 0.0;
+        const PairList& pairs = sim.broad_phase().pairs();
+        const PairContacts& pc = sim.pair_contacts();
+        for (std::size_t k = 0; k < pairs.size(); ++k) {
+            const std::size_t i = pairs.first[k], j = pairs.partner[k];
+            const double r_eff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+            e += spring(m.pair<Law>(p.material[i], p.material[j]), r_eff, pc.elastic_overlap(k),
+                        pc.shear.get(k));
+        }
+        const WallPairList& wp = sim.broad_phase().wall_pairs();
+        const ContactColumns& wc = sim.wall_contacts();
+        for (std::size_t k = 0; k < wp.size(); ++k) {
+            const std::size_t i = wp.particle[k];
+            e += spring(m.pair<Law>(p.material[i], sim.walls()[wp.wall[k]].material), p.radius[i],
+                        wc.overlap[k], wc.shear.get(k));
+        }
+        return e;
+    });
 }
 
 Mechanical mechanical_energy(const Simulation& sim) {

@@ -164,6 +164,12 @@ WorldDef test_world(const WorldDef& world, const TriaxialDef& def, const Triaxia
     const auto smooth_index = static_cast<std::uint32_t>(test.materials.size() - 1);
     test.walls = cell_walls(def, smooth_index);
     if (def.boundary == TriaxialBoundary::membrane) {
+        // The membrane's contacts are set by a modulus and Poisson's ratio.
+        if (smooth.law != law_index<HertzMindlin>())
+            throw InputError("triaxial: the membrane's contacts are Hertz (membrane_shear_modulus, "
+                             "membrane_poisson); its grains' material '" +
+                             world.materials.at(def.material).name +
+                             "' must take law = \"hertz\" (or boundary = \"cylinder\")");
         test.walls.pop_back();
         MaterialDef rubber = smooth;
         rubber.name = "membrane";

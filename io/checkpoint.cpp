@@ -160,6 +160,8 @@ template <class Io, class S> void scalars(Io& io, S& s) {
     io.value(s.dt), io.value(s.rayleigh_min), io.value(s.time), io.value(s.steps);
     io.value(s.next_id), io.value(s.breakages), io.value(s.originals_broken);
     io.value(s.automatic_breakage), io.value(s.energy_budget);
+    io.value(s.overlap.largest);
+    io.maybe(s.overlap.first_invalid, [&](auto& excess) { io.value(excess); });
     io.value(s.pair_contacts.tracks_birth_overlap), io.value(s.wall_contacts.tracks_birth_overlap);
     io.value(s.broad_phase.rebuilds), io.value(s.broad_phase.steps_since_build);
     io.value(s.broad_phase.levels_used);

@@ -16,7 +16,7 @@
 
 namespace crumble {
 
-inline constexpr std::uint32_t checkpoint_version = 5;
+inline constexpr std::uint32_t checkpoint_version = 6;
 inline constexpr const char* checkpoint_file = "checkpoint.bin";
 
 // Where the run loop and its outputs stood at the checkpoint.

@@ -38,22 +38,49 @@ std::uint32_t material_of(TomlTable& t, const MaterialIndex& materials) {
     return it->second;
 }
 
+// A material's elastic keys, which its contact law sets (docs/scenes.md).
+// A new law reads its own here; the others' keys are refused by name.
+void read_elastic(TomlTable& t, MaterialDef& m) {
+    const auto refuse = [&](std::initializer_list<const char*> keys, const char* law) {
+        for (const char* key : keys)
+            if (t.has(key))
+                t.fail(key, std::string("is a key of law = \"") + law +
+                                "\"; this material's law is \"" + contact_law_names()[m.law] +
+                                "\"");
+    };
+    with_law(m.law, [&]<class Law>() {
+        if constexpr (std::is_same_v<Law, HertzMindlin>) {
+            refuse({"normal_stiffness", "tangential_stiffness"}, LinearSpring::name);
+            m.poisson = t.number("poisson").value_or(-2.0);
+            if (!t.has("poisson"))
+                t.fail("poisson", "is required");
+            if (!(m.poisson > -1.0 && m.poisson < 0.5))
+                t.fail("poisson", "must lie in (-1, 0.5), got " + number_text(m.poisson));
+            const auto g = t.number("shear_modulus");
+            const auto e = t.number("youngs_modulus");
+            if (g && e)
+                t.fail("youngs_modulus", "give shear_modulus or youngs_modulus, not both");
+            if (!g && !e)
+                t.fail("shear_modulus", "is required (or youngs_modulus)");
+            m.shear_modulus = g ? positive(t, "shear_modulus", g)
+                                : positive(t, "youngs_modulus", e) / (2.0 * (1.0 + m.poisson));
+        } else if constexpr (std::is_same_v<Law, LinearSpring>) {
+            refuse({"shear_modulus", "youngs_modulus", "poisson"}, HertzMindlin::name);
+            for (const char* key : {"normal_stiffness", "tangential_stiffness"})
+                if (!t.has(key))
+                    t.fail(key, "is required (N/m) with law = \"linear\"");
+            m.normal_stiffness = positive(t, "normal_stiffness", t.number("normal_stiffness"));
+            m.tangential_stiffness =
+                positive(t, "tangential_stiffness", t.number("tangential_stiffness"));
+        }
+    });
+}
+
 MaterialDef read_material(TomlTable& t, const std::string& name) {
     MaterialDef m;
     m.name = name;
-    m.poisson = t.number("poisson").value_or(-2.0);
-    if (!t.has("poisson"))
-        t.fail("poisson", "is required");
-    if (!(m.poisson > -1.0 && m.poisson < 0.5))
-        t.fail("poisson", "must lie in (-1, 0.5), got " + number_text(m.poisson));
-    const auto g = t.number("shear_modulus");
-    const auto e = t.number("youngs_modulus");
-    if (g && e)
-        t.fail("youngs_modulus", "give shear_modulus or youngs_modulus, not both");
-    if (!g && !e)
-        t.fail("shear_modulus", "is required (or youngs_modulus)");
-    m.shear_modulus = g ? positive(t, "shear_modulus", g)
-                        : positive(t, "youngs_modulus", e) / (2.0 * (1.0 + m.poisson));
+    m.law = static_cast<std::uint32_t>(t.choice("law", contact_law_names(), 0));
+    read_elastic(t, m);
     m.density = positive(t, "density", t.number("density"));
     if (!t.has("density"))
         t.fail("density", "is required");

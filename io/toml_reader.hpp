@@ -53,6 +53,18 @@ public:
             texts.emplace_back(option.first);
         fail(key, "must be " + quoted_list(texts) + ", got \"" + *name + "\"");
     }
+    // The same over names known at run time: the index of the one given,
+    // or `fallback`.
+    std::size_t choice(const std::string& key, const std::vector<std::string>& names,
+                       std::size_t fallback) {
+        const auto name = string(key);
+        if (!name)
+            return fallback;
+        for (std::size_t k = 0; k < names.size(); ++k)
+            if (*name == names[k])
+                return k;
+        fail(key, "must be " + quoted_list(names) + ", got \"" + *name + "\"");
+    }
     std::optional<Vec3> vec3(const std::string& key);
     std::optional<std::vector<std::string>> strings(const std::string& key);
     std::optional<std::vector<std::int64_t>> integers(const std::string& key, std::size_t count);

@@ -38,6 +38,7 @@ template <> struct Lanes<double> {
     static double load(const double* at) { return *at; }
     static void store(double* at, double v) { *at = v; }
     static bool any(bool b) { return b; }
+    static double reduce_max(double v) { return v; }
     static std::size_t lane(Index i, std::size_t) { return i; }
     // Fields `line * 8` ... `line * 8 + 7` of particle i's record in a table
     // of records of `stride` doubles, into out[0] ... out[7].
@@ -91,6 +92,15 @@ template <class A> struct Lanes<xsimd::batch<double, A>> {
     }
     static bool any(const typename Batch::batch_bool_type& b) {
         return xsimd::any(b);
+    }
+    // (xsimd 8 has no reduce_max.)
+    static double reduce_max(const Batch& v) {
+        alignas(A::alignment()) double lanes[width];
+        v.store_aligned(lanes);
+        double m = lanes[0];
+        for (std::size_t l = 1; l < width; ++l)
+            m = lanes[l] > m ? lanes[l] : m;
+        return m;
     }
     static std::size_t lane(Index i, std::size_t l) {
         return i.at[l];

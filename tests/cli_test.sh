@@ -19,6 +19,16 @@ done
 check "summary says completed" 'grep -q "\"status\": \"completed\"" "$work/run/summary.json"'
 check "series has the documented columns" 'head -1 "$work/run/series.csv" | grep -q "^time,step,dt,particles"'
 cp "$work/run/summary.json" "$work/summary.before"
+check "a run in the law's range has no warnings" 'python3 -c "import json, sys; s = json.load(open(sys.argv[1])); sys.exit(not (s[\"warnings\"] == [] and 0 < s[\"largest_overlap\"] < s[\"valid_overlap\"] == 0.05))" "$work/run/summary.json"'
+check "and says nothing of it" '! grep -q "warning" "$work/err"'
+
+# A grain thrown at the wall at 200 m/s overlaps it by 16 % of its radius
+# (13 % at the steps of dt_fraction 0.2):
+# past Hertz's small strain. The run completes, and says so.
+"$crumble" run "$src/scenes/impact-wall.toml" -o "$work/fast" --set "particle.0.velocity=[0,0,-200]" 2> "$work/err"
+check "a run past the law's range still completes" '[ $? -eq 0 ] && grep -q "\"status\": \"completed\"" "$work/fast/summary.json"'
+check "it warns once on stderr, naming the law and the overlap" '[ $(grep -c "crumble: warning: at step .* past the 5 % where law = \"hertz\" holds" "$work/err") -eq 1 ]'
+check "summary.json has the warning and the largest overlap" 'python3 -c "import json, sys; s = json.load(open(sys.argv[1])); sys.exit(not (len(s[\"warnings\"]) == 1 and \"past the 5 %\" in s[\"warnings\"][0] and 0.10 < s[\"largest_overlap\"] < 0.18))" "$work/fast/summary.json"'
 
 "$crumble" run "$src/scenes/impact-wall.toml" -o "$work/run" --set run.duration=1e-5 2> "$work/err"
 check "a second run into the same directory is refused" '[ $? -ne 0 ]'

@@ -54,8 +54,10 @@ double floor_overlap(const Simulation& sim) {
 }
 
 std::string wall_impact_scene(const std::string& damping, double restitution, double friction,
-                              double vn, double vt) {
-    return "[run]\nduration = 1.0\n" + material("sand", damping, restitution, friction) +
+                              double vn, double vt, const std::string& sand = "",
+                              const std::string& run = "") {
+    return "[run]\nduration = 1.0\n" + run +
+           (sand.empty() ? material("sand", damping, restitution, friction) : sand) +
            "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.0020005]\n"
            "velocity = [" +
            num(vt) + ", 0.0, " + num(-vn) +
@@ -106,15 +108,56 @@ TEST_CASE("Elastic impact of two spheres of different radii matches Hertz theory
           Approx(m1 * 0.1 - m2 * 0.2).epsilon(1e-12));
 }
 
-TEST_CASE("Viscous damping rebounds with the requested restitution", "[impact]") {
-    for (double e : {0.1, 0.5, 0.9}) {
+// Sand's density with a linear spring of k_n = 1e6 N/m: a 4 mm grain's
+// contact with the wall lasts pi sqrt(m/k) = 29.7 us.
+std::string linear_sand(double restitution) {
+    return "[material.sand]\nlaw = \"linear\"\nnormal_stiffness = 1e6\ntangential_stiffness = "
+           "4e5\ndensity = 2650.0\nfriction = 0.0\ndamping = \"viscous\"\nrestitution = " +
+           num(restitution) + "\n";
+}
+
+// The rebound's error is the time step's: the e -> damping maps are exact
+// (tests/contact_law_test.cpp). The bounds are the measured worst cases of
+// e = 0.05 ... 0.9 at 0.05 and 0.5 m/s, with a margin (docs/verification.md):
+// Hertz 0.71 %, 0.17 % and 0.033 % at dt_fraction 0.2, 0.05 and 0.0125. The
+// linear dashpot's force jumps to c v as a contact opens and closes, within
+// a step: its error stays first order in dt and depends on where the steps
+// fall, 1.0 % and 1.2 % at 0.05 and 0.0125.
+TEST_CASE("Restitution: both laws rebound at the requested e", "[impact]") {
+    struct Case {
+        const char* law;
+        double fraction, bound;
+    };
+    const Case c = GENERATE(Case{"hertz", 0.2, 0.008}, Case{"hertz", 0.05, 0.002},
+                            Case{"hertz", 0.0125, 0.0005}, Case{"linear", 0.05, 0.015},
+                            Case{"linear", 0.0125, 0.015});
+    for (double e : {0.05, 0.1, 0.3, 0.5, 0.9}) {
         for (double v : {0.05, 0.5}) {
-            auto sim = simulation_from(wall_impact_scene("viscous", e, 0.0, v, 0.0));
+            const std::string sand = std::string(c.law) == "linear"
+                                         ? linear_sand(e)
+                                         : material("sand", "viscous", e, 0.0);
+            auto sim = simulation_from(wall_impact_scene(
+                "", 0.0, 0.0, v, 0.0, sand, "dt_fraction = " + num(c.fraction) + "\n"));
             const Measured m = run_impact(*sim, 0, floor_overlap,
                                           [](const Simulation& s) { return -s.wall_force(0).z; });
-            INFO("e = " << e << ", v = " << v);
-            CHECK(m.velocity_after.z / v == Approx(e).epsilon(0.01));
+            INFO(c.law << ": e = " << e << ", v = " << v << ", dt_fraction = " << c.fraction
+                       << ", rebound " << m.velocity_after.z / v);
+            CHECK(std::abs(m.velocity_after.z / v / e - 1.0) < c.bound);
         }
+    }
+}
+
+TEST_CASE("Linear spring: contact time and peak force of an undamped impact", "[impact]") {
+    for (double v : {0.05, 0.5}) {
+        auto sim = simulation_from(
+            wall_impact_scene("", 0.0, 0.0, v, 0.0, linear_sand(1.0), "dt_fraction = 0.05\n"));
+        const Measured m = run_impact(*sim, 0, floor_overlap,
+                                      [](const Simulation& s) { return -s.wall_force(0).z; });
+        const double mass = sphere_mass(0.002), k = 1e6;
+        INFO("v = " << v);
+        CHECK(m.duration == Approx(std::numbers::pi * std::sqrt(mass / k)).epsilon(0.002));
+        CHECK(m.max_overlap == Approx(v * std::sqrt(mass / k)).epsilon(0.002));
+        CHECK(m.velocity_after.z == Approx(v).epsilon(3e-4)); // 1.6e-4 measured
     }
 }
 

@@ -556,7 +556,8 @@ TEST_CASE("SIMD wall kernel equals the scalar reference, at any split into block
             // Sliding: the tangential force sits on the Coulomb limit, mu
             // times the elastic Hertz force.
             const Vec3 f4 = scalar.force.get(4), n4 = scalar.normal.get(4);
-            const ContactConstants& cc = m.pair(c.p.material[4], c.walls[c.pairs.wall[4]].material);
+            const HertzMindlin::Constants& cc =
+                m.pair<HertzMindlin>(c.p.material[4], c.walls[c.pairs.wall[4]].material);
             const double d4 = scalar.overlap[4], r4 = c.p.radius[4];
             const double hertz = 4.0 / 3.0 * cc.e_star * std::sqrt(r4 * d4) * d4;
             CHECK(norm(scalar.shear.get(4)) < norm(Vec3{1e-4, -2e-4, 1e-4}));

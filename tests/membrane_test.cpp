@@ -235,7 +235,9 @@ TEST_CASE("fragments pressed against the membrane do not pass it", "[membrane]")
             d.origin = "fragment";
             w.particles.push_back(d);
         }
-    w.dt = 0.2 * rayleigh_time(0.01e-3, 2650.0, 28e9, 0.25);
+    MaterialDef sand;
+    sand.shear_modulus = 28e9, sand.poisson = 0.25;
+    w.dt = 0.2 * HertzMindlin::critical_step(sand, 0.01e-3, 2650.0, 0.0);
     w.skin = 2e-5;
     Simulation sim(w);
     const Membrane& m = *sim.membrane();

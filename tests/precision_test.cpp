@@ -85,8 +85,8 @@ TEST_CASE("Fragment overlaps at the specimen's coordinates come from double posi
                              {},
                              {}};
         Vec3 shear;
-        const double float_force =
-            norm(hertz_mindlin(sim->materials().pair(0, 0), s, shear, 0.0).force);
+        const double float_force = norm(
+            HertzMindlin::evaluate(sim->materials().pair<HertzMindlin>(0, 0), s, shear, 0.0).force);
         worst_float = std::max(worst_float, std::abs(float_force / hertz_force(overlap) - 1.0));
 
         // The mix a float kernel may take: differences of double positions,

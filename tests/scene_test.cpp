@@ -187,6 +187,49 @@ TEST_CASE("An unknown key gets the nearest known key of its table", "[scene][err
     }
 }
 
+TEST_CASE("A material's contact law: its keys, and one law a scene", "[scene][errors]") {
+    const std::string linear = "[run]\nduration = 1e-3\n[material.sand]\nlaw = \"linear\"\n"
+                               "normal_stiffness = 1e6\ntangential_stiffness = 4e5\n"
+                               "density = 2650.0\n[[particle]]\nmaterial = \"sand\"\n"
+                               "radius = 0.002\nposition = [0.0, 0.0, 0.0]\n";
+    SECTION("a linear material loads, with its critical step sqrt(m/k_n)") {
+        const Scene s = parse_scene(linear, "linear.toml", ".");
+        Simulation sim(s.world);
+        CHECK(sim.materials().law() == law_index<LinearSpring>());
+        CHECK(sim.smallest_rayleigh_time() ==
+              Approx(std::sqrt(sphere_mass(0.002) / 1e6)).epsilon(1e-12));
+        CHECK(sim.dt() == Approx(0.2 * std::sqrt(sphere_mass(0.002) / 1e6)).epsilon(1e-12));
+    }
+    SECTION("an unknown law") {
+        refuses(one_grain, {"material.sand.law", "\"hertz\" or \"linear\"", "spring"},
+                {"material.sand.law=spring"});
+    }
+    SECTION("the linear law's keys are required, positive, and not Hertz's") {
+        refuses(one_grain,
+                {"material.sand.shear_modulus", "is a key of law = \"hertz\"",
+                 "this material's law is \"linear\""},
+                {"material.sand.law=linear"});
+        std::string missing = linear;
+        missing.erase(missing.find("tangential_stiffness = 4e5\n"), 27);
+        refuses(missing, {"material.sand.tangential_stiffness", "is required (N/m)"});
+        refuses(linear, {"material.sand.tangential_stiffness", "must be positive, got 0"},
+                {"material.sand.tangential_stiffness=0"});
+        refuses(linear, {"material.sand.normal_stiffness", "must be positive"},
+                {"material.sand.normal_stiffness=-1"});
+        refuses(linear, {"material.sand.poisson", "is a key of law = \"hertz\""},
+                {"material.sand.poisson=0.25"});
+    }
+    SECTION("Hertz refuses the linear keys") {
+        refuses(one_grain, {"material.sand.normal_stiffness", "is a key of law = \"linear\""},
+                {"material.sand.normal_stiffness=1e6"});
+    }
+    SECTION("two laws in one scene") {
+        refuses(linear + material("rock"),
+                {"material 'sand' takes law = \"linear\"", "material 'rock' law = \"hertz\"",
+                 "share one contact law"});
+    }
+}
+
 TEST_CASE("A scene path that is a folder or missing is refused with the reason",
           "[scene][errors][files]") {
     const auto dir = std::filesystem::temp_directory_path() / "crumble_test_scene_dir";
