@@ -1,4 +1,5 @@
 #include "apps/replay.hpp"
+#include "engine/breakage/criteria.hpp"
 #include "engine/errors.hpp"
 #include "io/run_outputs.hpp"
 

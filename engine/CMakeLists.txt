@@ -1,5 +1,5 @@
 add_library(crumble_engine
-  breakage.cpp
+  breakage/breakage.cpp
   broad_phase.cpp
   forces.cpp
   integrator.cpp

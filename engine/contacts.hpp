@@ -19,7 +19,7 @@ struct ContactColumns {
     Vec3Column normal;           // unit, from the partner (or wall) to the first particle
     std::vector<double> overlap; // 0 while the pair does not touch
     // Breakable scenes with relaxed sibling contacts: the overlap a pair of
-    // fragments was born with, which exerts no force (engine/breakage.hpp).
+    // fragments was born with, which exerts no force (engine/breakage/breakage.hpp).
     // Like the spring, it is history and survives rebuilds.
     std::vector<double> birth_overlap;
     bool tracks_birth_overlap = false;
@@ -63,7 +63,7 @@ struct PairContacts {
     };
     Vec3Column shear; // tangential spring displacement
     // Breakable scenes with relaxed sibling contacts: the overlap a pair of
-    // fragments was born with, which exerts no force (engine/breakage.hpp).
+    // fragments was born with, which exerts no force (engine/breakage/breakage.hpp).
     std::vector<double> birth_overlap;
     bool tracks_birth_overlap = false;
     std::vector<float, xsimd::aligned_allocator<float, 64>> loads;

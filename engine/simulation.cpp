@@ -502,47 +502,35 @@ std::size_t Simulation::check_breakage() {
     const BreakageSettings& b = *breakage_;
     // Candidates in id order, so that new ids (and the strengths keyed by
     // them) do not depend on storage order.
-    const bool by_force = b.criterion == BreakageCriterion::max_contact_force;
-    const LargestContacts largest = by_force ? largest_contacts() : LargestContacts{};
-    const auto measure = [&](std::size_t i) {
-        return by_force ? largest.force[i] / (4.0 * p.radius[i] * p.radius[i])
-                        : p.octahedral_shear[i];
-    };
     std::vector<std::pair<std::uint64_t, std::size_t>> breaking;
-    for (std::size_t i = 0; i < p.size(); ++i) {
-        if (measure(i) < p.strength[i] || p.inv_mass[i] == 0.0)
-            continue;
-        if (b.min_diameter > 0.0 && 2.0 * p.radius[i] < b.min_diameter)
-            continue;
-        breaking.push_back({p.id[i], i});
-    }
+    std::vector<Vec3> direction;
+    std::vector<double> measures;
+    with_criterion(b.criterion, [&]<class Criterion>() {
+        const LargestContacts largest =
+            Criterion::needs_largest_contacts ? largest_contacts() : LargestContacts{};
+        const CriterionLoads loads{p, largest};
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            if (Criterion::measure(loads, i) < p.strength[i] || p.inv_mass[i] == 0.0)
+                continue;
+            if (b.min_diameter > 0.0 && 2.0 * p.radius[i] < b.min_diameter)
+                continue;
+            breaking.push_back({p.id[i], i});
+        }
+        std::sort(breaking.begin(), breaking.end());
+        // All directions first: each split reads the stress of the state checked.
+        for (const auto& [id, i] : breaking) {
+            direction.push_back(Criterion::split_direction(loads, i));
+            measures.push_back(Criterion::measure(loads, i));
+        }
+    });
     if (breaking.empty())
         return 0;
-    std::sort(breaking.begin(), breaking.end());
-    // All directions first: each split reads the stress of the state checked.
-    // The fragments line up with the minor principal stress; split by its
-    // largest force, a grain splits along that force's line (the fragments
-    // side by side across it), the minor direction taken square to it.
-    std::vector<Vec3> minor(breaking.size());
-    std::vector<double> measures(breaking.size());
-    for (std::size_t k = 0; k < breaking.size(); ++k) {
-        const std::size_t i = breaking[k].second;
-        minor[k] = principal_stresses(p, i).direction[2];
-        measures[k] = measure(i);
-        if (by_force) {
-            const Vec3 n = largest.normal[i];
-            Vec3 across = minor[k] - dot(minor[k], n) * n;
-            if (norm(across) < 1e-6) // the minor direction along the force: any square to it
-                across = cross(n, std::abs(n.x) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0});
-            minor[k] = (1.0 / norm(across)) * across;
-        }
-    }
     std::vector<double> held; // by each breaking grain's contacts, for sibling_contact = "energy"
     if (b.sibling_contact == SiblingContact::energy)
         held = contact_energy(breaking);
     const std::size_t events_before = breakage_events_.size();
     for (std::size_t k = 0; k < breaking.size(); ++k)
-        split(breaking[k].second, minor[k], measures[k]);
+        split(breaking[k].second, direction[k], measures[k]);
 
     rebuild_lists();
     if (pair_contacts_.tracks_birth_overlap) {
@@ -694,7 +682,7 @@ Simulation::contact_energy(const std::vector<std::pair<std::uint64_t, std::size_
     return held;
 }
 
-Simulation::LargestContacts Simulation::largest_contacts() const {
+LargestContacts Simulation::largest_contacts() const {
     const Particles& p = particles_;
     LargestContacts out{std::vector<double>(p.size(), 0.0), std::vector<Vec3>(p.size())};
     // A contact's normal force is its force along its normal (both on the

@@ -11,8 +11,9 @@
 // core. Nodes exist only where the scene needs them: walls, membrane,
 // stress (when read), breakage (breakable scenes).
 
-#include "engine/breakage.hpp"
-#include "engine/breakage_event.hpp"
+#include "engine/breakage/breakage.hpp"
+#include "engine/breakage/criteria.hpp"
+#include "engine/breakage/event.hpp"
 #include "engine/broad_phase.hpp"
 #include "engine/forces.hpp"
 #include "engine/materials.hpp"
@@ -233,12 +234,8 @@ private:
     // After the storage or the sizes changed: lists, time step, forces, stresses.
     void refresh();
     void split(std::size_t i, Vec3 direction, double measure);
-    // Each particle's largest normal contact force (grains, walls, membrane)
-    // and that contact's normal, for breakage.criterion = "max_contact_force".
-    struct LargestContacts {
-        std::vector<double> force;
-        std::vector<Vec3> normal;
-    };
+    // Each particle's largest normal contact (grains, walls, membrane), for
+    // the criteria that ask for it.
     LargestContacts largest_contacts() const;
     // The normal elastic energy each of `grains` (id, index) holds in its
     // contacts with grains, walls and the membrane.

@@ -1,5 +1,6 @@
 #include "io/scene.hpp"
 
+#include "engine/breakage/criteria.hpp"
 #include "engine/errors.hpp"
 #include "engine/packing.hpp"
 #include "io/particle_files.hpp"
@@ -227,6 +228,467 @@ std::int64_t positive_count(TomlTable& t, const std::string& key) {
     return *v;
 }
 
+// [stability] (read first: it decides which time steps [run] may ask for)
+void read_stability(TomlTable& st, StabilitySettings& d) {
+    const auto every = st.integer("check_every").value_or(static_cast<std::int64_t>(d.check_every));
+    if (every < 0)
+        st.fail("check_every", "must not be negative");
+    d.check_every = static_cast<std::uint64_t>(every);
+    d.max_overlap = st.number("max_overlap");
+    if (d.max_overlap && !(*d.max_overlap >= 0.0))
+        st.fail("max_overlap", "must not be negative");
+    d.energy_tolerance = st.number("energy_tolerance", d.energy_tolerance);
+    if (!(d.energy_tolerance >= 0.0))
+        st.fail("energy_tolerance", "must not be negative");
+    const auto lo = st.vec3("domain_min"), hi = st.vec3("domain_max");
+    if (lo.has_value() != hi.has_value())
+        st.fail(lo ? "domain_max" : "domain_min", "give both domain_min and domain_max");
+    if (lo) {
+        if (!(lo->x < hi->x && lo->y < hi->y && lo->z < hi->z))
+            st.fail("domain_max", "must exceed domain_min on every axis");
+        d.domain = DomainBox{*lo, *hi};
+    }
+    d.allow_dt_above_rayleigh =
+        st.boolean("allow_dt_above_rayleigh").value_or(d.allow_dt_above_rayleigh);
+    st.finish();
+}
+
+// [run]
+void read_run(TomlTable& run, Scene& scene) {
+    WorldDef& world = scene.world;
+    if (const toml::node* dt = run.node("dt")) {
+        if (auto s = dt->value_exact<std::string>()) {
+            if (*s != "auto")
+                run.fail("dt", "must be a number of seconds or \"auto\", got \"" + *s + "\"");
+        } else {
+            const auto v = run.number("dt");
+            if (!(*v > 0.0))
+                run.fail("dt", "must be positive");
+            world.dt = v;
+        }
+    }
+    world.dt_fraction = run.number("dt_fraction", 0.2);
+    if (!(world.dt_fraction > 0.0 &&
+          (world.dt_fraction <= 1.0 || world.stability.allow_dt_above_rayleigh)))
+        run.fail("dt_fraction", "must lie in (0, 1] (above 1 only with "
+                                "stability.allow_dt_above_rayleigh = true)");
+    scene.duration = run.number("duration");
+    if (scene.duration && !(*scene.duration > 0.0))
+        run.fail("duration", "must be positive");
+    if (auto steps = run.integer("steps")) {
+        if (*steps <= 0)
+            run.fail("steps", "must be a positive integer");
+        if (scene.duration)
+            run.fail("steps", "give duration or steps, not both");
+        scene.steps = static_cast<std::uint64_t>(*steps);
+    }
+    const auto seed = run.integer("seed").value_or(1);
+    if (seed < 0)
+        run.fail("seed", "must not be negative");
+    scene.seed = static_cast<std::uint64_t>(seed);
+    world.seed = scene.seed;
+    world.gravity = run.vec3("gravity").value_or(Vec3{});
+    world.max_initial_overlap = run.number("max_initial_overlap", 0.01);
+    world.force_kernel =
+        run.choice("kernel", {{"simd", ForceKernel::simd}, {"scalar", ForceKernel::scalar}},
+                   world.force_kernel);
+    if (!(world.max_initial_overlap >= 0.0))
+        run.fail("max_initial_overlap", "must not be negative");
+    run.finish();
+}
+
+// [neighbor]
+void read_neighbor(TomlTable& nb, WorldDef& world) {
+    world.skin = positive(nb, "skin", nb.number("skin"));
+    const auto every = nb.integer("rebuild_every").value_or(0);
+    if (every < 0)
+        nb.fail("rebuild_every", "must not be negative");
+    world.rebuild_every = static_cast<int>(every);
+    world.grid =
+        nb.choice("grid", {{"hierarchical", GridKind::hierarchical}, {"single", GridKind::single}},
+                  GridKind::hierarchical);
+    world.spatial_sort = nb.choice("sort", {{"morton", true}, {"none", false}}, world.spatial_sort);
+    nb.finish();
+}
+
+// [breakage]: empty when enabled = false
+std::optional<BreakageSettings> read_breakage(TomlTable& br) {
+    BreakageSettings b;
+    const bool enabled = br.boolean("enabled").value_or(true);
+    b.q0 = br.number("q0", b.q0);
+    if (!(b.q0 > 0.0))
+        br.fail("q0", "must be positive");
+    b.weibull_m = br.number("weibull_m", b.weibull_m);
+    if (!(b.weibull_m > 0.0))
+        br.fail("weibull_m", "must be positive");
+    b.d_ref = br.number("d_ref", b.d_ref);
+    if (!(b.d_ref > 0.0))
+        br.fail("d_ref", "must be positive");
+    b.min_diameter = br.number("min_diameter", 0.0);
+    if (b.min_diameter < 0.0)
+        br.fail("min_diameter", "must not be negative");
+    const auto check = br.integer("check_every").value_or(1);
+    if (check <= 0)
+        br.fail("check_every", "must be a positive integer");
+    b.check_every = static_cast<std::uint64_t>(check);
+    const auto relax = br.integer("relax_steps").value_or(0);
+    if (relax < 0)
+        br.fail("relax_steps", "must not be negative");
+    b.relax_steps = static_cast<std::uint64_t>(relax);
+    b.sibling_contact = br.choice("sibling_contact",
+                                  {{"relaxed", SiblingContact::relaxed},
+                                   {"full", SiblingContact::full},
+                                   {"energy", SiblingContact::energy}},
+                                  SiblingContact::relaxed);
+    b.criterion = static_cast<BreakageCriterion>(br.choice("criterion", criterion_names(), 0));
+    b.density_scaling = br.boolean("density_scaling").value_or(false);
+    b.density_scaling_below = br.number("density_scaling_below", 0.0);
+    if (!(b.density_scaling_below >= 0.0))
+        br.fail("density_scaling_below", "must not be negative");
+    br.finish();
+    return enabled ? std::optional(b) : std::nullopt;
+}
+
+// One [[pair]]
+PairDef read_pair(TomlTable& t, const MaterialIndex& materials) {
+    const auto names = t.strings("materials");
+    if (!names || names->size() != 2)
+        t.fail("materials", "expected two material names");
+    PairDef pd;
+    for (int k = 0; k < 2; ++k) {
+        auto it = materials.find((*names)[k]);
+        if (it == materials.end())
+            t.fail("materials", "material '" + (*names)[k] + "' is not defined");
+        (k == 0 ? pd.a : pd.b) = it->second;
+    }
+    pd.friction = t.number("friction");
+    if (pd.friction && *pd.friction < 0.0)
+        t.fail("friction", "must not be negative");
+    pd.restitution = t.number("restitution");
+    if (pd.restitution && !(*pd.restitution > 0.0 && *pd.restitution <= 1.0))
+        t.fail("restitution", "must lie in (0, 1]");
+    t.finish();
+    return pd;
+}
+
+// One [[particles_file]]: its particles (and box walls) into the world.
+void read_particles_file(TomlTable& t, const MaterialIndex& materials,
+                         const std::filesystem::path& dir, WorldDef& world) {
+    const std::string path = t.required_string("path");
+    const std::string format = t.required_string("format");
+    const std::uint32_t material = material_of(t, materials);
+    const bool box_walls = t.boolean("box_walls").value_or(false);
+    // A trajectory's frame: a number, or "last" (the default).
+    std::optional<std::size_t> frame;
+    if (const toml::node* n = t.node("frame")) {
+        if (format != "crumble")
+            t.fail("frame", "is for format = \"crumble\" (a trajectory)");
+        const auto k = n->value<std::int64_t>();
+        if (n->is_integer() && *k >= 0)
+            frame = static_cast<std::size_t>(*k);
+        else if (n->value<std::string>() != "last")
+            t.fail("frame", "must be a frame number (0, 1, ...) or \"last\"");
+    }
+    t.finish();
+    const std::filesystem::path full = dir / path;
+    ParticleFile file;
+    if (format == "csv")
+        file = read_csv_particles(full);
+    else if (format == "lammps")
+        file = read_lammps_particles(full);
+    else if (format == "crumble")
+        file = read_trajectory_particles(full, frame);
+    else
+        t.fail("format", "must be \"lammps\", \"csv\" or \"crumble\", got \"" + format + "\"");
+    for (ParticleDef& p : file.particles) {
+        p.material = material;
+        // A strength recorded by a breakable run means nothing to an
+        // unbreakable scene.
+        if (!world.breakage)
+            p.strength.reset();
+        world.particles.push_back(p);
+    }
+    if (box_walls) {
+        if (!file.box)
+            t.fail("box_walls", "the file gives no box (xlo xhi, ylo yhi, zlo zhi lines)");
+        const Box b = *file.box;
+        const char* names[6] = {"x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi"};
+        const Vec3 normals[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                 {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
+        for (int k = 0; k < 6; ++k) {
+            WallDef w;
+            w.name = names[k];
+            w.material = material;
+            w.point = k % 2 == 0 ? b.lo : b.hi;
+            w.normal = normals[k];
+            world.walls.push_back(w);
+        }
+    }
+}
+
+// One [[lattice]], generator `generator` of the scene's seed.
+void read_lattice(TomlTable& t, const MaterialIndex& materials, std::uint64_t seed,
+                  std::uint64_t generator, WorldDef& world) {
+    LatticeDef d;
+    d.name = t.path();
+    d.material = material_of(t, materials);
+    d.radius = positive(t, "radius", t.number("radius"));
+    if (d.radius == 0.0)
+        t.fail("radius", "is required");
+    d.origin = t.vec3("origin").value_or(Vec3{});
+    if (const toml::node* s = t.node("spacing")) {
+        if (s->is_array())
+            d.spacing = *t.vec3("spacing");
+        else {
+            const double a = positive(t, "spacing", t.number("spacing"));
+            d.spacing = {a, a, a};
+        }
+        if (!(d.spacing.x > 0 && d.spacing.y > 0 && d.spacing.z > 0))
+            t.fail("spacing", "must be positive");
+    } else {
+        d.spacing = {2 * d.radius, 2 * d.radius, 2 * d.radius};
+    }
+    const auto count = t.integers("count", 3);
+    if (!count)
+        t.fail("count", "is required ([nx, ny, nz])");
+    for (int k = 0; k < 3; ++k) {
+        if ((*count)[k] <= 0)
+            t.fail("count", "must hold positive integers");
+        d.count[k] = (*count)[k];
+    }
+    d.velocity = t.vec3("velocity").value_or(Vec3{});
+    d.random_speed = t.number("random_speed", 0.0);
+    if (d.random_speed < 0.0)
+        t.fail("random_speed", "must not be negative");
+    t.finish();
+    for (ParticleDef& p : lattice(d, seed, generator))
+        world.particles.push_back(p);
+}
+
+// One [[random_packing]], placed among the particles so far.
+void read_random_packing(TomlTable& t, const MaterialIndex& materials, std::uint64_t seed,
+                         std::uint64_t generator, WorldDef& world) {
+    RandomPackingDef d;
+    d.name = t.path();
+    d.material = material_of(t, materials);
+    d.count = positive_count(t, "count");
+    if (t.has("radius")) {
+        if (t.has("radius_min") || t.has("radius_max"))
+            t.fail("radius", "give radius or radius_min and radius_max, not both");
+        d.radius_min = d.radius_max = positive(t, "radius", t.number("radius"));
+    } else {
+        if (!t.has("radius_min") || !t.has("radius_max"))
+            t.fail("radius", "is required (or radius_min and radius_max)");
+        d.radius_min = positive(t, "radius_min", t.number("radius_min"));
+        d.radius_max = positive(t, "radius_max", t.number("radius_max"));
+        if (d.radius_max < d.radius_min)
+            t.fail("radius_max", "must not be below radius_min");
+    }
+    const std::string distribution = t.string("size_distribution").value_or("uniform");
+    if (distribution == "power_law") {
+        if (!(d.radius_max > d.radius_min))
+            t.fail("size_distribution", "\"power_law\" needs radius_min < radius_max");
+        d.distribution = SizeDistribution::power_law;
+        d.fractal_dimension = positive(t, "fractal_dimension", t.number("fractal_dimension", 2.5));
+    } else if (distribution != "uniform") {
+        t.fail("size_distribution",
+               "must be \"uniform\" or \"power_law\", got \"" + distribution + "\"");
+    } else if (t.has("fractal_dimension")) {
+        t.fail("fractal_dimension", "needs size_distribution = \"power_law\"");
+    }
+    const std::string region = t.required_string("region");
+    if (region == "box") {
+        d.region = RegionKind::box;
+        const auto lo = t.vec3("box_min"), hi = t.vec3("box_max");
+        if (!lo || !hi)
+            t.fail(lo ? "box_max" : "box_min", "is required for region = \"box\"");
+        d.box_min = *lo, d.box_max = *hi;
+    } else if (region == "cylinder") {
+        d.region = RegionKind::cylinder;
+        d.base = t.vec3("cylinder_base").value_or(Vec3{});
+        d.cylinder_radius = positive(t, "cylinder_radius", t.number("cylinder_radius"));
+        d.cylinder_height = positive(t, "cylinder_height", t.number("cylinder_height"));
+        if (d.cylinder_radius == 0.0 || d.cylinder_height == 0.0)
+            t.fail(d.cylinder_radius == 0.0 ? "cylinder_radius" : "cylinder_height",
+                   "is required for region = \"cylinder\"");
+    } else {
+        t.fail("region", "must be \"box\" or \"cylinder\", got \"" + region + "\"");
+    }
+    d.gap = t.number("gap", 0.0);
+    if (d.gap < 0.0)
+        t.fail("gap", "must not be negative");
+    d.velocity = t.vec3("velocity").value_or(Vec3{});
+    d.random_speed = t.number("random_speed", 0.0);
+    if (d.random_speed < 0.0)
+        t.fail("random_speed", "must not be negative");
+    if (auto a = t.integer("max_attempts")) {
+        if (*a <= 0)
+            t.fail("max_attempts", "must be a positive integer");
+        d.max_attempts = *a;
+    }
+    t.finish();
+    auto placed = random_packing(d, world.particles, seed, generator);
+    world.particles.insert(world.particles.end(), placed.begin(), placed.end());
+}
+
+// [output]
+void read_output(TomlTable& out, Scene& scene) {
+    WorldDef& world = scene.world;
+    scene.output.every = out.number("every", 0.0);
+    if (scene.output.every < 0.0)
+        out.fail("every", "must not be negative");
+    scene.output.series_every = out.number("series_every", 0.0);
+    if (scene.output.series_every < 0.0)
+        out.fail("series_every", "must not be negative");
+    scene.output.fields = out.strings("fields").value_or(std::vector<std::string>{});
+    for (const std::string& f : scene.output.fields) {
+        if (f == "velocity" || f == "strength" || f == "contacts")
+            continue;
+        if (f == "spin")
+            world.needs_spin = true;
+        else if (f == "stress" || f == "q")
+            world.needs_stress = true;
+        else
+            out.fail("fields", "unknown field \"" + f +
+                                   "\" (known: velocity, spin, stress, q, strength, contacts)");
+    }
+    scene.output.checkpoint_every = out.number("checkpoint_every", 0.0);
+    if (!(scene.output.checkpoint_every >= 0.0))
+        out.fail("checkpoint_every", "must not be negative");
+    scene.output.quantize = out.number("quantize", 0.0);
+    if (!(scene.output.quantize >= 0.0))
+        out.fail("quantize", "must not be negative");
+    out.finish();
+}
+
+// [oedometer], after the walls it names
+OedometerDef read_oedometer(TomlTable& od, const WorldDef& world) {
+    OedometerDef d;
+    d.platen = od.required_string("platen");
+    d.base = od.required_string("base");
+    d.area = positive(od, "area", od.number("area"));
+    if (d.area == 0.0)
+        od.fail("area", "is required");
+    const toml::node* list = od.node("stresses");
+    const toml::array* a = list ? list->as_array() : nullptr;
+    if (!a || a->empty())
+        od.fail("stresses", "expected a non-empty array of stresses in Pa");
+    for (const toml::node& n : *a) {
+        const auto v = n.value<double>();
+        if (!v || !(*v > 0.0))
+            od.fail("stresses", "expected positive numbers");
+        d.stresses.push_back(*v);
+    }
+    d.tolerance = od.number("tolerance", d.tolerance);
+    if (!(d.tolerance > 0.0))
+        od.fail("tolerance", "must be positive");
+    if (auto s = od.integer("settle_steps")) {
+        if (*s <= 0)
+            od.fail("settle_steps", "must be a positive integer");
+        d.settle_steps = static_cast<std::uint64_t>(*s);
+    }
+    if (auto s = od.integer("max_stage_steps")) {
+        if (*s <= 0)
+            od.fail("max_stage_steps", "must be a positive integer");
+        d.max_stage_steps = static_cast<std::uint64_t>(*s);
+    }
+    od.finish();
+    bool platen = false, base = false;
+    for (const WallDef& w : world.walls) {
+        platen |= w.name == d.platen && w.servo.has_value();
+        base |= w.name == d.base;
+    }
+    if (!platen)
+        od.fail("platen", "no wall named '" + d.platen + "' with a servo (servo_stress)");
+    if (!base)
+        od.fail("base", "no wall named '" + d.base + "'");
+    return d;
+}
+
+// [triaxial]
+TriaxialDef read_triaxial(TomlTable& tx, const WorldDef& world, const MaterialIndex& materials) {
+    TriaxialDef d;
+    const auto count = tx.integer("grains").value_or(d.grains);
+    if (count <= 0)
+        tx.fail("grains", "must be a positive integer");
+    d.grains = count;
+    const auto pos = [&](const char* key, double& v) {
+        v = tx.number(key, v);
+        if (!(v > 0.0))
+            tx.fail(key, "must be positive");
+    };
+    pos("grain_diameter", d.grain_diameter);
+    pos("height", d.height);
+    pos("diameter", d.diameter);
+    pos("void_ratio", d.void_ratio);
+    pos("confining_pressure", d.confining_pressure);
+    pos("strain_increment", d.strain_increment);
+    pos("axial_strain_max", d.axial_strain_max);
+    pos("tolerance", d.tolerance);
+    pos("settle_void_ratio", d.settle_void_ratio);
+    pos("servo_gain", d.servo_gain);
+    pos("servo_max_speed", d.servo_max_speed);
+    if (d.servo_gain >= 1.0)
+        tx.fail("servo_gain", "must lie in (0, 1): a larger gain overshoots");
+    pos("expansion_start", d.expansion_start);
+    if (d.expansion_start >= 1.0)
+        tx.fail("expansion_start", "must lie in (0, 1): the grains grow from it to their size");
+    if (tx.has("compression_friction")) {
+        d.compression_friction = tx.number("compression_friction", 0.0);
+        if (!(*d.compression_friction >= 0.0))
+            tx.fail("compression_friction", "must not be negative");
+    }
+    d.boundary = tx.choice(
+        "boundary", {{"membrane", TriaxialBoundary::membrane}, {"rigid", TriaxialBoundary::rigid}},
+        TriaxialBoundary::rigid);
+    if (tx.has("material"))
+        d.material = material_of(tx, materials);
+    else if (world.materials.size() == 1)
+        d.material = 0;
+    else
+        tx.fail("material", "is required when the scene defines several materials");
+    const auto steps = [&](const char* key, std::uint64_t& v) {
+        if (auto x = tx.integer(key)) {
+            if (*x <= 0)
+                tx.fail(key, "must be a positive integer");
+            v = static_cast<std::uint64_t>(*x);
+        }
+    };
+    steps("increment_steps", d.increment_steps);
+    if (d.increment_steps % 2)
+        tx.fail("increment_steps", "must be even (the platen accelerates, then decelerates)");
+    d.pacing =
+        tx.choice("pacing", {{"time", TriaxialPacing::time}, {"steps", TriaxialPacing::steps}},
+                  TriaxialPacing::time);
+    steps("expansion_steps", d.expansion_steps);
+    steps("settle_steps", d.settle_steps);
+    steps("max_settle_steps", d.max_settle_steps);
+    steps("frame_every", d.frame_every);
+    if (auto n = tx.integer("membrane_nodes_around")) {
+        if (*n != 0 && (*n < 12 || *n > 4096))
+            tx.fail("membrane_nodes_around", "must be 0 (automatic) or an integer from 12 to 4096");
+        d.membrane_nodes_around = static_cast<int>(*n);
+    }
+    const auto non_negative = [&](const char* key, double& v) {
+        v = tx.number(key, v);
+        if (!(v >= 0.0))
+            tx.fail(key, "must not be negative");
+    };
+    non_negative("membrane_tension_stiffness", d.membrane_tension_stiffness);
+    non_negative("membrane_node_mass", d.membrane_node_mass);
+    non_negative("membrane_damping", d.membrane_damping);
+    if (d.membrane_damping >= 1.0)
+        tx.fail("membrane_damping", "must lie in [0, 1)");
+    pos("membrane_shear_modulus", d.membrane_shear_modulus);
+    d.membrane_poisson = tx.number("membrane_poisson", d.membrane_poisson);
+    if (!(d.membrane_poisson > -1.0 && d.membrane_poisson <= 0.5))
+        tx.fail("membrane_poisson", "must lie in (-1, 0.5]");
+    tx.finish();
+    if (world.materials.empty())
+        tx.fail("material", "the scene defines no material for the grains");
+    return d;
+}
+
 } // namespace
 
 Scene parse_scene(const std::string& text, const std::string& source,
@@ -252,135 +714,17 @@ Scene parse_scene(const std::string& text, const std::string& source,
     TomlTable top(root, "", source);
     WorldDef& world = scene.world;
 
-    // [stability] (read first: it decides which time steps [run] may ask for)
-    if (auto st = top.table("stability")) {
-        StabilitySettings& d = world.stability;
-        const auto every =
-            st->integer("check_every").value_or(static_cast<std::int64_t>(d.check_every));
-        if (every < 0)
-            st->fail("check_every", "must not be negative");
-        d.check_every = static_cast<std::uint64_t>(every);
-        d.max_overlap = st->number("max_overlap");
-        if (d.max_overlap && !(*d.max_overlap >= 0.0))
-            st->fail("max_overlap", "must not be negative");
-        d.energy_tolerance = st->number("energy_tolerance", d.energy_tolerance);
-        if (!(d.energy_tolerance >= 0.0))
-            st->fail("energy_tolerance", "must not be negative");
-        const auto lo = st->vec3("domain_min"), hi = st->vec3("domain_max");
-        if (lo.has_value() != hi.has_value())
-            st->fail(lo ? "domain_max" : "domain_min", "give both domain_min and domain_max");
-        if (lo) {
-            if (!(lo->x < hi->x && lo->y < hi->y && lo->z < hi->z))
-                st->fail("domain_max", "must exceed domain_min on every axis");
-            d.domain = DomainBox{*lo, *hi};
-        }
-        d.allow_dt_above_rayleigh =
-            st->boolean("allow_dt_above_rayleigh").value_or(d.allow_dt_above_rayleigh);
-        st->finish();
-    }
-
-    // [run]
-    if (auto run = top.table("run")) {
-        if (const toml::node* dt = run->node("dt")) {
-            if (auto s = dt->value_exact<std::string>()) {
-                if (*s != "auto")
-                    run->fail("dt", "must be a number of seconds or \"auto\", got \"" + *s + "\"");
-            } else {
-                const auto v = run->number("dt");
-                if (!(*v > 0.0))
-                    run->fail("dt", "must be positive");
-                world.dt = v;
-            }
-        }
-        world.dt_fraction = run->number("dt_fraction", 0.2);
-        if (!(world.dt_fraction > 0.0 &&
-              (world.dt_fraction <= 1.0 || world.stability.allow_dt_above_rayleigh)))
-            run->fail("dt_fraction", "must lie in (0, 1] (above 1 only with "
-                                     "stability.allow_dt_above_rayleigh = true)");
-        scene.duration = run->number("duration");
-        if (scene.duration && !(*scene.duration > 0.0))
-            run->fail("duration", "must be positive");
-        if (auto steps = run->integer("steps")) {
-            if (*steps <= 0)
-                run->fail("steps", "must be a positive integer");
-            if (scene.duration)
-                run->fail("steps", "give duration or steps, not both");
-            scene.steps = static_cast<std::uint64_t>(*steps);
-        }
-        const auto seed = run->integer("seed").value_or(1);
-        if (seed < 0)
-            run->fail("seed", "must not be negative");
-        scene.seed = static_cast<std::uint64_t>(seed);
-        world.seed = scene.seed;
-        world.gravity = run->vec3("gravity").value_or(Vec3{});
-        world.max_initial_overlap = run->number("max_initial_overlap", 0.01);
-        world.force_kernel =
-            run->choice("kernel", {{"simd", ForceKernel::simd}, {"scalar", ForceKernel::scalar}},
-                        world.force_kernel);
-        if (!(world.max_initial_overlap >= 0.0))
-            run->fail("max_initial_overlap", "must not be negative");
-        run->finish();
-    }
+    if (auto t = top.table("stability"))
+        read_stability(*t, world.stability);
+    if (auto t = top.table("run"))
+        read_run(*t, scene);
     if (!scene.duration && !scene.steps && !root.contains("oedometer") &&
         !root.contains("triaxial"))
         throw InputError(source + ": run.duration (or run.steps) is required");
-
-    // [neighbor]
-    if (auto nb = top.table("neighbor")) {
-        world.skin = positive(*nb, "skin", nb->number("skin"));
-        const auto every = nb->integer("rebuild_every").value_or(0);
-        if (every < 0)
-            nb->fail("rebuild_every", "must not be negative");
-        world.rebuild_every = static_cast<int>(every);
-        world.grid = nb->choice(
-            "grid", {{"hierarchical", GridKind::hierarchical}, {"single", GridKind::single}},
-            GridKind::hierarchical);
-        world.spatial_sort =
-            nb->choice("sort", {{"morton", true}, {"none", false}}, world.spatial_sort);
-        nb->finish();
-    }
-
-    // [breakage]
-    if (auto br = top.table("breakage")) {
-        BreakageSettings b;
-        const bool enabled = br->boolean("enabled").value_or(true);
-        b.q0 = br->number("q0", b.q0);
-        if (!(b.q0 > 0.0))
-            br->fail("q0", "must be positive");
-        b.weibull_m = br->number("weibull_m", b.weibull_m);
-        if (!(b.weibull_m > 0.0))
-            br->fail("weibull_m", "must be positive");
-        b.d_ref = br->number("d_ref", b.d_ref);
-        if (!(b.d_ref > 0.0))
-            br->fail("d_ref", "must be positive");
-        b.min_diameter = br->number("min_diameter", 0.0);
-        if (b.min_diameter < 0.0)
-            br->fail("min_diameter", "must not be negative");
-        const auto check = br->integer("check_every").value_or(1);
-        if (check <= 0)
-            br->fail("check_every", "must be a positive integer");
-        b.check_every = static_cast<std::uint64_t>(check);
-        const auto relax = br->integer("relax_steps").value_or(0);
-        if (relax < 0)
-            br->fail("relax_steps", "must not be negative");
-        b.relax_steps = static_cast<std::uint64_t>(relax);
-        b.sibling_contact = br->choice("sibling_contact",
-                                       {{"relaxed", SiblingContact::relaxed},
-                                        {"full", SiblingContact::full},
-                                        {"energy", SiblingContact::energy}},
-                                       SiblingContact::relaxed);
-        b.criterion = br->choice("criterion",
-                                 {{"octahedral_shear", BreakageCriterion::octahedral_shear},
-                                  {"max_contact_force", BreakageCriterion::max_contact_force}},
-                                 BreakageCriterion::octahedral_shear);
-        b.density_scaling = br->boolean("density_scaling").value_or(false);
-        b.density_scaling_below = br->number("density_scaling_below", 0.0);
-        if (!(b.density_scaling_below >= 0.0))
-            br->fail("density_scaling_below", "must not be negative");
-        br->finish();
-        if (enabled)
-            world.breakage = b;
-    }
+    if (auto t = top.table("neighbor"))
+        read_neighbor(*t, world);
+    if (auto t = top.table("breakage"))
+        world.breakage = read_breakage(*t);
 
     // [material.NAME]
     MaterialIndex materials;
@@ -394,28 +738,8 @@ Scene parse_scene(const std::string& text, const std::string& source,
         }
         mats->finish();
     }
-
-    // [[pair]]
-    for (TomlTable& t : top.array_of_tables("pair")) {
-        const auto names = t.strings("materials");
-        if (!names || names->size() != 2)
-            t.fail("materials", "expected two material names");
-        PairDef pd;
-        for (int k = 0; k < 2; ++k) {
-            auto it = materials.find((*names)[k]);
-            if (it == materials.end())
-                t.fail("materials", "material '" + (*names)[k] + "' is not defined");
-            (k == 0 ? pd.a : pd.b) = it->second;
-        }
-        pd.friction = t.number("friction");
-        if (pd.friction && *pd.friction < 0.0)
-            t.fail("friction", "must not be negative");
-        pd.restitution = t.number("restitution");
-        if (pd.restitution && !(*pd.restitution > 0.0 && *pd.restitution <= 1.0))
-            t.fail("restitution", "must lie in (0, 1]");
-        t.finish();
-        world.pairs.push_back(pd);
-    }
+    for (TomlTable& t : top.array_of_tables("pair"))
+        world.pairs.push_back(read_pair(t, materials));
 
     // Particles, in this order: [[particle]], [[particles_file]], [[lattice]], [[random_packing]].
     for (TomlTable& t : top.array_of_tables("particle")) {
@@ -423,162 +747,13 @@ Scene parse_scene(const std::string& text, const std::string& source,
         if (world.particles.back().strength && !world.breakage)
             t.fail("strength", "is for breakable scenes: the scene has no enabled [breakage]");
     }
-
-    for (TomlTable& t : top.array_of_tables("particles_file")) {
-        const std::string path = t.required_string("path");
-        const std::string format = t.required_string("format");
-        const std::uint32_t material = material_of(t, materials);
-        const bool box_walls = t.boolean("box_walls").value_or(false);
-        // A trajectory's frame: a number, or "last" (the default).
-        std::optional<std::size_t> frame;
-        if (const toml::node* n = t.node("frame")) {
-            if (format != "crumble")
-                t.fail("frame", "is for format = \"crumble\" (a trajectory)");
-            const auto k = n->value<std::int64_t>();
-            if (n->is_integer() && *k >= 0)
-                frame = static_cast<std::size_t>(*k);
-            else if (n->value<std::string>() != "last")
-                t.fail("frame", "must be a frame number (0, 1, ...) or \"last\"");
-        }
-        t.finish();
-        const std::filesystem::path full = dir / path;
-        ParticleFile file;
-        if (format == "csv")
-            file = read_csv_particles(full);
-        else if (format == "lammps")
-            file = read_lammps_particles(full);
-        else if (format == "crumble")
-            file = read_trajectory_particles(full, frame);
-        else
-            t.fail("format", "must be \"lammps\", \"csv\" or \"crumble\", got \"" + format + "\"");
-        for (ParticleDef& p : file.particles) {
-            p.material = material;
-            // A strength recorded by a breakable run means nothing to an
-            // unbreakable scene.
-            if (!world.breakage)
-                p.strength.reset();
-            world.particles.push_back(p);
-        }
-        if (box_walls) {
-            if (!file.box)
-                t.fail("box_walls", "the file gives no box (xlo xhi, ylo yhi, zlo zhi lines)");
-            const Box b = *file.box;
-            const char* names[6] = {"x_lo", "x_hi", "y_lo", "y_hi", "z_lo", "z_hi"};
-            const Vec3 normals[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
-                                     {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
-            for (int k = 0; k < 6; ++k) {
-                WallDef w;
-                w.name = names[k];
-                w.material = material;
-                w.point = k % 2 == 0 ? b.lo : b.hi;
-                w.normal = normals[k];
-                world.walls.push_back(w);
-            }
-        }
-    }
-
+    for (TomlTable& t : top.array_of_tables("particles_file"))
+        read_particles_file(t, materials, dir, world);
     std::uint64_t generator = 0;
-    for (TomlTable& t : top.array_of_tables("lattice")) {
-        LatticeDef d;
-        d.name = t.path();
-        d.material = material_of(t, materials);
-        d.radius = positive(t, "radius", t.number("radius"));
-        if (d.radius == 0.0)
-            t.fail("radius", "is required");
-        d.origin = t.vec3("origin").value_or(Vec3{});
-        if (const toml::node* s = t.node("spacing")) {
-            if (s->is_array())
-                d.spacing = *t.vec3("spacing");
-            else {
-                const double a = positive(t, "spacing", t.number("spacing"));
-                d.spacing = {a, a, a};
-            }
-            if (!(d.spacing.x > 0 && d.spacing.y > 0 && d.spacing.z > 0))
-                t.fail("spacing", "must be positive");
-        } else {
-            d.spacing = {2 * d.radius, 2 * d.radius, 2 * d.radius};
-        }
-        const auto count = t.integers("count", 3);
-        if (!count)
-            t.fail("count", "is required ([nx, ny, nz])");
-        for (int k = 0; k < 3; ++k) {
-            if ((*count)[k] <= 0)
-                t.fail("count", "must hold positive integers");
-            d.count[k] = (*count)[k];
-        }
-        d.velocity = t.vec3("velocity").value_or(Vec3{});
-        d.random_speed = t.number("random_speed", 0.0);
-        if (d.random_speed < 0.0)
-            t.fail("random_speed", "must not be negative");
-        t.finish();
-        for (ParticleDef& p : lattice(d, scene.seed, generator++))
-            world.particles.push_back(p);
-    }
-
-    for (TomlTable& t : top.array_of_tables("random_packing")) {
-        RandomPackingDef d;
-        d.name = t.path();
-        d.material = material_of(t, materials);
-        d.count = positive_count(t, "count");
-        if (t.has("radius")) {
-            if (t.has("radius_min") || t.has("radius_max"))
-                t.fail("radius", "give radius or radius_min and radius_max, not both");
-            d.radius_min = d.radius_max = positive(t, "radius", t.number("radius"));
-        } else {
-            if (!t.has("radius_min") || !t.has("radius_max"))
-                t.fail("radius", "is required (or radius_min and radius_max)");
-            d.radius_min = positive(t, "radius_min", t.number("radius_min"));
-            d.radius_max = positive(t, "radius_max", t.number("radius_max"));
-            if (d.radius_max < d.radius_min)
-                t.fail("radius_max", "must not be below radius_min");
-        }
-        const std::string distribution = t.string("size_distribution").value_or("uniform");
-        if (distribution == "power_law") {
-            if (!(d.radius_max > d.radius_min))
-                t.fail("size_distribution", "\"power_law\" needs radius_min < radius_max");
-            d.distribution = SizeDistribution::power_law;
-            d.fractal_dimension =
-                positive(t, "fractal_dimension", t.number("fractal_dimension", 2.5));
-        } else if (distribution != "uniform") {
-            t.fail("size_distribution",
-                   "must be \"uniform\" or \"power_law\", got \"" + distribution + "\"");
-        } else if (t.has("fractal_dimension")) {
-            t.fail("fractal_dimension", "needs size_distribution = \"power_law\"");
-        }
-        const std::string region = t.required_string("region");
-        if (region == "box") {
-            d.region = RegionKind::box;
-            const auto lo = t.vec3("box_min"), hi = t.vec3("box_max");
-            if (!lo || !hi)
-                t.fail(lo ? "box_max" : "box_min", "is required for region = \"box\"");
-            d.box_min = *lo, d.box_max = *hi;
-        } else if (region == "cylinder") {
-            d.region = RegionKind::cylinder;
-            d.base = t.vec3("cylinder_base").value_or(Vec3{});
-            d.cylinder_radius = positive(t, "cylinder_radius", t.number("cylinder_radius"));
-            d.cylinder_height = positive(t, "cylinder_height", t.number("cylinder_height"));
-            if (d.cylinder_radius == 0.0 || d.cylinder_height == 0.0)
-                t.fail(d.cylinder_radius == 0.0 ? "cylinder_radius" : "cylinder_height",
-                       "is required for region = \"cylinder\"");
-        } else {
-            t.fail("region", "must be \"box\" or \"cylinder\", got \"" + region + "\"");
-        }
-        d.gap = t.number("gap", 0.0);
-        if (d.gap < 0.0)
-            t.fail("gap", "must not be negative");
-        d.velocity = t.vec3("velocity").value_or(Vec3{});
-        d.random_speed = t.number("random_speed", 0.0);
-        if (d.random_speed < 0.0)
-            t.fail("random_speed", "must not be negative");
-        if (auto a = t.integer("max_attempts")) {
-            if (*a <= 0)
-                t.fail("max_attempts", "must be a positive integer");
-            d.max_attempts = *a;
-        }
-        t.finish();
-        auto placed = random_packing(d, world.particles, scene.seed, generator++);
-        world.particles.insert(world.particles.end(), placed.begin(), placed.end());
-    }
+    for (TomlTable& t : top.array_of_tables("lattice"))
+        read_lattice(t, materials, scene.seed, generator++, world);
+    for (TomlTable& t : top.array_of_tables("random_packing"))
+        read_random_packing(t, materials, scene.seed, generator++, world);
 
     // [[wall]]
     std::size_t wall_index = world.walls.size();
@@ -592,166 +767,12 @@ Scene parse_scene(const std::string& text, const std::string& source,
                 throw InputError(source + ": two walls are named '" + world.walls[a].name + "'");
     pair_servo_walls(world.walls, wall_tables, partners);
 
-    // [output]
-    if (auto out = top.table("output")) {
-        scene.output.every = out->number("every", 0.0);
-        if (scene.output.every < 0.0)
-            out->fail("every", "must not be negative");
-        scene.output.series_every = out->number("series_every", 0.0);
-        if (scene.output.series_every < 0.0)
-            out->fail("series_every", "must not be negative");
-        scene.output.fields = out->strings("fields").value_or(std::vector<std::string>{});
-        for (const std::string& f : scene.output.fields) {
-            if (f == "velocity" || f == "strength" || f == "contacts")
-                continue;
-            if (f == "spin")
-                world.needs_spin = true;
-            else if (f == "stress" || f == "q")
-                world.needs_stress = true;
-            else
-                out->fail("fields",
-                          "unknown field \"" + f +
-                              "\" (known: velocity, spin, stress, q, strength, contacts)");
-        }
-        scene.output.checkpoint_every = out->number("checkpoint_every", 0.0);
-        if (!(scene.output.checkpoint_every >= 0.0))
-            out->fail("checkpoint_every", "must not be negative");
-        scene.output.quantize = out->number("quantize", 0.0);
-        if (!(scene.output.quantize >= 0.0))
-            out->fail("quantize", "must not be negative");
-        out->finish();
-    }
-
-    // [oedometer]
-    if (auto od = top.table("oedometer")) {
-        OedometerDef d;
-        d.platen = od->required_string("platen");
-        d.base = od->required_string("base");
-        d.area = positive(*od, "area", od->number("area"));
-        if (d.area == 0.0)
-            od->fail("area", "is required");
-        const toml::node* list = od->node("stresses");
-        const toml::array* a = list ? list->as_array() : nullptr;
-        if (!a || a->empty())
-            od->fail("stresses", "expected a non-empty array of stresses in Pa");
-        for (const toml::node& n : *a) {
-            const auto v = n.value<double>();
-            if (!v || !(*v > 0.0))
-                od->fail("stresses", "expected positive numbers");
-            d.stresses.push_back(*v);
-        }
-        d.tolerance = od->number("tolerance", d.tolerance);
-        if (!(d.tolerance > 0.0))
-            od->fail("tolerance", "must be positive");
-        if (auto s = od->integer("settle_steps")) {
-            if (*s <= 0)
-                od->fail("settle_steps", "must be a positive integer");
-            d.settle_steps = static_cast<std::uint64_t>(*s);
-        }
-        if (auto s = od->integer("max_stage_steps")) {
-            if (*s <= 0)
-                od->fail("max_stage_steps", "must be a positive integer");
-            d.max_stage_steps = static_cast<std::uint64_t>(*s);
-        }
-        od->finish();
-        bool platen = false, base = false;
-        for (const WallDef& w : world.walls) {
-            platen |= w.name == d.platen && w.servo.has_value();
-            base |= w.name == d.base;
-        }
-        if (!platen)
-            od->fail("platen", "no wall named '" + d.platen + "' with a servo (servo_stress)");
-        if (!base)
-            od->fail("base", "no wall named '" + d.base + "'");
-        scene.oedometer = d;
-    }
-
-    // [triaxial]
-    if (auto tx = top.table("triaxial")) {
-        TriaxialDef d;
-        const auto count = tx->integer("grains").value_or(d.grains);
-        if (count <= 0)
-            tx->fail("grains", "must be a positive integer");
-        d.grains = count;
-        const auto pos = [&](const char* key, double& v) {
-            v = tx->number(key, v);
-            if (!(v > 0.0))
-                tx->fail(key, "must be positive");
-        };
-        pos("grain_diameter", d.grain_diameter);
-        pos("height", d.height);
-        pos("diameter", d.diameter);
-        pos("void_ratio", d.void_ratio);
-        pos("confining_pressure", d.confining_pressure);
-        pos("strain_increment", d.strain_increment);
-        pos("axial_strain_max", d.axial_strain_max);
-        pos("tolerance", d.tolerance);
-        pos("settle_void_ratio", d.settle_void_ratio);
-        pos("servo_gain", d.servo_gain);
-        pos("servo_max_speed", d.servo_max_speed);
-        if (d.servo_gain >= 1.0)
-            tx->fail("servo_gain", "must lie in (0, 1): a larger gain overshoots");
-        pos("expansion_start", d.expansion_start);
-        if (d.expansion_start >= 1.0)
-            tx->fail("expansion_start",
-                     "must lie in (0, 1): the grains grow from it to their size");
-        if (tx->has("compression_friction")) {
-            d.compression_friction = tx->number("compression_friction", 0.0);
-            if (!(*d.compression_friction >= 0.0))
-                tx->fail("compression_friction", "must not be negative");
-        }
-        d.boundary = tx->choice(
-            "boundary",
-            {{"membrane", TriaxialBoundary::membrane}, {"rigid", TriaxialBoundary::rigid}},
-            TriaxialBoundary::rigid);
-        if (tx->has("material"))
-            d.material = material_of(*tx, materials);
-        else if (world.materials.size() == 1)
-            d.material = 0;
-        else
-            tx->fail("material", "is required when the scene defines several materials");
-        const auto steps = [&](const char* key, std::uint64_t& v) {
-            if (auto x = tx->integer(key)) {
-                if (*x <= 0)
-                    tx->fail(key, "must be a positive integer");
-                v = static_cast<std::uint64_t>(*x);
-            }
-        };
-        steps("increment_steps", d.increment_steps);
-        if (d.increment_steps % 2)
-            tx->fail("increment_steps", "must be even (the platen accelerates, then decelerates)");
-        d.pacing =
-            tx->choice("pacing", {{"time", TriaxialPacing::time}, {"steps", TriaxialPacing::steps}},
-                       TriaxialPacing::time);
-        steps("expansion_steps", d.expansion_steps);
-        steps("settle_steps", d.settle_steps);
-        steps("max_settle_steps", d.max_settle_steps);
-        steps("frame_every", d.frame_every);
-        if (auto n = tx->integer("membrane_nodes_around")) {
-            if (*n != 0 && (*n < 12 || *n > 4096))
-                tx->fail("membrane_nodes_around",
-                         "must be 0 (automatic) or an integer from 12 to 4096");
-            d.membrane_nodes_around = static_cast<int>(*n);
-        }
-        const auto non_negative = [&](const char* key, double& v) {
-            v = tx->number(key, v);
-            if (!(v >= 0.0))
-                tx->fail(key, "must not be negative");
-        };
-        non_negative("membrane_tension_stiffness", d.membrane_tension_stiffness);
-        non_negative("membrane_node_mass", d.membrane_node_mass);
-        non_negative("membrane_damping", d.membrane_damping);
-        if (d.membrane_damping >= 1.0)
-            tx->fail("membrane_damping", "must lie in [0, 1)");
-        pos("membrane_shear_modulus", d.membrane_shear_modulus);
-        d.membrane_poisson = tx->number("membrane_poisson", d.membrane_poisson);
-        if (!(d.membrane_poisson > -1.0 && d.membrane_poisson <= 0.5))
-            tx->fail("membrane_poisson", "must lie in (-1, 0.5]");
-        tx->finish();
-        if (world.materials.empty())
-            tx->fail("material", "the scene defines no material for the grains");
-        scene.triaxial = d;
-    }
+    if (auto t = top.table("output"))
+        read_output(*t, scene);
+    if (auto t = top.table("oedometer"))
+        scene.oedometer = read_oedometer(*t, world);
+    if (auto t = top.table("triaxial"))
+        scene.triaxial = read_triaxial(*t, world, materials);
 
     if (world.particles.empty() && !scene.triaxial)
         throw InputError(source + ": the scene has no particles");

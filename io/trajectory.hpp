@@ -6,7 +6,7 @@
 // checks every chunk's checksum, rebuilds the index by a scan when the
 // footer is missing, and names the frame in every error.
 
-#include "engine/breakage_event.hpp"
+#include "engine/breakage/event.hpp"
 #include "engine/particles.hpp"
 #include "engine/walls.hpp"
 

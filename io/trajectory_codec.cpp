@@ -1,5 +1,6 @@
 #include "io/trajectory_codec.hpp"
 
+#include "engine/breakage/criteria.hpp"
 #include "engine/errors.hpp"
 
 #include <algorithm>
@@ -398,7 +399,7 @@ BreakageEvent decode_event(const unsigned char* p) {
     e.position = {real(get64(p + 48)), real(get64(p + 56)), real(get64(p + 64))};
     e.generation = get32(p + 72);
     const std::uint32_t criterion = get32(p + 76);
-    if (criterion > static_cast<std::uint32_t>(BreakageCriterion::max_contact_force))
+    if (criterion >= breakage_criterion_count)
         throw InputError("breakage event: unknown criterion " + std::to_string(criterion));
     e.criterion = static_cast<BreakageCriterion>(criterion);
     return e;

@@ -1,7 +1,7 @@
 // Breakage: the platen test of paper Eq. 2, Weibull statistics and the size
 // effect, conservation and lineage at splits, thread independence.
 
-#include "engine/breakage.hpp"
+#include "engine/breakage/breakage.hpp"
 #include "engine/stress.hpp"
 #include "helpers.hpp"
 

@@ -6,21 +6,12 @@
 
 #include <cstdint>
 
-#include <cstdint>
-
 namespace crumble {
 
-// What a particle's strength is compared with (breakage.criterion).
-enum class BreakageCriterion : std::uint32_t {
-    // The octahedral shear stress q of its average stress (de Bono & McDowell
-    // 2014, Eq. 1): between platens q = 0.900 F/d^2.
-    octahedral_shear = 0,
-    // Its largest normal contact force over d^2. Of the four criteria that
-    // de Bono & McDowell (Geotechnique 2016) compared, only this one gave
-    // the behaviour seen in experiments.
-    max_contact_force = 1,
-};
-const char* criterion_name(BreakageCriterion c);
+// What a particle's strength is compared with (breakage.criterion): the
+// index of its criterion in BreakageCriteria (engine/breakage/criteria.hpp),
+// as trajectories store it.
+enum class BreakageCriterion : std::uint32_t { octahedral_shear = 0, max_contact_force = 1 };
 
 struct BreakageEvent {
     double time = 0.0;        // s

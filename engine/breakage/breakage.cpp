@@ -1,14 +1,10 @@
-#include "engine/breakage.hpp"
+#include "engine/breakage/breakage.hpp"
 
 #include "engine/random.hpp"
 
 #include <cmath>
 
 namespace crumble {
-
-const char* criterion_name(BreakageCriterion c) {
-    return c == BreakageCriterion::max_contact_force ? "max_contact_force" : "octahedral_shear";
-}
 
 double characteristic_strength(const BreakageSettings& s, double diameter) {
     return s.q0 * std::pow(diameter / s.d_ref, -3.0 / s.weibull_m);

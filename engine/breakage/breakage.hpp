@@ -5,7 +5,7 @@
 // size effect q0(d) = q0_ref (d / d_ref)^(-3/m), drawn from a counter-based
 // stream keyed by (seed, particle id).
 
-#include "engine/breakage_event.hpp"
+#include "engine/breakage/event.hpp"
 #include "engine/particles.hpp"
 
 #include <cstdint>
