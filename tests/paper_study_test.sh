@@ -38,6 +38,8 @@ check "reproduction.py writes the page" '[ $? -eq 0 ] && [ -s "$work/doc/reprodu
 check "the page counts the case's realisations" 'grep -q "| sigma1-q20 | 2 of 2 |" "$work/doc/reproduction.md"'
 check "the page gives the case's void ratios over both seeds" \
   'grep "| q0 = 20 MPa, σ3 = 1 MPa |" "$work/doc/reproduction.md" | grep -q "n = 2"'
+check "a paper value under crumble's range is below it, over it above it, within it inside" \
+  'python3 -c "import sys; sys.path.insert(0, sys.argv[1]); from reproduction import outside; sys.exit(not (outside((0, 0, 0.70, 0.75, 2), 0.66) == \"below the range\" and outside((0, 0, 17, 42, 5), 50) == \"above the range\" and outside((0, 0, 17, 42, 5), 20) == \"inside\"))" "$src/tools"'
 check "the page says what is not run yet" 'grep -q "| 4 MPa | breakages | 1949 | — | not run yet |" "$work/doc/reproduction.md"'
 check "the Fig. 5 chart is drawn and linked" \
   '[ -s "$work/doc/figures/fig5.png" ] && grep -q "](figures/fig5.png)" "$work/doc/reproduction.md"'

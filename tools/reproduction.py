@@ -192,9 +192,9 @@ def outside(s, paper, scale=1.0):
         return ""
     _, _, lo, hi, _ = s
     if paper < lo * scale:
-        return "above the range"
-    if paper > hi * scale:
         return "below the range"
+    if paper > hi * scale:
+        return "above the range"
     return "inside"
 
 
