@@ -76,7 +76,8 @@ endif()
 # finds its benchmark scenes), and the engine and io libraries with their
 # headers and a package config, so that a project can
 #   find_package(crumble) and link crumble::engine or crumble::io.
-install(TARGETS crumble_options crumble_kernels crumble_engine crumble_io EXPORT crumbleTargets
+install(TARGETS crumble_options crumble_kernels crumble_core crumble_breakage crumble_boundaries
+                crumble_simulation crumble_protocols crumble_engine crumble_io EXPORT crumbleTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/crumble)
 foreach(dir kernels engine io)

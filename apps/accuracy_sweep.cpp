@@ -16,9 +16,9 @@
 
 #include "apps/bench_command.hpp"
 #include "apps/build_info.hpp"
-#include "engine/errors.hpp"
-#include "engine/simulation.hpp"
-#include "engine/stability.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/simulation/simulation.hpp"
+#include "engine/simulation/stability.hpp"
 #include "io/scene.hpp"
 #include "io/svg_chart.hpp"
 

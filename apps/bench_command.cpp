@@ -1,8 +1,8 @@
 #include "apps/bench_command.hpp"
 
 #include "apps/build_info.hpp"
-#include "engine/errors.hpp"
-#include "engine/simulation.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/simulation/simulation.hpp"
 #include "io/scene.hpp"
 
 #include <nlohmann/json.hpp>

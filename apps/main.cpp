@@ -7,7 +7,7 @@
 #include "apps/replay.hpp"
 #include "apps/run_command.hpp"
 #include "apps/sweep.hpp"
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 
 #include <CLI/CLI.hpp>
 

@@ -1,7 +1,7 @@
 #include "apps/plot_command.hpp"
 
 #include "apps/sweep.hpp"
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/run_outputs.hpp"
 #include "io/series_table.hpp"
 #include "io/svg_chart.hpp"

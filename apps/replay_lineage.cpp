@@ -1,6 +1,6 @@
 #include "apps/replay.hpp"
 #include "engine/breakage/criteria.hpp"
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/run_outputs.hpp"
 
 #include <algorithm>

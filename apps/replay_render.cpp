@@ -1,5 +1,5 @@
 #include "apps/replay.hpp"
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/render.hpp"
 #include "io/run_outputs.hpp"
 

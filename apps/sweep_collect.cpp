@@ -5,7 +5,7 @@
 
 #include "apps/sweep.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/ensemble.hpp"
 #include "io/run_outputs.hpp"
 

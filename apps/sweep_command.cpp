@@ -1,7 +1,7 @@
 #include "apps/run_command.hpp"
 #include "apps/sweep.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/run_outputs.hpp"
 #include "io/scene.hpp"
 

@@ -1,6 +1,6 @@
 #include "apps/sweep.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/checkpoint.hpp"
 #include "io/run_outputs.hpp"
 

@@ -15,7 +15,7 @@
 //                             [--dimension D] [--solid-fraction F] [--ratios 1,4,16]
 //                             [--out DIR]
 
-#include "engine/simulation.hpp"
+#include "engine/simulation/simulation.hpp"
 #include "io/scene.hpp"
 #include "io/svg_chart.hpp"
 

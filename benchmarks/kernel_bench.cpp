@@ -8,10 +8,10 @@
 #define CATCH_CONFIG_ENABLE_BENCHMARKING
 #include <catch2/catch.hpp>
 
-#include "engine/forces.hpp"
-#include "engine/integrator.hpp"
-#include "engine/simulation.hpp"
-#include "engine/stress.hpp"
+#include "engine/core/forces.hpp"
+#include "engine/core/integrator.hpp"
+#include "engine/simulation/simulation.hpp"
+#include "engine/core/stress.hpp"
 #include "io/scene.hpp"
 
 #include <iostream>

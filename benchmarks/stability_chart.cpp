@@ -12,7 +12,7 @@
 //
 // prints what the checks cost on SCENE.
 
-#include "engine/triaxial.hpp"
+#include "engine/protocols/triaxial.hpp"
 #include "io/checkpoint.hpp"
 #include "io/scene.hpp"
 #include "io/svg_chart.hpp"

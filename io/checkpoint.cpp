@@ -1,6 +1,6 @@
 #include "io/checkpoint.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/trajectory_codec.hpp"
 
 #include <cerrno>

@@ -5,8 +5,8 @@
 // that `crumble run SCENE -o DIR --resume` continues a killed run and ends
 // with the same bits as the run that was never stopped.
 
-#include "engine/simulation.hpp"
-#include "engine/triaxial.hpp"
+#include "engine/simulation/simulation.hpp"
+#include "engine/protocols/triaxial.hpp"
 #include "io/trajectory.hpp"
 
 #include <cstdint>

@@ -1,6 +1,6 @@
 #include "io/particle_files.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/trajectory.hpp"
 
 #include <cctype>

@@ -6,7 +6,7 @@
 // diameter density x y z", an optional Velocities section "id vx vy vz wx wy
 // wz"); and a frame of a crumble trajectory, to start a new scene from it.
 
-#include "engine/simulation.hpp"
+#include "engine/simulation/simulation.hpp"
 
 #include <filesystem>
 #include <optional>

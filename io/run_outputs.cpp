@@ -1,6 +1,6 @@
 #include "io/run_outputs.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 
 #include <cerrno>
 #include <cmath>

@@ -5,7 +5,7 @@
 // written under temporary names and renamed into place, so nothing
 // half-written carries a final name.
 
-#include "engine/simulation.hpp"
+#include "engine/simulation/simulation.hpp"
 #include "io/scene.hpp"
 #include "io/trajectory.hpp"
 

@@ -1,8 +1,8 @@
 #include "io/scene.hpp"
 
 #include "engine/breakage/criteria.hpp"
-#include "engine/errors.hpp"
-#include "engine/packing.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/protocols/packing.hpp"
 #include "io/particle_files.hpp"
 #include "io/toml_reader.hpp"
 

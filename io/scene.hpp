@@ -3,9 +3,9 @@
 // key is documented in docs/scenes.md; an unknown key or a bad value is an
 // InputError naming the file, line, key and reason.
 
-#include "engine/oedometer.hpp"
-#include "engine/simulation.hpp"
-#include "engine/triaxial.hpp"
+#include "engine/protocols/oedometer.hpp"
+#include "engine/simulation/simulation.hpp"
+#include "engine/protocols/triaxial.hpp"
 
 #include <cstdint>
 #include <filesystem>

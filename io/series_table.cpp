@@ -1,6 +1,6 @@
 #include "io/series_table.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 
 #include <algorithm>
 #include <cerrno>

@@ -1,6 +1,6 @@
 #include "io/toml_reader.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 
 #include <algorithm>
 #include <cmath>

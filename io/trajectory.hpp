@@ -7,8 +7,8 @@
 // footer is missing, and names the frame in every error.
 
 #include "engine/breakage/event.hpp"
-#include "engine/particles.hpp"
-#include "engine/walls.hpp"
+#include "engine/core/particles.hpp"
+#include "engine/core/walls.hpp"
 
 #include <cstdint>
 #include <filesystem>

@@ -1,7 +1,7 @@
 #include "io/trajectory_codec.hpp"
 
 #include "engine/breakage/criteria.hpp"
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/trajectory.hpp"
 #include "io/trajectory_codec.hpp"
 

@@ -1,5 +1,5 @@
-#include "engine/errors.hpp"
-#include "engine/simulation.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/simulation/simulation.hpp"
 #include "io/trajectory.hpp"
 #include "io/trajectory_codec.hpp"
 

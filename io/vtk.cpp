@@ -1,6 +1,6 @@
 #include "io/vtk.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/number_text.hpp"
 
 #include <algorithm>

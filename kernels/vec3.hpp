@@ -1,6 +1,6 @@
 #pragma once
 // A plain 3-vector for per-contact arithmetic. Particle data itself lives in
-// structure-of-arrays columns (engine/particles.hpp); a Vec3 is only the
+// structure-of-arrays columns (engine/core/particles.hpp); a Vec3 is only the
 // temporary a kernel assembles from those columns. The lane type T is a
 // scalar (double, float) or an xsimd batch, so that one contact law serves
 // the scalar reference loop and the SIMD kernels (kernels/lanes.hpp).

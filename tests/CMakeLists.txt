@@ -89,3 +89,14 @@ add_test(NAME paper_study COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/paper_study_t
 # The shell tests' python3 is the one found above.
 set_tests_properties(cli sweep replay_export paraview slurm_sweep install paper_study PROPERTIES
                      ENVIRONMENT "CRUMBLE_PYTHON=${CRUMBLE_PYTHON}")
+
+# The rooms' include check (cmake/check_room.cmake) refuses an upward
+# include, naming the file, the include and the rooms allowed.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/upward.hpp "#include \"engine/simulation/simulation.hpp\"\n")
+add_test(NAME rooms_refuse_upward_include
+         COMMAND ${CMAKE_COMMAND} -DROOM=core -DUSES= -DFILES=${CMAKE_CURRENT_BINARY_DIR}/upward.hpp
+                 -DSTAMP=${CMAKE_CURRENT_BINARY_DIR}/upward.stamp
+                 -P ${CMAKE_SOURCE_DIR}/cmake/check_room.cmake)
+set_tests_properties(rooms_refuse_upward_include PROPERTIES
+  PASS_REGULAR_EXPRESSION
+  "upward.hpp:[ \n]+#include[ \n]+\"engine/simulation/simulation.hpp\":[ \n]+engine/core[ \n]+may[ \n]+use[ \n]+only[ \n]+engine/[{]core[}]")

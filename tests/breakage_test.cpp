@@ -2,7 +2,7 @@
 // effect, conservation and lineage at splits, thread independence.
 
 #include "engine/breakage/breakage.hpp"
-#include "engine/stress.hpp"
+#include "engine/core/stress.hpp"
 #include "helpers.hpp"
 
 #include <catch2/catch.hpp>

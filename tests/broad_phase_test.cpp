@@ -2,8 +2,8 @@
 // brute force, at size ratios to 1000), springs survive rebuilds, and the
 // trajectory depends neither on the thread count nor on the grid.
 
-#include "engine/packing.hpp"
-#include "engine/random.hpp"
+#include "engine/protocols/packing.hpp"
+#include "engine/core/random.hpp"
 #include "helpers.hpp"
 
 #include <catch2/catch.hpp>

@@ -1,7 +1,7 @@
 // Bands over realisations (io/ensemble.hpp): hand-made series, each band
 // value checked against its own computation here.
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/ensemble.hpp"
 
 #include <catch2/catch.hpp>

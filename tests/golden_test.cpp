@@ -13,7 +13,7 @@
 // hash is pinned per build: the compiler, the build type and the instruction
 // set xsimd targets.
 
-#include "engine/triaxial.hpp"
+#include "engine/protocols/triaxial.hpp"
 #include "helpers.hpp"
 
 #include <catch2/catch.hpp>

@@ -2,7 +2,7 @@
 // Shared by the tests: building a simulation from scene text, and the Hertz
 // theory the impact tests compare against.
 
-#include "engine/simulation.hpp"
+#include "engine/simulation/simulation.hpp"
 #include "io/scene.hpp"
 
 #include <cmath>

@@ -21,7 +21,7 @@ check "the package config is installed" '[ -n "$(find "$work/prefix" -name crumb
 if [ "$type" = Release ]; then
   check "the source path is not compiled into crumble" '! grep -qF "$src" "$work/prefix/bin/crumble"'
 fi
-check "the headers are installed" '[ -f "$work/prefix/include/crumble/io/scene.hpp" ] && [ -f "$work/prefix/include/crumble/engine/simulation.hpp" ]'
+check "the headers are installed" '[ -f "$work/prefix/include/crumble/io/scene.hpp" ] && [ -f "$work/prefix/include/crumble/engine/simulation/simulation.hpp" ]'
 
 # From a folder with no scenes/ in it, so the installed copies are the ones found.
 mkdir "$work/elsewhere"

@@ -2,18 +2,18 @@
 // one pair at a time) on random pairs and on the edge cases of the law.
 //
 // Tolerance: each value within 1e-12 of the largest magnitude of its column.
-// engine/forces.cpp is compiled with -ffp-contract=off so that no multiply-
+// engine/core/forces.cpp is compiled with -ffp-contract=off so that no multiply-
 // add is fused in one path and not in the other; the Release build then
 // gives the same bits in both (checked when this test was written), the
 // sanitizer build (RelWithDebInfo) differs in the last bits. (With
 // contraction on, a contact right on the Coulomb limit slid in one path
 // and stuck in the other: differences of 1e-6 N, far outside this bound.)
 
-#include "engine/broad_phase.hpp"
-#include "engine/forces.hpp"
-#include "engine/integrator.hpp"
-#include "engine/materials.hpp"
-#include "engine/stress.hpp"
+#include "engine/core/broad_phase.hpp"
+#include "engine/core/forces.hpp"
+#include "engine/core/integrator.hpp"
+#include "engine/core/materials.hpp"
+#include "engine/core/stress.hpp"
 #include "kernels/lanes.hpp"
 
 #include <catch2/catch.hpp>

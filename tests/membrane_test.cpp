@@ -2,8 +2,8 @@
 // encloses, the pressure it passes to a rigid core, and that fragments
 // pressed against it do not pass.
 
-#include "engine/membrane.hpp"
-#include "engine/simulation.hpp"
+#include "engine/boundaries/membrane.hpp"
+#include "engine/simulation/simulation.hpp"
 #include "helpers.hpp"
 
 #include <catch2/catch.hpp>

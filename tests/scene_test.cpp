@@ -1,8 +1,8 @@
 // Scenes: keys, overrides, generators, particle files, and every bad input
 // refused with a message that names what is wrong.
 
-#include "engine/errors.hpp"
-#include "engine/triaxial.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/protocols/triaxial.hpp"
 #include "helpers.hpp"
 #include "io/particle_files.hpp"
 

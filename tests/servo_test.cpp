@@ -1,6 +1,6 @@
 // Servo walls and the stress-controlled oedometer protocol.
 
-#include "engine/oedometer.hpp"
+#include "engine/protocols/oedometer.hpp"
 #include "helpers.hpp"
 
 #include <catch2/catch.hpp>

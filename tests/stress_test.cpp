@@ -1,7 +1,7 @@
 // Particle stress: the platen check of paper Eq. 2, isotropic loading, and
 // the eigen solver against the invariant form of q.
 
-#include "engine/stress.hpp"
+#include "engine/core/stress.hpp"
 #include "helpers.hpp"
 
 #include <catch2/catch.hpp>

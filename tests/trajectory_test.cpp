@@ -2,7 +2,7 @@
 // its recorded bound, random access, a run killed mid-write, and damaged
 // files (truncated, bytes flipped) refused with errors naming the frame.
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "helpers.hpp"
 #include "io/render.hpp"
 #include "io/trajectory.hpp"

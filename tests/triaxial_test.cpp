@@ -2,7 +2,7 @@
 // the membrane: the series obeys its own definitions, a dense unbreakable
 // specimen dilates after its peak, and weak grains break and contract it.
 
-#include "engine/triaxial.hpp"
+#include "engine/protocols/triaxial.hpp"
 #include "helpers.hpp"
 
 #include <catch2/catch.hpp>

@@ -1,6 +1,6 @@
 #include "engine/breakage/breakage.hpp"
 
-#include "engine/random.hpp"
+#include "engine/core/random.hpp"
 
 #include <cmath>
 

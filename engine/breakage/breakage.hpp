@@ -6,7 +6,7 @@
 // stream keyed by (seed, particle id).
 
 #include "engine/breakage/event.hpp"
-#include "engine/particles.hpp"
+#include "engine/core/particles.hpp"
 
 #include <cstdint>
 #include <vector>

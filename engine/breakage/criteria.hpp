@@ -11,9 +11,9 @@
 // "Adding a breakage criterion").
 
 #include "engine/breakage/event.hpp"
-#include "engine/particles.hpp"
-#include "engine/registry.hpp"
-#include "engine/stress.hpp"
+#include "engine/core/particles.hpp"
+#include "engine/core/registry.hpp"
+#include "engine/core/stress.hpp"
 
 #include <cmath>
 #include <string>

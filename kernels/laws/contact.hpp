@@ -15,7 +15,7 @@
 //   critical_step(material, radius, density, mass)  the time scale that
 //                              run.dt_fraction scales,
 //   critical_step_name         and its name in messages
-// and is registered in engine/contact_laws.hpp.
+// and is registered in engine/core/contact_laws.hpp.
 
 #include "kernels/lanes.hpp"
 #include "kernels/vec3.hpp"
@@ -31,7 +31,7 @@ enum class Damping { none, viscous, local };
 // A material as the laws read it; each law uses its own elastic keys.
 struct MaterialDef {
     std::string name;
-    std::uint32_t law = 0;             // index in ContactLaws (engine/contact_laws.hpp)
+    std::uint32_t law = 0;             // index in ContactLaws (engine/core/contact_laws.hpp)
     double shear_modulus = 0.0;        // G, Pa (Hertz)
     double poisson = 0.0;              // nu (Hertz)
     double normal_stiffness = 0.0;     // N/m (linear)

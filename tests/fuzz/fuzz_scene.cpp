@@ -16,7 +16,7 @@
 // max_attempts tries per sphere rather than a million (about 20 s under the
 // sanitizers). The reader itself has no such limits.
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/scene.hpp"
 #include "io/toml_reader.hpp"
 

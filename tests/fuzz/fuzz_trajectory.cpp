@@ -2,7 +2,7 @@
 // trajectory or are refused with InputError; nothing else may happen (no
 // crash, no sanitizer report, no other exception).
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "io/trajectory.hpp"
 
 #include <cstddef>

@@ -1,7 +1,7 @@
 // One grain falling freely for 1,000 steps of 1 us: velocity Verlet gives
 // v_z = -g t exactly, so the printed speed checks that the installed
 // headers and libraries work together, not only that they link.
-#include "engine/simulation.hpp"
+#include "engine/simulation/simulation.hpp"
 #include "io/scene.hpp"
 
 #include <cstdio>

@@ -1,4 +1,4 @@
-#include "engine/particle_blocks.hpp"
+#include "engine/core/particle_blocks.hpp"
 
 #include <tbb/global_control.h>
 

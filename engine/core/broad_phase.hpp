@@ -20,8 +20,8 @@
 //   over the box than particles is a dense array; a finer one is hashed, so
 //   it costs what its particles do, not what the box does.
 
-#include "engine/contacts.hpp"
-#include "engine/walls.hpp"
+#include "engine/core/contacts.hpp"
+#include "engine/core/walls.hpp"
 
 #include <cstdint>
 #include <vector>
@@ -64,7 +64,7 @@ public:
     // Rebuilds both lists; contacts are resized to the new lists with their
     // springs carried over by (id, id) and (id, wall). When the storage was
     // reordered since the last build, `ids_of_old_lists` gives the particles'
-    // ids in the order the current lists index (engine/morton.hpp).
+    // ids in the order the current lists index (engine/core/morton.hpp).
     void rebuild(const Particles& p, const std::vector<WallDef>& walls, PairContacts& pair_contacts,
                  ContactColumns& wall_contacts,
                  const std::vector<std::uint64_t>* ids_of_old_lists = nullptr);

@@ -1,9 +1,9 @@
-// The particles' stress sum, apart from engine/stress.cpp because it is
+// The particles' stress sum, apart from engine/core/stress.cpp because it is
 // compiled without contraction (engine/CMakeLists.txt), so that its
 // registers and its scalar reference round alike, while the eigen solve
 // there, whose bits set the split directions, keeps the compiler's default.
 
-#include "engine/stress.hpp"
+#include "engine/core/stress.hpp"
 
 #if defined(__AVX2__)
 #include <immintrin.h>

@@ -1,6 +1,6 @@
-#include "engine/membrane.hpp"
+#include "engine/boundaries/membrane.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 
 #include <algorithm>
 #include <cmath>

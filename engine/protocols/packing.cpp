@@ -1,7 +1,7 @@
-#include "engine/packing.hpp"
+#include "engine/protocols/packing.hpp"
 
-#include "engine/errors.hpp"
-#include "engine/random.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/core/random.hpp"
 
 #include <algorithm>
 #include <array>
@@ -45,7 +45,7 @@ namespace {
 // Sparse grids of placed spheres for overlap queries, one level per size
 // (cells doubling in width), so that a small sphere tried among large ones
 // scans a few cells of each level rather than every small sphere near it:
-// the same hierarchy as the broad phase's (engine/broad_phase.hpp).
+// the same hierarchy as the broad phase's (engine/core/broad_phase.hpp).
 class PlacementGrid {
 public:
     // `smallest` and `largest`: the radii the grid will hold.

@@ -1,10 +1,10 @@
-#include "engine/simulation.hpp"
+#include "engine/simulation/simulation.hpp"
 
-#include "engine/errors.hpp"
-#include "engine/forces.hpp"
-#include "engine/integrator.hpp"
-#include "engine/morton.hpp"
-#include "engine/stress.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/core/forces.hpp"
+#include "engine/core/integrator.hpp"
+#include "engine/core/morton.hpp"
+#include "engine/core/stress.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/flow_graph.h>

@@ -4,7 +4,7 @@
 // breakage check/relax loop runs (paper §2.3) until a check finds nothing,
 // and the stage's void ratio is recorded.
 
-#include "engine/simulation.hpp"
+#include "engine/simulation/simulation.hpp"
 
 #include <cstdint>
 #include <functional>

@@ -6,9 +6,9 @@
 // only when something reads it (Simulation::particles_with_stress): the
 // breakage check, an output, a checkpoint.
 
-#include "engine/contacts.hpp"
-#include "engine/forces.hpp"
-#include "engine/particle_blocks.hpp"
+#include "engine/core/contacts.hpp"
+#include "engine/core/forces.hpp"
+#include "engine/core/particle_blocks.hpp"
 
 #include <array>
 #include <numbers>
@@ -28,7 +28,7 @@ PrincipalStresses principal_stresses(const Particles& p, std::size_t i);
 double octahedral_shear_stress(double xx, double yy, double zz, double xy, double xz, double yz);
 
 // One particle's stress, summed contact by contact in the force sum's order
-// (engine/forces.cpp): its pairs, the pairs it is the partner in, its wall
+// (engine/core/forces.cpp): its pairs, the pairs it is the partner in, its wall
 // contacts, its membrane contacts. Every contact adds arm sym(n (x) f), arm = R -
 // overlap/2: the branch vector is -arm n for the first particle of a pair
 // with force f, and +arm n for the partner with force -f; the minus of

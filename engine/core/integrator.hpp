@@ -3,9 +3,9 @@
 // drift before the forces, a half kick after. Forces that depend on velocity
 // (damping, the tangential spring increment) see the half-step velocity.
 // The first half kick and the drift run in one pass with the packing of the
-// pair stage's partner records (kick_drift_and_pack, engine/forces.hpp).
+// pair stage's partner records (kick_drift_and_pack, engine/core/forces.hpp).
 
-#include "engine/particles.hpp"
+#include "engine/core/particles.hpp"
 
 namespace crumble {
 

@@ -1,4 +1,4 @@
-#include "engine/broad_phase.hpp"
+#include "engine/core/broad_phase.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>

@@ -1,4 +1,4 @@
-#include "engine/integrator.hpp"
+#include "engine/core/integrator.hpp"
 
 #include "kernels/lanes.hpp"
 

@@ -6,7 +6,7 @@
 // A new law is its header plus a line here and its material keys in
 // io/scene.cpp (docs/architecture.md, "Adding a contact law").
 
-#include "engine/registry.hpp"
+#include "engine/core/registry.hpp"
 #include "kernels/laws/hertz_mindlin.hpp"
 #include "kernels/laws/linear_spring.hpp"
 

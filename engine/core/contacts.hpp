@@ -3,7 +3,7 @@
 // candidate sphere–wall pair). The force stages write force/normal/overlap;
 // the reduction and stress stages read them.
 
-#include "engine/particles.hpp"
+#include "engine/core/particles.hpp"
 
 #include <xsimd/memory/xsimd_aligned_allocator.hpp>
 

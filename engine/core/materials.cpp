@@ -1,6 +1,6 @@
-#include "engine/materials.hpp"
+#include "engine/core/materials.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 
 #include <utility>
 

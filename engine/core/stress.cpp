@@ -1,4 +1,4 @@
-#include "engine/stress.hpp"
+#include "engine/core/stress.hpp"
 
 #include <Eigen/Eigenvalues>
 

@@ -1,4 +1,4 @@
-#include "engine/morton.hpp"
+#include "engine/core/morton.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -11,7 +11,7 @@
 // before anything is written (frames, series rows, checkpoints), so no
 // output holds a state that failed them.
 
-#include "engine/forces.hpp"
+#include "engine/core/forces.hpp"
 #include "kernels/vec3.hpp"
 
 #include <cstdint>

@@ -4,10 +4,10 @@
 // over the step's particle blocks; a pair goes with its first particle, a
 // wall contact with its particle.
 
-#include "engine/contacts.hpp"
-#include "engine/materials.hpp"
-#include "engine/particle_blocks.hpp"
-#include "engine/walls.hpp"
+#include "engine/core/contacts.hpp"
+#include "engine/core/materials.hpp"
+#include "engine/core/particle_blocks.hpp"
+#include "engine/core/walls.hpp"
 
 #include <xsimd/memory/xsimd_aligned_allocator.hpp>
 
@@ -50,7 +50,7 @@ void size_pair_packing(PairPacking& packing, std::size_t particles);
 void pack_partners(const Particles& p, std::size_t first, std::size_t last, double dt,
                    PairPacking& packing);
 // The step's first half kick and drift of the block (velocity Verlet, as
-// engine/integrator.hpp), then its partner records from the new state, in
+// engine/core/integrator.hpp), then its partner records from the new state, in
 // one pass over its columns, which the two passes read twice. Measured at
 // 1 thread against a pass for each: 1.05x (dense-15) and 1.06x (dense-60)
 // in one run of 6 alternating rounds, 0.95x and 0.95x in another.
@@ -73,7 +73,7 @@ double wall_forces(const Particles& p, const MaterialTable& materials,
                    std::size_t first, std::size_t last, ForceKernel kernel = ForceKernel::simd);
 // Per particle: gravity plus its contacts' forces and moments, then local
 // damping for materials that use it (the particles' stress is its own pass,
-// engine/stress.hpp). The SIMD and scalar kernels give the same bits.
+// engine/core/stress.hpp). The SIMD and scalar kernels give the same bits.
 void sum_particle_forces(Particles& p, const MaterialTable& materials, const PairList& pairs,
                          const PairContacts& pair_contacts, const WallPairList& wall_pairs,
                          const ContactColumns& wall_contacts, Vec3 gravity,

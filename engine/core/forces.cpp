@@ -1,4 +1,4 @@
-#include "engine/forces.hpp"
+#include "engine/core/forces.hpp"
 
 #include <cmath>
 #if defined(__AVX2__)

@@ -14,13 +14,13 @@
 #include "engine/breakage/breakage.hpp"
 #include "engine/breakage/criteria.hpp"
 #include "engine/breakage/event.hpp"
-#include "engine/broad_phase.hpp"
-#include "engine/forces.hpp"
-#include "engine/materials.hpp"
-#include "engine/membrane.hpp"
-#include "engine/particles.hpp"
-#include "engine/stability.hpp"
-#include "engine/walls.hpp"
+#include "engine/core/broad_phase.hpp"
+#include "engine/core/forces.hpp"
+#include "engine/core/materials.hpp"
+#include "engine/boundaries/membrane.hpp"
+#include "engine/core/particles.hpp"
+#include "engine/simulation/stability.hpp"
+#include "engine/core/walls.hpp"
 
 #include <cstdint>
 #include <functional>
@@ -57,7 +57,7 @@ struct WorldDef {
     GridKind grid = GridKind::hierarchical;
     ForceKernel force_kernel = ForceKernel::simd;
     // Reorder the particle storage along a Morton curve at each neighbour
-    // rebuild of the step (engine/morton.hpp).
+    // rebuild of the step (engine/core/morton.hpp).
     bool spatial_sort = true;
     bool needs_stress = false;
     bool needs_spin = false; // spin is output even without friction

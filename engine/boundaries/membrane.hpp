@@ -8,9 +8,9 @@
 // take by barycentric weights. With the two platen polygons it closes the
 // specimen, so the volume is that of a polyhedron, exactly.
 
-#include "engine/contacts.hpp"
-#include "engine/materials.hpp"
-#include "engine/particle_blocks.hpp"
+#include "engine/core/contacts.hpp"
+#include "engine/core/materials.hpp"
+#include "engine/core/particle_blocks.hpp"
 
 #include <array>
 #include <cmath>

@@ -5,7 +5,7 @@
 // gathers then hit lines already in cache. The order depends only on
 // positions and ids (ties), never on threads.
 
-#include "engine/particles.hpp"
+#include "engine/core/particles.hpp"
 
 #include <cstdint>
 #include <vector>

@@ -1,7 +1,7 @@
 #pragma once
 // Materials by name and the per-pair contact constants precomputed from them.
 
-#include "engine/contact_laws.hpp"
+#include "engine/core/contact_laws.hpp"
 
 #include <cstdint>
 #include <optional>

@@ -1,6 +1,6 @@
-#include "engine/stability.hpp"
+#include "engine/simulation/stability.hpp"
 
-#include "engine/simulation.hpp"
+#include "engine/simulation/simulation.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -3,7 +3,7 @@
 // without overlap (random sequential addition) in a box or an upright
 // cylinder, with radii uniform or following a power law.
 
-#include "engine/simulation.hpp"
+#include "engine/simulation/simulation.hpp"
 
 #include <cstdint>
 #include <string>

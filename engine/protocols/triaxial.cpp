@@ -1,7 +1,7 @@
-#include "engine/triaxial.hpp"
+#include "engine/protocols/triaxial.hpp"
 
-#include "engine/errors.hpp"
-#include "engine/packing.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/protocols/packing.hpp"
 
 #include <algorithm>
 #include <cmath>

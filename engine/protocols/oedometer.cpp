@@ -1,6 +1,6 @@
-#include "engine/oedometer.hpp"
+#include "engine/protocols/oedometer.hpp"
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 
 #include <cmath>
 

@@ -5,7 +5,7 @@
 // top platen accelerates, decelerates and stops after each strain
 // increment, and the breakage check/relax loop runs before the next.
 
-#include "engine/simulation.hpp"
+#include "engine/simulation/simulation.hpp"
 
 #include <cstdint>
 #include <functional>
