@@ -118,15 +118,7 @@ private:
 
 // Every column of the particle storage, written and read in one order.
 template <class Io, class P> void particle_columns(Io& io, P& p) {
-    io.column(p.position), io.column(p.velocity), io.column(p.force);
-    io.column(p.spin), io.column(p.torque);
-    io.column(p.radius), io.column(p.inv_mass), io.column(p.inv_inertia);
-    io.column(p.mass), io.column(p.material), io.column(p.id), io.column(p.flags);
-    io.column(p.parent), io.column(p.generation), io.column(p.strength);
-    for (auto* c :
-         {&p.stress.xx, &p.stress.yy, &p.stress.zz, &p.stress.xy, &p.stress.xz, &p.stress.yz})
-        io.column(*c);
-    io.column(p.octahedral_shear);
+    Particles::for_each_column(p, [&](auto& column) { io.column(column); });
 }
 
 template <class Io, class C> void contact_columns(Io& io, C& c) {

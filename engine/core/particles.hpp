@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <numbers>
+#include <type_traits>
 #include <vector>
 
 namespace crumble {
@@ -29,10 +30,6 @@ struct Vec3Column {
     void set(std::size_t i, Vec3 v) { x[i] = v.x, y[i] = v.y, z[i] = v.z; }
     void add(std::size_t i, Vec3 v) { x[i] += v.x, y[i] += v.y, z[i] += v.z; }
     void push_back(Vec3 v) { x.push_back(v.x), y.push_back(v.y), z.push_back(v.z); }
-    void push_copy(std::size_t i) {
-        if (!empty())
-            push_back(get(i));
-    }
 };
 
 // Reorders a column: entry k becomes the old entry from[k].
@@ -56,11 +53,6 @@ struct SymTensorColumn {
             c->assign(n, 0.0);
     }
     bool empty() const { return xx.empty(); }
-    void push_copy(std::size_t i) {
-        for (auto* c : {&xx, &yy, &zz, &xy, &xz, &yz})
-            if (!c->empty())
-                c->push_back((*c)[i]);
-    }
 };
 
 // Parent of an original grain (one that no breakage made).
@@ -101,37 +93,34 @@ struct Particles {
 
     std::size_t size() const { return radius.size(); }
 
-    // Appends a copy of particle i to every column the scene has: the one
-    // place that must know them all when storage grows (breakage).
+    // f(column) for every column, in one order: the one place that lists
+    // them all, for growing the storage (breakage), reordering it and
+    // checkpoints. A Vec3Column or a tensor goes as its components; P is
+    // Particles or const Particles.
+    template <class P, class F> static void for_each_column(P& p, F&& f) {
+        for (auto* c : {&p.position, &p.velocity, &p.force, &p.spin, &p.torque})
+            f(c->x), f(c->y), f(c->z);
+        f(p.radius), f(p.inv_mass), f(p.inv_inertia), f(p.mass), f(p.material);
+        f(p.id), f(p.flags), f(p.parent), f(p.generation), f(p.strength);
+        for (auto* c :
+             {&p.stress.xx, &p.stress.yy, &p.stress.zz, &p.stress.xy, &p.stress.xz, &p.stress.yz})
+            f(*c);
+        f(p.octahedral_shear);
+    }
+    // Appends a copy of particle i to every column the scene has.
     void push_copy(std::size_t i) {
-        for (Vec3Column* c : {&position, &velocity, &force, &spin, &torque})
-            c->push_copy(i);
-        const auto copy = [i](auto& column) {
+        for_each_column(*this, [i](auto& column) {
             if (!column.empty())
                 column.push_back(column[i]);
-        };
-        copy(radius), copy(inv_mass), copy(inv_inertia), copy(mass), copy(material);
-        copy(id), copy(flags), copy(parent), copy(generation), copy(strength);
-        copy(octahedral_shear);
-        stress.push_copy(i);
+        });
     }
     // Reorders the storage (every column): particle k becomes the old
     // particle from[k]. Ids go with their particles.
     void permute(const std::vector<std::uint32_t>& from) {
-        std::vector<double> d;
-        for (Vec3Column* c : {&position, &velocity, &force, &spin, &torque})
-            permute_column(c->x, from, d), permute_column(c->y, from, d),
-                permute_column(c->z, from, d);
-        for (auto* c : {&radius, &inv_mass, &inv_inertia, &mass, &strength, &octahedral_shear})
-            permute_column(*c, from, d);
-        for (auto* c : {&stress.xx, &stress.yy, &stress.zz, &stress.xy, &stress.xz, &stress.yz})
-            permute_column(*c, from, d);
-        std::vector<std::uint64_t> u64;
-        permute_column(id, from, u64), permute_column(parent, from, u64);
-        std::vector<std::uint32_t> u32;
-        permute_column(material, from, u32), permute_column(generation, from, u32);
-        std::vector<std::uint8_t> u8;
-        permute_column(flags, from, u8);
+        for_each_column(*this, [&](auto& column) {
+            std::remove_reference_t<decltype(column)> scratch;
+            permute_column(column, from, scratch);
+        });
     }
     bool has_spin() const { return !spin.empty(); }
     bool has_stress() const { return !stress.empty(); }

@@ -32,6 +32,13 @@ std::string fmt(double v) {
     return s.str();
 }
 
+// The blocks' running maximum: `seen` becomes at least m.
+void raise_to(std::atomic<double>& seen, double m) {
+    double now = seen.load();
+    while (m > now && !seen.compare_exchange_weak(now, m)) {
+    }
+}
+
 } // namespace
 
 using tbb::flow::continue_msg;
@@ -218,103 +225,26 @@ Simulation::Simulation(WorldDef def)
     overlap_.valid = with_law(materials_.law(), []<class Law>() { return Law::valid_overlap; });
     stability_.rebase(*this);
 
-    // The step graph, with only the nodes this scene needs.
+    // The step graph, with only the nodes this scene needs (the stages'
+    // reads and writes: simulation.hpp, "The step's stages").
     graph_ = std::make_unique<Graph>();
     Graph& g = *graph_;
-    // Stages that touch only a block's own particles run in that block's
-    // loop, so a step has three parallel loops (barriers), not seven:
-    // kick, drift and packing; the contact forces; sum and kick.
-    Node* drift = g.add([this] {
-        std::atomic<double> moved2{0.0}; // the largest squared move since the lists' build
-        blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
-            kick_drift_and_pack(particles_, first, last, dt_, pair_packing_);
-            const double m = broad_phase_.displacement2_since_build(particles_, first, last);
-            double seen = moved2.load();
-            while (m > seen && !moved2.compare_exchange_weak(seen, m)) {
-            }
-        });
-        max_displacement2_ = moved2.load();
-        for (std::size_t k = 0; k < walls_.size(); ++k) {
-            WallDef& w = walls_[k];
-            if (w.servo) {
-                // Positive speed moves towards the particles.
-                double load = wall_load_[k].normal_load, stiffness = wall_load_[k].stiffness;
-                if (w.servo->paired_with >= 0) {
-                    const WallLoad& partner =
-                        wall_load_[static_cast<std::size_t>(w.servo->paired_with)];
-                    load = 0.5 * (load + partner.normal_load);
-                    stiffness = 0.5 * (stiffness + partner.stiffness);
-                }
-                const double v = servo_speed(*w.servo, load, stiffness, dt_);
-                if (w.kind == WallKind::plane)
-                    w.velocity = v * w.normal;
-                else
-                    w.radial_velocity = -v;
-            }
-            w.point += dt_ * w.velocity;
-            w.radius += dt_ * w.radial_velocity;
-        }
-        if (membrane_) {
-            membrane_->kick_and_drift(dt_);
-            move_membrane_ends();
-        }
-    });
-    Node* broad = g.add([this] {
-        broad_phase_.count_step();
-        if (broad_phase_.needs_rebuild(particles_, walls_, max_displacement2_)) {
-            stability_.check_positions(*this);
-            rebuild_neighbours();
-        }
-    });
-    Node* contacts = g.add([this] {
-        const bool walls = !walls_.empty();
-        std::atomic<double> largest{0.0};
-        blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
-            double m = pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
-                                   pair_packing_, dt_, first, last, force_kernel_);
-            if (walls)
-                m = std::max(m, wall_forces(particles_, materials_, walls_,
-                                            broad_phase_.wall_pairs(), wall_contacts_,
-                                            pair_packing_, dt_, first, last, force_kernel_));
-            double seen = largest.load();
-            while (m > seen && !largest.compare_exchange_weak(seen, m)) {
-            }
-        });
-        note_overlap(largest.load());
-        if (walls)
-            sum_wall_loads(particles_, materials_, walls_, broad_phase_.wall_pairs(),
-                           wall_contacts_, wall_load_);
-    });
-    Node* finish = g.add([this] {
-        const BoundaryContacts membrane = membrane_contacts();
-        blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
-            sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
-                                broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane,
-                                first, last, force_kernel_);
-            kick(particles_, first, last, dt_);
-        });
-        if (membrane_)
-            membrane_->kick(dt_);
-        time_ += dt_;
-        ++steps_;
-        stress_current_ = false;
-        blocks_.end_step();
-    });
+    Node* drift = g.add([this] { stage_drift(); });
     // The stages run one after another, each a parallel loop over the
     // particle blocks. Two of them side by side would take a thread from
     // each other and hand blocks to the other core (see ParticleBlocks):
     // measured on bed-27000, the pair and wall stages side by side moved
     // one block in ten.
-    tbb::flow::make_edge(*drift, *broad);
-    Node* last = broad;
+    Node* last = drift;
     const auto then = [&](Node* next) {
         tbb::flow::make_edge(*last, *next);
         last = next;
     };
-    then(contacts);
+    then(g.add([this] { stage_neighbours(); }));
+    then(g.add([this] { stage_contacts(); }));
     if (membrane_)
         then(g.add([this] { update_membrane(dt_); }));
-    then(finish);
+    then(g.add([this] { stage_finish(); }));
     // Splitting changes the storage every stage reads: it comes last.
     if (needs_stress_ && breakable())
         then(g.add([this] {
@@ -322,6 +252,85 @@ Simulation::Simulation(WorldDef def)
                 check_breakage();
         }));
     g.entry = drift;
+}
+
+// Stages that touch only a block's own particles run in that block's loop,
+// so a step has three parallel loops (barriers), not seven: kick, drift and
+// packing; the contact forces; sum and kick.
+void Simulation::stage_drift() {
+    std::atomic<double> moved2{0.0}; // the largest squared move since the lists' build
+    blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
+        kick_drift_and_pack(particles_, first, last, dt_, pair_packing_);
+        const double m = broad_phase_.displacement2_since_build(particles_, first, last);
+        raise_to(moved2, m);
+    });
+    max_displacement2_ = moved2.load();
+    for (std::size_t k = 0; k < walls_.size(); ++k) {
+        WallDef& w = walls_[k];
+        if (w.servo) {
+            // Positive speed moves towards the particles.
+            double load = wall_load_[k].normal_load, stiffness = wall_load_[k].stiffness;
+            if (w.servo->paired_with >= 0) {
+                const WallLoad& partner =
+                    wall_load_[static_cast<std::size_t>(w.servo->paired_with)];
+                load = 0.5 * (load + partner.normal_load);
+                stiffness = 0.5 * (stiffness + partner.stiffness);
+            }
+            const double v = servo_speed(*w.servo, load, stiffness, dt_);
+            if (w.kind == WallKind::plane)
+                w.velocity = v * w.normal;
+            else
+                w.radial_velocity = -v;
+        }
+        w.point += dt_ * w.velocity;
+        w.radius += dt_ * w.radial_velocity;
+    }
+    if (membrane_) {
+        membrane_->kick_and_drift(dt_);
+        move_membrane_ends();
+    }
+}
+
+void Simulation::stage_neighbours() {
+    broad_phase_.count_step();
+    if (broad_phase_.needs_rebuild(particles_, walls_, max_displacement2_)) {
+        stability_.check_positions(*this);
+        rebuild_neighbours();
+    }
+}
+
+void Simulation::stage_contacts() {
+    const bool walls = !walls_.empty();
+    std::atomic<double> largest{0.0};
+    blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
+        double m = pair_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
+                               pair_packing_, dt_, first, last, force_kernel_);
+        if (walls)
+            m = std::max(m, wall_forces(particles_, materials_, walls_, broad_phase_.wall_pairs(),
+                                        wall_contacts_, pair_packing_, dt_, first, last,
+                                        force_kernel_));
+        raise_to(largest, m);
+    });
+    note_overlap(largest.load());
+    if (walls)
+        sum_wall_loads(particles_, materials_, walls_, broad_phase_.wall_pairs(), wall_contacts_,
+                       wall_load_);
+}
+
+void Simulation::stage_finish() {
+    const BoundaryContacts membrane = membrane_contacts();
+    blocks_.for_each(particles_.size(), [&](std::size_t first, std::size_t last) {
+        sum_particle_forces(particles_, materials_, broad_phase_.pairs(), pair_contacts_,
+                            broad_phase_.wall_pairs(), wall_contacts_, gravity_, membrane, first,
+                            last, force_kernel_);
+        kick(particles_, first, last, dt_);
+    });
+    if (membrane_)
+        membrane_->kick(dt_);
+    time_ += dt_;
+    ++steps_;
+    stress_current_ = false;
+    blocks_.end_step();
 }
 
 Simulation::~Simulation() = default;

@@ -11,16 +11,16 @@
 // core. Nodes exist only where the scene needs them: walls, membrane,
 // stress (when read), breakage (breakable scenes).
 
+#include "engine/boundaries/membrane.hpp"
 #include "engine/breakage/breakage.hpp"
 #include "engine/breakage/criteria.hpp"
 #include "engine/breakage/event.hpp"
 #include "engine/core/broad_phase.hpp"
 #include "engine/core/forces.hpp"
 #include "engine/core/materials.hpp"
-#include "engine/boundaries/membrane.hpp"
 #include "engine/core/particles.hpp"
-#include "engine/simulation/stability.hpp"
 #include "engine/core/walls.hpp"
+#include "engine/simulation/stability.hpp"
 
 #include <cstdint>
 #include <functional>
@@ -213,6 +213,28 @@ private:
     // each membrane contact's.
     template <class Visit> void visit_stored_energy(bool membrane, Visit visit) const;
     struct Graph;
+
+    // The step's stages, in the graph's order (Jolt's PhysicsUpdateContext
+    // is the model). What each reads and writes:
+    //
+    //  stage              reads                              writes
+    //  stage_drift        velocity, position, force, torque, velocity, position, spin (the
+    //                     spin, wall loads, servos           first half kick and drift),
+    //                                                        partner records, walls, membrane
+    //                                                        nodes, max_displacement2_
+    //  stage_neighbours   positions, walls                   pair and wall lists (on rebuild),
+    //                                                        blocks, storage order (sort)
+    //  stage_contacts     partner records, lists, springs    pair and wall contacts (springs,
+    //                                                        loads), wall loads, overlap_
+    //  update_membrane    positions, velocities, membrane    membrane contacts and nodes'
+    //                                                        forces, overlap_
+    //  stage_finish       contacts' loads, gravity           force, torque, velocity, spin
+    //                                                        (the second half kick), time
+    //  check_breakage     stress (summed from the loads)     storage (splits), lists, dt
+    void stage_drift();
+    void stage_neighbours();
+    void stage_contacts();
+    void stage_finish();
 
     void evaluate_forces(double spring_dt);
     void note_overlap(double ratio); // a step's largest, into overlap_
