@@ -4,8 +4,8 @@
 #include "apps/progress.hpp"
 #include "engine/core/errors.hpp"
 #include "engine/protocols/oedometer.hpp"
-#include "engine/simulation/simulation.hpp"
 #include "engine/protocols/triaxial.hpp"
+#include "engine/simulation/simulation.hpp"
 #include "io/checkpoint.hpp"
 #include "io/run_outputs.hpp"
 #include "io/scene.hpp"
@@ -95,13 +95,6 @@ std::string wall_text(double seconds) {
     char text[32];
     std::snprintf(text, sizeof text, "%.3g s", seconds);
     return text;
-}
-
-double surface_area(const Simulation& sim) {
-    double a = 0.0;
-    for (double r : sim.particles().radius)
-        a += 4.0 * std::numbers::pi * r * r;
-    return a;
 }
 
 // trajectory.crumble, written under its .partial name; a run killed on the
@@ -308,11 +301,7 @@ void run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::file
         work = resume->progress.particle_steps;
         sim.restore(std::move(resume->state));
     } else {
-        series.emplace(dir / "series.csv",
-                       std::vector<std::string>{
-                           "stage", "target_stress", "vertical_stress", "height", "void_ratio",
-                           "settled", "particles", "breakages", "originals_broken",
-                           "broken_mass_fraction", "surface_area", "step", "time", "dt"});
+        series.emplace(dir / "series.csv", oedometer_columns());
     }
     ProtocolCheckpoints checkpoints(scene, sim.time());
     style.unit = "stage";
@@ -322,13 +311,8 @@ void run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::file
             sim, def,
             [&](const OedometerStage& st) {
                 sim.check_stability();
-                series->row({static_cast<double>(stage++), st.target_stress, st.stress, st.height,
-                             st.void_ratio, st.settled ? 1.0 : 0.0,
-                             static_cast<double>(sim.particles().size()),
-                             static_cast<double>(sim.breakages()),
-                             static_cast<double>(sim.originals_broken()),
-                             sim.broken_mass_fraction(), surface_area(sim),
-                             static_cast<double>(st.steps), st.time, sim.dt()});
+                series->row(oedometer_values(st));
+                ++stage;
                 series->flush();
                 trajectory.record(sim, true);
                 progress.update(stage, work);

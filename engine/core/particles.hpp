@@ -122,6 +122,13 @@ struct Particles {
             permute_column(column, from, scratch);
         });
     }
+    // The particles' total surface area, m^2 (the paper's Fig. 11).
+    double surface_area() const {
+        double a = 0.0;
+        for (double r : radius)
+            a += 4.0 * std::numbers::pi * r * r;
+        return a;
+    }
     bool has_spin() const { return !spin.empty(); }
     bool has_stress() const { return !stress.empty(); }
     bool has_lineage() const { return !parent.empty(); }

@@ -48,16 +48,57 @@ void run_oedometer(Simulation& sim, const OedometerDef& def,
         for (double r : sim.particles().radius)
             solid += sphere_volume(r);
         OedometerStage st;
+        st.stage = k;
         st.target_stress = stress;
         st.stress = load() / def.area;
         st.height =
             dot(sim.walls()[platen].point - sim.walls()[base].point, sim.walls()[base].normal);
         st.void_ratio = def.area * st.height / solid - 1.0;
         st.settled = settled;
+        st.particles = sim.particles().size();
+        st.breakages = sim.breakages();
+        st.originals_broken = sim.originals_broken();
+        st.broken_mass_fraction = sim.broken_mass_fraction();
+        st.surface_area = sim.particles().surface_area();
         st.steps = sim.steps();
         st.time = sim.time();
+        st.dt = sim.dt();
         on_stage(st);
     }
+}
+
+std::vector<std::string> oedometer_columns() {
+    return {"stage",
+            "target_stress",
+            "vertical_stress",
+            "height",
+            "void_ratio",
+            "settled",
+            "particles",
+            "breakages",
+            "originals_broken",
+            "broken_mass_fraction",
+            "surface_area",
+            "step",
+            "time",
+            "dt"};
+}
+
+std::vector<double> oedometer_values(const OedometerStage& st) {
+    return {static_cast<double>(st.stage),
+            st.target_stress,
+            st.stress,
+            st.height,
+            st.void_ratio,
+            st.settled ? 1.0 : 0.0,
+            static_cast<double>(st.particles),
+            static_cast<double>(st.breakages),
+            static_cast<double>(st.originals_broken),
+            st.broken_mass_fraction,
+            st.surface_area,
+            static_cast<double>(st.steps),
+            st.time,
+            st.dt};
 }
 
 } // namespace crumble

@@ -23,14 +23,24 @@ struct OedometerDef {
     std::uint64_t max_stage_steps = 2000000; // per settling, before giving up on it
 };
 
+// One stage's series row (oedometer_columns).
 struct OedometerStage {
+    std::uint64_t stage = 0;
     double target_stress = 0.0, stress = 0.0; // Pa
     double height = 0.0;                      // m, platen above base
     double void_ratio = 0.0;
     bool settled = false; // every settling of the stage met the tolerance
+    std::size_t particles = 0;
+    std::uint64_t breakages = 0, originals_broken = 0;
+    double broken_mass_fraction = 0.0;
+    double surface_area = 0.0; // m^2
     std::uint64_t steps = 0;
-    double time = 0.0;
+    double time = 0.0, dt = 0.0;
 };
+
+// The series columns of the oedometer, and a stage's values in them.
+std::vector<std::string> oedometer_columns();
+std::vector<double> oedometer_values(const OedometerStage& stage);
 
 // Runs the stages from `first_stage` on (a resumed run restores `sim` to a
 // checkpoint taken after stage first_stage - 1); `on_stage` is called after

@@ -30,13 +30,6 @@ double solid_volume(const Particles& p) {
     return v;
 }
 
-double surface_area(const Particles& p) {
-    double a = 0.0;
-    for (double r : p.radius)
-        a += 4.0 * pi * r * r;
-    return a;
-}
-
 // The walls of the cell: bottom and top platens, the lateral boundary.
 enum CellWall : std::size_t { bottom = 0, top = 1, side = 2 };
 
@@ -424,7 +417,7 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         row.breakages = sim.breakages();
         row.originals_broken = sim.originals_broken();
         row.broken_mass_fraction = sim.broken_mass_fraction();
-        row.surface_area = surface_area(sim.particles());
+        row.surface_area = sim.particles().surface_area();
         const auto [smallest, largest] =
             std::minmax_element(sim.particles().radius.begin(), sim.particles().radius.end());
         row.size_ratio = *largest / *smallest;
