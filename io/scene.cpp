@@ -115,7 +115,8 @@ WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t inde
     WallDef w;
     w.name = t.string("name").value_or("wall" + std::to_string(index));
     w.material = material_of(t, materials);
-    const std::string kind = t.required_string("kind");
+    w.kind = t.required_choice<WallKind>(
+        "kind", {{"plane", WallKind::plane}, {"cylinder", WallKind::cylinder}});
     w.velocity = t.vec3("velocity").value_or(Vec3{});
     const auto servo_stress = t.number("servo_stress");
     const auto servo_force = t.number("servo_force");
@@ -140,14 +141,12 @@ WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t inde
     } else if (t.has("servo_partner")) {
         t.fail("servo_partner", "needs servo_stress or servo_force on this wall");
     }
-    if (kind == "plane") {
-        w.kind = WallKind::plane;
+    if (w.kind == WallKind::plane) {
         w.point = t.vec3("point").value_or(Vec3{});
         if (!t.has("normal"))
             t.fail("normal", "is required for a plane");
         w.normal = unit(t, "normal", *t.vec3("normal"));
-    } else if (kind == "cylinder") {
-        w.kind = WallKind::cylinder;
+    } else {
         w.point = t.vec3("point").value_or(Vec3{});
         w.normal = unit(t, "axis", t.vec3("axis").value_or(Vec3{0, 0, 1}));
         w.radius = positive(t, "radius", t.number("radius"));
@@ -155,8 +154,6 @@ WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t inde
         w.height = positive(t, "height", t.number("height"));
         if (w.radius == 0.0 || w.height == 0.0)
             t.fail(w.radius == 0.0 ? "radius" : "height", "is required for a cylinder");
-    } else {
-        t.fail("kind", "must be \"plane\" or \"cylinder\", got \"" + kind + "\"");
     }
     t.finish();
     return w;
@@ -375,13 +372,15 @@ PairDef read_pair(TomlTable& t, const MaterialIndex& materials) {
 void read_particles_file(TomlTable& t, const MaterialIndex& materials,
                          const std::filesystem::path& dir, WorldDef& world) {
     const std::string path = t.required_string("path");
-    const std::string format = t.required_string("format");
+    enum class Format { lammps, csv, crumble };
+    const Format format = t.required_choice<Format>(
+        "format", {{"lammps", Format::lammps}, {"csv", Format::csv}, {"crumble", Format::crumble}});
     const std::uint32_t material = material_of(t, materials);
     const bool box_walls = t.boolean("box_walls").value_or(false);
     // A trajectory's frame: a number, or "last" (the default).
     std::optional<std::size_t> frame;
     if (const toml::node* n = t.node("frame")) {
-        if (format != "crumble")
+        if (format != Format::crumble)
             t.fail("frame", "is for format = \"crumble\" (a trajectory)");
         const auto k = n->value<std::int64_t>();
         if (n->is_integer() && *k >= 0)
@@ -392,14 +391,12 @@ void read_particles_file(TomlTable& t, const MaterialIndex& materials,
     t.finish();
     const std::filesystem::path full = dir / path;
     ParticleFile file;
-    if (format == "csv")
+    if (format == Format::csv)
         file = read_csv_particles(full);
-    else if (format == "lammps")
+    else if (format == Format::lammps)
         file = read_lammps_particles(full);
-    else if (format == "crumble")
-        file = read_trajectory_particles(full, frame);
     else
-        t.fail("format", "must be \"lammps\", \"csv\" or \"crumble\", got \"" + format + "\"");
+        file = read_trajectory_particles(full, frame);
     for (ParticleDef& p : file.particles) {
         p.material = material;
         // A strength recorded by a breakable run means nothing to an
@@ -484,35 +481,31 @@ void read_random_packing(TomlTable& t, const MaterialIndex& materials, std::uint
         if (d.radius_max < d.radius_min)
             t.fail("radius_max", "must not be below radius_min");
     }
-    const std::string distribution = t.string("size_distribution").value_or("uniform");
-    if (distribution == "power_law") {
+    d.distribution = t.choice(
+        "size_distribution",
+        {{"uniform", SizeDistribution::uniform}, {"power_law", SizeDistribution::power_law}},
+        SizeDistribution::uniform);
+    if (d.distribution == SizeDistribution::power_law) {
         if (!(d.radius_max > d.radius_min))
             t.fail("size_distribution", "\"power_law\" needs radius_min < radius_max");
-        d.distribution = SizeDistribution::power_law;
         d.fractal_dimension = positive(t, "fractal_dimension", t.number("fractal_dimension", 2.5));
-    } else if (distribution != "uniform") {
-        t.fail("size_distribution",
-               "must be \"uniform\" or \"power_law\", got \"" + distribution + "\"");
     } else if (t.has("fractal_dimension")) {
         t.fail("fractal_dimension", "needs size_distribution = \"power_law\"");
     }
-    const std::string region = t.required_string("region");
-    if (region == "box") {
-        d.region = RegionKind::box;
+    d.region = t.required_choice<RegionKind>(
+        "region", {{"box", RegionKind::box}, {"cylinder", RegionKind::cylinder}});
+    if (d.region == RegionKind::box) {
         const auto lo = t.vec3("box_min"), hi = t.vec3("box_max");
         if (!lo || !hi)
             t.fail(lo ? "box_max" : "box_min", "is required for region = \"box\"");
         d.box_min = *lo, d.box_max = *hi;
-    } else if (region == "cylinder") {
-        d.region = RegionKind::cylinder;
+    } else {
         d.base = t.vec3("cylinder_base").value_or(Vec3{});
         d.cylinder_radius = positive(t, "cylinder_radius", t.number("cylinder_radius"));
         d.cylinder_height = positive(t, "cylinder_height", t.number("cylinder_height"));
         if (d.cylinder_radius == 0.0 || d.cylinder_height == 0.0)
             t.fail(d.cylinder_radius == 0.0 ? "cylinder_radius" : "cylinder_height",
                    "is required for region = \"cylinder\"");
-    } else {
-        t.fail("region", "must be \"box\" or \"cylinder\", got \"" + region + "\"");
     }
     d.gap = t.number("gap", 0.0);
     if (d.gap < 0.0)

@@ -53,6 +53,14 @@ public:
             texts.emplace_back(option.first);
         fail(key, "must be " + quoted_list(texts) + ", got \"" + *name + "\"");
     }
+    // The same for a key without a default ("is required" when absent).
+    template <class E>
+    E required_choice(const std::string& key,
+                      std::initializer_list<std::pair<const char*, E>> options) {
+        if (!has(key))
+            fail(key, "is required");
+        return choice(key, options, options.begin()->second);
+    }
     // The same over names known at run time: the index of the one given,
     // or `fallback`.
     std::size_t choice(const std::string& key, const std::vector<std::string>& names,

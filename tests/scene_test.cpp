@@ -187,6 +187,32 @@ TEST_CASE("An unknown key gets the nearest known key of its table", "[scene][err
     }
 }
 
+TEST_CASE("Enumerated keys name their choices, and the required ones say so", "[scene][errors]") {
+    const std::string wall = one_grain + "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\n"
+                                         "point = [0.0, 0.0, -0.01]\nnormal = [0.0, 0.0, 1.0]\n";
+    refuses(wall, {"wall.0.kind: must be \"plane\" or \"cylinder\", got \"sphere\""},
+            {"wall.0.kind=sphere"});
+    std::string kindless = wall;
+    kindless.erase(kindless.find("kind = \"plane\"\n"), 15);
+    refuses(kindless, {"wall.0.kind: is required"});
+    const std::string packing = "[run]\nduration = 1e-3\n" + material("sand") +
+                                "[[random_packing]]\nmaterial = \"sand\"\ncount = 5\n"
+                                "radius = 0.001\nregion = \"box\"\nbox_min = [0.0, 0.0, 0.0]\n"
+                                "box_max = [0.02, 0.02, 0.02]\n";
+    refuses(packing, {"random_packing.0.region: must be \"box\" or \"cylinder\", got \"ball\""},
+            {"random_packing.0.region=ball"});
+    refuses(packing,
+            {"random_packing.0.size_distribution: must be \"uniform\" or \"power_law\", got "
+             "\"normal\""},
+            {"random_packing.0.size_distribution=normal"});
+    const std::string file = "[run]\nduration = 1e-3\n" + material("sand") +
+                             "[[particles_file]]\nmaterial = \"sand\"\npath = \"x.csv\"\n"
+                             "format = \"csv\"\n";
+    refuses(file,
+            {"particles_file.0.format: must be \"lammps\", \"csv\" or \"crumble\", got \"vtk\""},
+            {"particles_file.0.format=vtk"});
+}
+
 TEST_CASE("A material's contact law: its keys, and one law a scene", "[scene][errors]") {
     const std::string linear = "[run]\nduration = 1e-3\n[material.sand]\nlaw = \"linear\"\n"
                                "normal_stiffness = 1e6\ntangential_stiffness = 4e5\n"
