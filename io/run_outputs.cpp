@@ -144,12 +144,9 @@ std::vector<double> series_row(const Simulation& sim) {
                           sim.max_overlap_ratio(),
                           static_cast<double>(sim.broad_phase().rebuilds())};
     if (sim.breakable()) {
-        double area = 0.0;
-        for (double radius : sim.particles().radius)
-            area += 4.0 * std::numbers::pi * radius * radius;
         r.insert(r.end(),
                  {static_cast<double>(sim.breakages()), static_cast<double>(sim.originals_broken()),
-                  sim.broken_mass_fraction(), area});
+                  sim.broken_mass_fraction(), sim.particles().surface_area()});
     }
     for (std::size_t w = 0; w < sim.walls().size(); ++w) {
         const Vec3 f = sim.wall_force(w);
