@@ -415,7 +415,7 @@ void Simulation::note_overlap(double ratio) {
         return;
     overlap_.largest = ratio;
     if (!overlap_.first_invalid && ratio > overlap_.valid)
-        overlap_.first_invalid = OverlapRecord::Excess{steps_, time_, ratio};
+        overlap_.first_invalid = OverlapExcess{steps_, time_, ratio};
 }
 
 void Simulation::move_membrane_ends() {

@@ -79,15 +79,15 @@ struct Energies {
 
 // The largest overlap the contact law has been given, over the smaller
 // radius, and the first step it went past the law's valid_overlap.
+struct OverlapExcess {
+    std::uint64_t step = 0;
+    double time = 0.0;
+    double ratio = 0.0;
+};
 struct OverlapRecord {
-    struct Excess {
-        std::uint64_t step = 0;
-        double time = 0.0;
-        double ratio = 0.0;
-    };
     double valid = 0.0; // the law's, from the scene
     double largest = 0.0;
-    std::optional<Excess> first_invalid;
+    std::optional<OverlapExcess> first_invalid;
 };
 
 // The whole evolving state of a simulation: what a checkpoint holds. The
