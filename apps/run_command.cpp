@@ -4,6 +4,7 @@
 #include "apps/progress.hpp"
 #include "engine/core/errors.hpp"
 #include "engine/protocols/oedometer.hpp"
+#include "engine/protocols/protocol.hpp"
 #include "engine/protocols/triaxial.hpp"
 #include "engine/simulation/simulation.hpp"
 #include "io/checkpoint.hpp"
@@ -206,200 +207,97 @@ void write_run_checkpoint(const std::filesystem::path& dir, const Scene& scene,
     write_checkpoint(dir / checkpoint_file, c);
 }
 
-// When a protocol, which can stop only between its stages or increments,
-// takes a checkpoint: at the first such point output.checkpoint_every
-// simulated seconds after the last one (or after the start).
-class ProtocolCheckpoints {
-public:
-    ProtocolCheckpoints(const Scene& scene, double since)
-        : every_(scene.output.checkpoint_every), last_(since) {}
-    bool due(double time) {
-        if (every_ <= 0.0 || time - last_ < every_)
-            return false;
-        last_ = time;
-        return true;
-    }
-
-private:
-    double every_, last_;
-};
-
-// A plain run: `total` steps, series rows and frames at their cadences, a
-// checkpoint every `output.checkpoint_every`; from `resume` on when given.
-// Counts the particle-steps done in `work`, also when a check stops it.
-void run_plain(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
-               TrajectoryOutput& trajectory, std::optional<Checkpoint> resume, double& work,
-               ProgressStyle style, LawRange& range) {
-    // The cadences follow the scene's first step, also when resumed.
-    const double dt = sim.dt();
-    const std::uint64_t total =
-        scene.steps ? *scene.steps
-                    : std::max<std::uint64_t>(
-                          1, static_cast<std::uint64_t>(std::ceil(*scene.duration / dt - 1e-9)));
-    const std::uint64_t series_every = scene.output.series_every > 0
-                                           ? steps_per(scene.output.series_every, dt)
-                                           : std::max<std::uint64_t>(1, total / 200);
-    const std::uint64_t frame_every =
-        scene.output.every > 0 ? steps_per(scene.output.every, dt) : 0;
-    const std::uint64_t checkpoint_every =
-        scene.output.checkpoint_every > 0 ? steps_per(scene.output.checkpoint_every, dt) : 0;
-
+// Runs `protocol` into `dir`: its series, its trajectory, checkpoints when
+// it says it can stop, progress, and the summary's entries as it goes; from
+// `resume` on when given. Counts the particle-steps done in `work`, also
+// when a check stops it.
+void run_protocol(Protocol& protocol, const Scene& scene, const std::filesystem::path& dir,
+                  TrajectoryOutput& trajectory, nlohmann::json& summary,
+                  std::optional<Checkpoint> resume, double& work, ProgressStyle style,
+                  LawRange& range) {
+    const std::vector<std::string> columns = protocol.columns();
     std::optional<CsvWriter> series;
-    std::uint64_t first = 1;
+    std::optional<SimulationState> state;
+    ProtocolProgress from;
     if (resume) {
         series.emplace(dir / "series.csv", resume->progress.series_bytes);
-        trajectory.resume(resume->progress.trajectory, &sim);
-        first = resume->progress.step + 1;
+        trajectory.resume(resume->progress.trajectory, protocol.simulation());
         work = resume->progress.particle_steps;
-        sim.restore(std::move(resume->state));
+        from = {resume->progress.done, resume->progress.triaxial};
+        state = std::move(resume->state);
     } else {
-        series.emplace(dir / "series.csv", series_header(sim));
+        series.emplace(dir / "series.csv", columns);
     }
-    const auto record = [&](std::uint64_t s) {
-        if (s % series_every == 0 || s == total) {
-            sim.check_stability();
-            series->row(series_row(sim));
-            series->flush();
-        }
-        trajectory.record(sim, frame_every && (s % frame_every == 0 || s == total));
+    const auto column = [&](const char* name) -> std::optional<std::size_t> {
+        const auto it = std::find(columns.begin(), columns.end(), name);
+        return it == columns.end() ? std::nullopt : std::optional(it - columns.begin());
     };
-    const auto checkpoint = [&] {
-        RunProgress progress;
-        progress.particle_steps = work;
-        write_run_checkpoint(dir, scene, sim, *series, trajectory, std::move(progress));
-    };
-    style.unit = "step";
-    ProgressBar progress(total, style);
-    committing(*series, [&] {
-        if (first == 1)
-            record(0);
-        for (std::uint64_t s = first; s <= total; ++s) {
-            sim.step();
-            work += static_cast<double>(sim.particles().size());
-            range.look(sim);
-            record(s);
-            if (checkpoint_every && s % checkpoint_every == 0 && s < total)
-                checkpoint();
-            progress.update(s, work);
-        }
-    });
-}
-
-// The oedometer protocol: one series row and one frame per stress stage; a
-// checkpoint, when due, after a stage.
-void run_oedometer_protocol(const Scene& scene, Simulation& sim, const std::filesystem::path& dir,
-                            TrajectoryOutput& trajectory, const nlohmann::json& summary,
-                            std::optional<Checkpoint> resume, double& work, ProgressStyle style,
-                            LawRange& range) {
-    const OedometerDef& def = *scene.oedometer;
-    std::optional<CsvWriter> series;
-    std::uint64_t stage = 0;
-    if (resume) {
-        series.emplace(dir / "series.csv", resume->progress.series_bytes);
-        trajectory.resume(resume->progress.trajectory, &sim);
-        stage = resume->progress.stages_done;
-        work = resume->progress.particle_steps;
-        sim.restore(std::move(resume->state));
-    } else {
-        series.emplace(dir / "series.csv", oedometer_columns());
-    }
-    ProtocolCheckpoints checkpoints(scene, sim.time());
-    style.unit = "stage";
-    ProgressBar progress(def.stresses.size(), style);
-    committing(*series, [&] {
-        run_oedometer(
-            sim, def,
-            [&](const OedometerStage& st) {
-                sim.check_stability();
-                series->row(oedometer_values(st));
-                ++stage;
-                series->flush();
-                trajectory.record(sim, true);
-                progress.update(stage, work);
-                if (stage < def.stresses.size() && checkpoints.due(sim.time())) {
-                    RunProgress at;
-                    at.particle_steps = work;
-                    at.summary = summary.dump();
-                    at.stages_done = stage;
-                    write_run_checkpoint(dir, scene, sim, *series, trajectory, std::move(at));
-                }
-            },
-            [&] {
-                work += static_cast<double>(sim.particles().size());
-                range.look(sim);
-                progress.update(stage, work);
-            },
-            stage);
-    });
-}
-
-// The triaxial protocol: one series row per strain increment, a frame every
-// `frame_every` increments, stage reports in summary.json; a checkpoint, when
-// due, at the start of shear or after an increment.
-void run_triaxial_protocol(const Scene& scene, const std::filesystem::path& dir,
-                           TrajectoryOutput& trajectory, nlohmann::json& summary,
-                           std::optional<Checkpoint> resume, double& work, ProgressStyle style,
-                           LawRange& range) {
-    const TriaxialDef& def = *scene.triaxial;
-    std::optional<CsvWriter> series;
-    std::optional<TriaxialResume> continued;
-    std::uint64_t done = 0;
-    if (resume) {
-        series.emplace(dir / "series.csv", resume->progress.series_bytes);
-        trajectory.resume(resume->progress.trajectory);
-        work = resume->progress.particle_steps;
-        done = resume->progress.triaxial->increments;
-        continued = TriaxialResume{std::move(resume->state), std::move(*resume->progress.triaxial)};
-    } else {
-        series.emplace(dir / "series.csv", triaxial_columns());
-    }
-    // The test's simulation starts at t = 0; a resumed one where it stopped.
-    ProtocolCheckpoints checkpoints(scene, continued ? continued->state.time : 0.0);
-    const auto increments =
-        static_cast<std::uint64_t>(std::ceil(def.axial_strain_max / def.strain_increment - 1e-9));
-    style.unit = "increment";
-    ProgressBar progress(increments, style);
-    TriaxialCallbacks cb;
-    cb.on_stage = [&](const std::string& stage, const std::string& report) {
+    const auto void_ratio = column("void_ratio"), axial_strain = column("axial_strain");
+    style.unit = protocol.unit();
+    ProgressBar progress(protocol.units(), style);
+    ProtocolHooks hooks;
+    hooks.stage = [&](const std::string& stage, const std::string& report) {
         summary["stages"][stage] = report;
         progress.note(stage + ": " + report);
     };
-    cb.on_shear_start = [&](Simulation& sim) { trajectory.record(sim, true); };
-    cb.on_row = [&](const TriaxialRow& row, Simulation& sim) {
-        sim.check_stability();
-        series->row(triaxial_values(row));
-        series->flush();
-        ++done;
-        trajectory.record(sim, done % def.frame_every == 0 || done == increments);
-        progress.update(done, work);
-        summary["steps"] = row.step;
-        summary["simulated_time"] = row.time;
-        summary["particles_final"] = row.particles;
-        summary["breakages"] = row.breakages;
-        summary["originals_broken"] = row.originals_broken;
-        summary["broken_mass_fraction"] = row.broken_mass_fraction;
-        summary["void_ratio_final"] = row.void_ratio;
-        summary["axial_strain_final"] = row.axial_strain;
+    hooks.record = [&](const std::vector<double>& row, Simulation& sim, bool frame) {
+        if (!row.empty()) {
+            sim.check_stability();
+            series->row(row);
+            series->flush();
+        }
+        trajectory.record(sim, frame);
+        if (row.empty())
+            return;
+        summary["steps"] = sim.steps();
+        summary["simulated_time"] = sim.time();
+        summary["particles_final"] = sim.particles().size();
+        summary["breakages"] = sim.breakages();
+        if (void_ratio)
+            summary["void_ratio_final"] = row[*void_ratio];
+        if (axial_strain)
+            summary["axial_strain_final"] = row[*axial_strain];
+        summary["originals_broken"] = sim.originals_broken();
+        summary["broken_mass_fraction"] = sim.broken_mass_fraction();
         summary["particles_by_generation"] = sim.particles_by_generation();
         if (sim.breakable())
             summary.update(time_step_report(sim));
         LawRange::report(sim, summary);
     };
-    cb.on_step = [&](const Simulation& sim) {
+    hooks.step = [&](const Simulation& sim, std::uint64_t done) {
         work += static_cast<double>(sim.particles().size());
         range.look(sim);
         progress.update(done, work);
     };
-    cb.on_resumable = [&](const Simulation& sim, const TriaxialProgress& at) {
-        if (at.increments >= increments || !checkpoints.due(sim.time()))
-            return;
+    hooks.resumable = [&](const Simulation& sim, const ProtocolProgress& at) {
         RunProgress p;
         p.particle_steps = work;
         p.summary = summary.dump();
-        p.triaxial = at;
+        p.done = at.done;
+        p.triaxial = at.triaxial;
         write_run_checkpoint(dir, scene, sim, *series, trajectory, std::move(p));
     };
-    committing(*series, [&] { run_triaxial(scene.world, def, cb, std::move(continued)); });
+    committing(*series, [&] { protocol.run(hooks, std::move(state), from); });
+}
+
+// The protocol the scene asks for.
+std::unique_ptr<Protocol> scene_protocol(const Scene& scene, Simulation* sim) {
+    if (scene.triaxial)
+        return triaxial_run(scene.world, *scene.triaxial, scene.output.checkpoint_every);
+    if (scene.oedometer)
+        return oedometer_run(*sim, *scene.oedometer, scene.output.checkpoint_every);
+    // The cadences follow the scene's first step, also when resumed.
+    const double dt = sim->dt();
+    PlainRunDef d;
+    d.steps = scene.steps ? *scene.steps
+                          : std::max<std::uint64_t>(1, static_cast<std::uint64_t>(
+                                                           std::ceil(*scene.duration / dt - 1e-9)));
+    d.series_every = scene.output.series_every > 0 ? steps_per(scene.output.series_every, dt)
+                                                   : std::max<std::uint64_t>(1, d.steps / 200);
+    d.frame_every = scene.output.every > 0 ? steps_per(scene.output.every, dt) : 0;
+    d.checkpoint_every =
+        scene.output.checkpoint_every > 0 ? steps_per(scene.output.checkpoint_every, dt) : 0;
+    return plain_run(*sim, d);
 }
 
 // The checkpoint that `--resume` continues from; refuses (InputError) a
@@ -490,15 +388,10 @@ int run_command(const RunOptions& o) {
     std::optional<Instability> unstable;
     const ProgressStyle style{o.progress_every, o.quiet};
     LawRange range;
+    const std::unique_ptr<Protocol> protocol = scene_protocol(scene, sim ? &*sim : nullptr);
     try {
-        if (scene.triaxial)
-            run_triaxial_protocol(scene, dir, trajectory, summary, std::move(resume), work, style,
-                                  range);
-        else if (scene.oedometer)
-            run_oedometer_protocol(scene, *sim, dir, trajectory, summary, std::move(resume), work,
-                                   style, range);
-        else
-            run_plain(scene, *sim, dir, trajectory, std::move(resume), work, style, range);
+        run_protocol(*protocol, scene, dir, trajectory, summary, std::move(resume), work, style,
+                     range);
     } catch (const InstabilityError& e) {
         // The outputs hold the states before it, all of which passed the checks.
         unstable = e.what_happened;

@@ -50,7 +50,8 @@ crumble_room(breakage SOURCES breakage/breakage.cpp USES core)
 crumble_room(boundaries SOURCES boundaries/membrane.cpp USES core)
 crumble_room(simulation SOURCES simulation/simulation.cpp simulation/stability.cpp
   USES core breakage boundaries)
-crumble_room(protocols SOURCES protocols/oedometer.cpp protocols/packing.cpp protocols/triaxial.cpp
+crumble_room(protocols SOURCES protocols/oedometer.cpp protocols/packing.cpp protocols/protocol.cpp
+  protocols/triaxial.cpp
   USES simulation core breakage boundaries)
 
 # The whole engine, for the io library, the apps and installed users.

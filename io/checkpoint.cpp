@@ -207,7 +207,7 @@ template <class Io, class C> void checkpoint_body(Io& io, C& c) {
         io.sequence(t.previous, [&](auto& words) { io.column(words); });
     });
     io.text(r.summary);
-    io.value(r.stages_done);
+    io.value(r.done);
     io.maybe(r.triaxial, [&](auto& t) { triaxial_progress(io, t); });
 }
 

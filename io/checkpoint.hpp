@@ -5,8 +5,8 @@
 // that `crumble run SCENE -o DIR --resume` continues a killed run and ends
 // with the same bits as the run that was never stopped.
 
-#include "engine/simulation/simulation.hpp"
 #include "engine/protocols/triaxial.hpp"
+#include "engine/simulation/simulation.hpp"
 #include "io/trajectory.hpp"
 
 #include <cstdint>
@@ -25,8 +25,8 @@ struct RunProgress {
     double particle_steps = 0;                       // work done so far, for the summary's rate
     std::uint64_t series_bytes = 0;                  // series.csv.partial's length then
     std::optional<TrajectoryWriterState> trajectory; // empty: no trajectory written yet
-    std::string summary;                      // protocols: summary.json's entries so far, as JSON
-    std::uint64_t stages_done = 0;            // oedometer: the stress stages done
+    std::string summary;    // protocols: summary.json's entries so far, as JSON
+    std::uint64_t done = 0; // the protocol's units done: steps, stress stages or increments
     std::optional<TriaxialProgress> triaxial; // triaxial: where the shear stands
 };
 

@@ -19,13 +19,6 @@ const char* const run_files[] = {"summary.json",
                                  "trajectory.crumble.partial",
                                  "checkpoint.bin"};
 
-bool moving(const WallDef& w) {
-    return w.velocity.x != 0.0 || w.velocity.y != 0.0 || w.velocity.z != 0.0 || w.servo;
-}
-bool resizing(const WallDef& w) {
-    return w.kind == WallKind::cylinder && (w.radial_velocity != 0.0 || w.servo);
-}
-
 } // namespace
 
 void prepare_output_dir(const std::filesystem::path& dir, bool force) {
@@ -102,61 +95,6 @@ void CsvWriter::commit() {
     out_.close();
     check();
     std::filesystem::rename(partial_, path_);
-}
-
-std::vector<std::string> series_header(const Simulation& sim) {
-    std::vector<std::string> h{"time",
-                               "step",
-                               "dt",
-                               "particles",
-                               "contacts",
-                               "kinetic_energy",
-                               "rotational_energy",
-                               "elastic_energy",
-                               "max_overlap_ratio",
-                               "rebuilds"};
-    if (sim.breakable())
-        h.insert(h.end(),
-                 {"breakages", "originals_broken", "broken_mass_fraction", "surface_area"});
-    for (const WallDef& w : sim.walls()) {
-        for (const char* c : {"_fx", "_fy", "_fz"})
-            h.push_back("wall_" + w.name + c);
-        if (moving(w))
-            for (const char* c : {"_x", "_y", "_z"})
-                h.push_back("wall_" + w.name + c);
-        if (resizing(w))
-            h.push_back("wall_" + w.name + "_radius");
-    }
-    return h;
-}
-
-std::vector<double> series_row(const Simulation& sim) {
-    const Energies e = sim.energies();
-    std::vector<double> r{sim.time(),
-                          static_cast<double>(sim.steps()),
-                          sim.dt(),
-                          static_cast<double>(sim.particles().size()),
-                          static_cast<double>(sim.touching_contacts()),
-                          e.translational,
-                          e.rotational,
-                          e.elastic,
-                          sim.max_overlap_ratio(),
-                          static_cast<double>(sim.broad_phase().rebuilds())};
-    if (sim.breakable()) {
-        r.insert(r.end(),
-                 {static_cast<double>(sim.breakages()), static_cast<double>(sim.originals_broken()),
-                  sim.broken_mass_fraction(), sim.particles().surface_area()});
-    }
-    for (std::size_t w = 0; w < sim.walls().size(); ++w) {
-        const Vec3 f = sim.wall_force(w);
-        r.insert(r.end(), {f.x, f.y, f.z});
-        const WallDef& wall = sim.walls()[w];
-        if (moving(wall))
-            r.insert(r.end(), {wall.point.x, wall.point.y, wall.point.z});
-        if (resizing(wall))
-            r.push_back(wall.radius);
-    }
-    return r;
 }
 
 TrajectoryHeader trajectory_header(const Scene& scene, const Simulation& sim) {

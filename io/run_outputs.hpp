@@ -45,9 +45,6 @@ private:
     std::ofstream out_;
 };
 
-std::vector<std::string> series_header(const Simulation& sim);
-std::vector<double> series_row(const Simulation& sim);
-
 // The trajectory header of a run of `scene`: its fields, lineage when the
 // scene is breakable. Refuses (InputError) a field the scene cannot give.
 TrajectoryHeader trajectory_header(const Scene& scene, const Simulation& sim);
