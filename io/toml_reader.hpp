@@ -42,16 +42,11 @@ public:
     template <class E>
     E choice(const std::string& key, std::initializer_list<std::pair<const char*, E>> options,
              E fallback) {
-        const auto name = string(key);
-        if (!name)
-            return fallback;
-        for (const auto& [text, value] : options)
-            if (*name == text)
-                return value;
-        std::vector<std::string> texts;
+        std::vector<std::string> names;
         for (const auto& option : options)
-            texts.emplace_back(option.first);
-        fail(key, "must be " + quoted_list(texts) + ", got \"" + *name + "\"");
+            names.emplace_back(option.first);
+        const std::size_t k = choice(key, names, names.size());
+        return k == names.size() ? fallback : options.begin()[k].second;
     }
     // The same for a key without a default ("is required" when absent).
     template <class E>

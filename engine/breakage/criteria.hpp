@@ -88,10 +88,7 @@ inline const char* criterion_name(BreakageCriterion c) {
 
 // The criteria's scene names, in index order.
 inline std::vector<std::string> criterion_names() {
-    std::vector<std::string> names;
-    for (std::uint32_t k = 0; k < breakage_criterion_count; ++k)
-        names.emplace_back(criterion_name(static_cast<BreakageCriterion>(k)));
-    return names;
+    return entry_names<BreakageCriteria>();
 }
 
 static_assert(entry_index<BreakageCriteria, OctahedralShear>() ==

@@ -20,7 +20,6 @@ namespace crumble {
 
 // MaterialDef::law indexes this list; the first is the default.
 using ContactLaws = std::tuple<HertzMindlin, LinearSpring>;
-constexpr std::uint32_t contact_law_count = std::tuple_size_v<ContactLaws>;
 
 template <class Law> constexpr std::uint32_t law_index() {
     return entry_index<ContactLaws, Law>();
@@ -33,10 +32,7 @@ template <class Body> decltype(auto) with_law(std::uint32_t law, Body&& body) {
 
 // The laws' scene names, in index order.
 inline std::vector<std::string> contact_law_names() {
-    std::vector<std::string> names;
-    for (std::uint32_t k = 0; k < contact_law_count; ++k)
-        with_law(k, [&]<class Law>() { names.push_back(Law::name); });
-    return names;
+    return entry_names<ContactLaws>();
 }
 
 } // namespace crumble

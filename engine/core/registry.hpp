@@ -5,9 +5,11 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <tuple>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 namespace crumble {
 
@@ -34,6 +36,14 @@ template <class List, class E> constexpr std::uint32_t entry_index() {
         std::uint32_t index = 0;
         ((std::is_same_v<E, std::tuple_element_t<k, List>> ? (index = k, 0) : 0), ...);
         return index;
+    }
+    (std::make_index_sequence<std::tuple_size_v<List>>{});
+}
+
+// The entries' `name`s, in index order (the scene's words for them).
+template <class List> std::vector<std::string> entry_names() {
+    return []<std::size_t... k>(std::index_sequence<k...>) {
+        return std::vector<std::string>{std::tuple_element_t<k, List>::name...};
     }
     (std::make_index_sequence<std::tuple_size_v<List>>{});
 }

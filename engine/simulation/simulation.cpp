@@ -609,7 +609,7 @@ void Simulation::stop() {
 void Simulation::reassign_material(std::uint32_t from, std::uint32_t to) {
     const MaterialDef& a = materials_.material(from);
     const MaterialDef& b = materials_.material(to);
-    if (a.shear_modulus != b.shear_modulus || a.poisson != b.poisson ||
+    if (a.law != b.law || a.shear_modulus != b.shear_modulus || a.poisson != b.poisson ||
         a.normal_stiffness != b.normal_stiffness ||
         a.tangential_stiffness != b.tangential_stiffness || a.density != b.density)
         throw InputError("reassign_material: " + a.name + " and " + b.name +
