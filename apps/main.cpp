@@ -70,6 +70,13 @@ int main(int argc, char** argv) {
         ->add_option("--threads-per-job", sweep.threads_per_job,
                      "worker threads of each realisation (default 1)")
         ->check(crumble::integer_between(1, 4096));
+    sweep_cmd
+        ->add_option("--checkpoint-every", sweep.checkpoint_every,
+                     "simulated seconds between each realisation's checkpoints "
+                     "(output.checkpoint_every; default: the scene's), so that a killed "
+                     "sweep's --resume continues its runs where they were")
+        ->type_name("SECONDS")
+        ->check(crumble::positive_number());
     sweep_cmd->add_flag("--resume", sweep.resume,
                         "continue the sweep in the directory: finished realisations stay, "
                         "killed ones continue from their checkpoints");

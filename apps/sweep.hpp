@@ -22,6 +22,10 @@ struct SweepOptions {
     std::vector<std::string> overrides; // --set KEY=VALUE, in every realisation
     int jobs = 0;                       // realisations at once; 0: cores / threads_per_job
     int threads_per_job = 1;
+    // Simulated seconds between each realisation's checkpoints, as
+    // output.checkpoint_every; 0: the scene's own. It does not change the
+    // bits, so it is how the sweep runs, not what it runs.
+    double checkpoint_every = 0;
     bool resume = false;
     bool slurm = false; // write DIR/sweep.sbatch and DIR/collect.sbatch instead of running
     std::string partition, time_limit;

@@ -61,6 +61,7 @@ Json sweep_json(const SweepDefinition& d, const SweepOptions& o) {
             {"command", o.command},
             {"definition", definition_json(d)},
             {"threads_per_job", o.threads_per_job},
+            {"checkpoint_every", o.checkpoint_every},
             {"realisations", realisations}};
 }
 
@@ -115,6 +116,24 @@ void prepare_sweep_dir(const fs::path& dir, const SweepDefinition& d, const Swee
     fs::create_directories(dir / "runs", ec);
     if (ec)
         throw InputError(dir.string() + ": cannot create the sweep directory: " + ec.message());
+}
+
+// A resumed sweep may start checkpointing, or keep its cadence: a checkpoint
+// holds the hash of its scene with every --set, so a realisation's checkpoint
+// written at one cadence cannot be continued at another.
+void record_checkpoint_cadence(const fs::path& dir, double every) {
+    SweepLock lock(dir);
+    Json sweep = read_sweep_file(dir);
+    const double recorded = sweep.value("checkpoint_every", 0.0);
+    if (recorded == every)
+        return;
+    if (recorded > 0)
+        throw InputError("--checkpoint-every " + number_text(every) + ": the sweep in " +
+                         dir.string() + " checkpoints every " + number_text(recorded) +
+                         " s, and its checkpoints continue only at that cadence; resume "
+                         "without --checkpoint-every, or with that value");
+    sweep["checkpoint_every"] = every;
+    write_sweep_file(dir, sweep);
 }
 
 // A single-quoted word for a POSIX shell: the path of a Slurm script.
@@ -382,6 +401,8 @@ int sweep_command(const SweepOptions& o) {
     if (!o.resume) {
         SweepLock lock(dir);
         write_sweep_file(dir, sweep_json(d, o));
+    } else if (o.checkpoint_every > 0) {
+        record_checkpoint_cadence(dir, o.checkpoint_every);
     }
     std::error_code ec;
     fs::create_directories(dir / "logs", ec);
@@ -451,6 +472,8 @@ int sweep_run_one(const fs::path& dir, std::size_t index, int threads) {
         run.scene = sweep["scene"].get<std::string>();
         run.output = dir / r["output"].get<std::string>();
         run.overrides = r["overrides"].get<std::vector<std::string>>();
+        if (const double every = sweep.value("checkpoint_every", 0.0); every > 0)
+            run.overrides.push_back("output.checkpoint_every=" + number_text(every));
         if (threads <= 0) {
             const char* slurm = std::getenv("SLURM_CPUS_PER_TASK");
             threads = slurm && std::atoi(slurm) > 0 ? std::atoi(slurm)

@@ -64,6 +64,36 @@ for f in $(cd "$work/whole" && ls runs/*/series.csv runs/*/trajectory.crumble su
 done
 check "a completed sweep resumed again changes nothing" '"$crumble" sweep "$settle" -o "$work/killed" "${long[@]}" --resume > /dev/null 2>&1 && cmp -s "$work/whole/summary.csv" "$work/killed/summary.csv"'
 
+# A sweep started without checkpoints gains them on --resume with
+# --checkpoint-every; killed after its first one, it continues to the series
+# of the sweep above that checkpointed through --set.
+cadence=(--seeds 1..2 --set random_packing.0.count=300 --set run.duration=0.06
+         --set output.every=0.01)
+"$crumble" sweep "$settle" -o "$work/cadence" "${cadence[@]}" > /dev/null 2>&1 &
+pid=$!
+for _ in $(seq 600); do [ -e "$work/cadence/sweep.json" ] && break; sleep 0.05; done
+kill -KILL $pid
+wait $pid 2> /dev/null
+check "a sweep started without --checkpoint-every records 0" 'python3 -c "import json,sys; sys.exit(json.load(open(sys.argv[1]))[\"checkpoint_every\"] != 0)" "$work/cadence/sweep.json"'
+"$crumble" sweep "$settle" -o "$work/cadence" "${cadence[@]}" --resume --checkpoint-every 0.005 > /dev/null 2> "$work/err" &
+pid=$!
+for _ in $(seq 600); do
+  ls "$work"/cadence/runs/*/checkpoint.bin > /dev/null 2>&1 && break
+  sleep 0.05
+done
+kill -KILL $pid
+wait $pid 2> /dev/null
+sleep 0.5
+check "--checkpoint-every on --resume makes its runs checkpoint" 'ls "$work"/cadence/runs/*/checkpoint.bin > /dev/null 2>&1'
+check "sweep.json records the cadence" 'python3 -c "import json,sys; sys.exit(json.load(open(sys.argv[1]))[\"checkpoint_every\"] != 0.005)" "$work/cadence/sweep.json"'
+check "another cadence is refused, naming the recorded one" '"$crumble" sweep "$settle" -o "$work/cadence" "${cadence[@]}" --resume --checkpoint-every 0.01 2>&1 | grep -q "checkpoints every 0.005 s, and its checkpoints continue only at that cadence"'
+"$crumble" sweep "$settle" -o "$work/cadence" "${cadence[@]}" --resume > /dev/null 2>&1
+check "resumed without the option, it keeps the cadence and completes" '[ $? -eq 0 ] && grep -q "^crumble sweep: resuming" "$work"/cadence/logs/*.log'
+for seed in 1 2; do
+  check "seed $seed continued to the checkpointed sweep's series" 'cmp -s "$work/whole/runs/run.seed=$seed/series.csv" "$work/cadence/runs/run.seed=$seed/series.csv"'
+done
+check "--checkpoint-every must be positive" '"$crumble" sweep "$settle" -o "$work/cadence-bad" --checkpoint-every 0 2>&1 | grep -q "checkpoint-every"'
+
 # An unstable realisation does not stop the others; the exit status says so.
 "$crumble" sweep "$src/scenes/stability-dense.toml" -o "$work/unstable" --vary run.dt_fraction=0.2,1.2 \
   > /dev/null 2> "$work/err"

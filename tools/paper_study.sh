@@ -105,8 +105,11 @@ run_case() {
   # The options are this file's own words, split on spaces; nothing comes
   # from the command line but case names, checked against the list above.
   # shellcheck disable=SC2086
+  # A checkpoint every 5 ms of simulated time (about 0.3 % of axial strain
+  # at the paper's rate, 1-2 minutes of a core) lets a sweep killed with the
+  # session continue each run where it was.
   "$crumble" sweep "$here/$scene" -o "$study/$name" $options --jobs "$jobs" \
-    --threads-per-job 1 "${resume[@]}" || true
+    --threads-per-job 1 --checkpoint-every 0.005 "${resume[@]}" || true
   harvest_case "$name"
 }
 
