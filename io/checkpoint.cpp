@@ -149,12 +149,15 @@ template <class Io, class W> void wall(Io& io, W& w) {
 }
 
 template <class Io, class S> void scalars(Io& io, S& s) {
-    io.value(s.dt), io.value(s.rayleigh_min), io.value(s.time), io.value(s.steps);
-    io.value(s.next_id), io.value(s.breakages), io.value(s.originals_broken);
-    io.value(s.automatic_breakage), io.value(s.energy_budget);
-    io.value(s.overlap.largest);
-    io.maybe(s.overlap.first_invalid, [&](auto& excess) { io.value(excess); });
-    io.value(s.pair_contacts.tracks_birth_overlap), io.value(s.wall_contacts.tracks_birth_overlap);
+    io.value(s.step.dt), io.value(s.step.rayleigh_min), io.value(s.step.time),
+        io.value(s.step.steps);
+    io.value(s.step.breakage.next_id), io.value(s.step.breakage.breakages);
+    io.value(s.step.breakage.originals_broken);
+    io.value(s.step.automatic_breakage), io.value(s.energy_budget);
+    io.value(s.step.overlap.largest);
+    io.maybe(s.step.overlap.first_invalid, [&](auto& excess) { io.value(excess); });
+    io.value(s.step.pair_contacts.tracks_birth_overlap),
+        io.value(s.step.wall_contacts.tracks_birth_overlap);
     io.value(s.broad_phase.rebuilds), io.value(s.broad_phase.steps_since_build);
     io.value(s.broad_phase.levels_used);
 }
@@ -186,16 +189,16 @@ template <class Io, class C> void checkpoint_body(Io& io, C& c) {
     io.text(c.build);
     auto& s = c.state;
     scalars(io, s);
-    particle_columns(io, s.particles);
-    io.sequence(s.walls, [&](auto& w) { wall(io, w); });
-    io.column(s.wall_loads);
+    particle_columns(io, s.step.particles);
+    io.sequence(s.step.walls, [&](auto& w) { wall(io, w); });
+    io.column(s.step.wall_loads);
     pair_list(io, s.broad_phase.pairs);
     wall_pair_list(io, s.broad_phase.wall_pairs);
     io.column(s.broad_phase.position_at_build);
     io.column(s.broad_phase.wall_point_at_build);
     io.column(s.broad_phase.wall_radius_at_build);
-    pair_contacts(io, s.pair_contacts);
-    contact_columns(io, s.wall_contacts);
+    pair_contacts(io, s.step.pair_contacts);
+    contact_columns(io, s.step.wall_contacts);
     io.maybe(s.membrane, [&](auto& m) { membrane(io, m); });
 
     auto& r = c.progress;

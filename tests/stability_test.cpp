@@ -111,9 +111,9 @@ TEST_CASE("Stability: five times the critical step is caught within a few steps"
 TEST_CASE("Stability: a NaN velocity is named with its particle", "[stability]") {
     auto sim = simulation_from(dense(0.2));
     SimulationState s = sim->state();
-    s.particles.velocity.y[17] = NAN;
+    s.step.particles.velocity.y[17] = NAN;
     // Named by its id: the storage is in Morton order, not in id order.
-    const std::uint64_t id = s.particles.id[17];
+    const std::uint64_t id = s.step.particles.id[17];
     sim->restore(std::move(s));
     try {
         sim->check_stability();

@@ -121,7 +121,7 @@ public:
             resume = TriaxialResume{std::move(*state), *from.triaxial};
         }
         // The test's simulation starts at t = 0; a resumed one where it stopped.
-        Cadence checkpoints(checkpoint_every_, resume ? resume->state.time : 0.0);
+        Cadence checkpoints(checkpoint_every_, resume ? resume->state.step.time : 0.0);
         TriaxialCallbacks cb;
         cb.on_stage = hooks.stage;
         cb.on_shear_start = [&](Simulation& sim) { hooks.record({}, sim, true); };

@@ -13,6 +13,7 @@
 
 #include "engine/boundaries/membrane.hpp"
 #include "engine/breakage/breakage.hpp"
+#include "engine/breakage/check.hpp"
 #include "engine/breakage/criteria.hpp"
 #include "engine/breakage/event.hpp"
 #include "engine/core/broad_phase.hpp"
@@ -90,21 +91,28 @@ struct OverlapRecord {
     std::optional<OverlapExcess> first_invalid;
 };
 
-// The whole evolving state of a simulation: what a checkpoint holds. The
-// rest of a Simulation (materials, settings, the step graph) is made again
-// from the scene.
-struct SimulationState {
+// What the simulation's own stages evolve, held as one (Simulation::now_).
+struct StepState {
     Particles particles; // every column the scene has, in storage order
     std::vector<WallDef> walls;
     std::vector<WallLoad> wall_loads; // the servos read the last step's
-    BroadPhaseState broad_phase;
-    PairContacts pair_contacts;   // springs and loads, in list order
-    ContactColumns wall_contacts; // springs, in list order
+    PairContacts pair_contacts;       // springs and loads, in list order
+    ContactColumns wall_contacts;     // springs, in list order
     double dt = 0.0, rayleigh_min = 0.0, time = 0.0;
-    std::uint64_t steps = 0, next_id = 0, breakages = 0, originals_broken = 0;
+    std::uint64_t steps = 0;
+    BreakageCount breakage;
     bool automatic_breakage = true;
-    EnergyBudget energy_budget;
     OverlapRecord overlap;
+};
+
+// The whole evolving state of a simulation: what a checkpoint holds. The
+// stages' own, and that of the parts that keep theirs (the broad phase, the
+// stability monitor, the membrane). The rest of a Simulation (materials,
+// settings, the step graph) is made again from the scene.
+struct SimulationState {
+    StepState step;
+    BroadPhaseState broad_phase;
+    EnergyBudget energy_budget;
     std::optional<MembraneState> membrane; // in a scene with one
 };
 
@@ -126,22 +134,24 @@ public:
     // The particles. Their stress and q (scenes that have them) are as of
     // the last breakage check or particles_with_stress(): a step does not
     // sum them, since only the check and the outputs read them.
-    const Particles& particles() const { return particles_; }
+    const Particles& particles() const { return now_.particles; }
     // The particles with their stress and q summed from the current contact
     // loads, if a step or a rebuild has changed those since. Logically
     // const: the stress is a function of the state, cached.
     const Particles& particles_with_stress() const;
-    const std::vector<WallDef>& walls() const { return walls_; }
-    const std::vector<WallLoad>& wall_loads() const { return wall_load_; }
-    Vec3 wall_force(std::size_t w) const { return wall_load_[w].force; }
+    const std::vector<WallDef>& walls() const { return now_.walls; }
+    const std::vector<WallLoad>& wall_loads() const { return now_.wall_loads; }
+    Vec3 wall_force(std::size_t w) const { return now_.wall_loads[w].force; }
     std::size_t wall_index(const std::string& name) const; // throws InputError if none
     // A servo wall's target load (N, the summed normal force of its contacts).
-    void set_servo_target(std::size_t w, double force) { walls_[w].servo->target_force = force; }
+    void set_servo_target(std::size_t w, double force) {
+        now_.walls[w].servo->target_force = force;
+    }
     // Hands a wall to (or takes it from) its servo; without one it keeps
     // the velocity it is given.
-    void set_servo(std::size_t w, std::optional<WallServo> servo) { walls_[w].servo = servo; }
-    void set_wall_velocity(std::size_t w, Vec3 v) { walls_[w].velocity = v; }
-    void set_wall_radial_velocity(std::size_t w, double v) { walls_[w].radial_velocity = v; }
+    void set_servo(std::size_t w, std::optional<WallServo> servo) { now_.walls[w].servo = servo; }
+    void set_wall_velocity(std::size_t w, Vec3 v) { now_.walls[w].velocity = v; }
+    void set_wall_radial_velocity(std::size_t w, double v) { now_.walls[w].radial_velocity = v; }
 
     // Multiplies every radius by `factor` (radius expansion), keeping
     // densities; then rebuilds the lists, the time step and the forces.
@@ -155,27 +165,27 @@ public:
     void reassign_material(std::uint32_t from, std::uint32_t to);
     const MaterialTable& materials() const { return materials_; }
     const BroadPhase& broad_phase() const { return broad_phase_; }
-    const PairContacts& pair_contacts() const { return pair_contacts_; }
-    const ContactColumns& wall_contacts() const { return wall_contacts_; }
+    const PairContacts& pair_contacts() const { return now_.pair_contacts; }
+    const ContactColumns& wall_contacts() const { return now_.wall_contacts; }
     const Membrane* membrane() const { return membrane_.get(); }
     Membrane* membrane() { return membrane_.get(); }
 
-    double time() const { return time_; }
-    double dt() const { return dt_; }
+    double time() const { return now_.time; }
+    double dt() const { return now_.dt; }
     ForceKernel force_kernel() const { return force_kernel_; }
     std::uint64_t spatial_sorts() const { return spatial_sorts_; }
     // The smallest particle's critical step, the time scale of dt_fraction:
     // the Rayleigh time under Hertz (the name says which).
-    double smallest_rayleigh_time() const { return rayleigh_min_; }
+    double smallest_rayleigh_time() const { return now_.rayleigh_min; }
     std::string critical_step_name() const;
-    std::uint64_t steps() const { return steps_; }
+    std::uint64_t steps() const { return now_.steps; }
     Vec3 gravity() const { return gravity_; }
 
     std::size_t touching_contacts() const;
     double max_overlap_ratio() const; // largest overlap / smaller radius, now
     // The largest over every step so far, and where it first left the law's
     // valid range (summary.json's largest_overlap and warnings).
-    const OverlapRecord& overlap_record() const { return overlap_; }
+    const OverlapRecord& overlap_record() const { return now_.overlap; }
     Energies energies() const;
 
     // For checkpoints. restore() takes a state saved from a simulation of
@@ -201,9 +211,9 @@ public:
     std::size_t break_and_relax(const std::function<void()>& relax);
     // The same, relaxing by `relax_steps` plain steps.
     std::size_t break_and_relax(std::uint64_t relax_steps);
-    void set_automatic_breakage(bool on) { automatic_breakage_ = on; }
-    std::uint64_t breakages() const { return breakages_; }
-    std::uint64_t originals_broken() const { return originals_broken_; }
+    void set_automatic_breakage(bool on) { now_.automatic_breakage = on; }
+    std::uint64_t breakages() const { return now_.breakage.breakages; }
+    std::uint64_t originals_broken() const { return now_.breakage.originals_broken; }
     double broken_mass_fraction() const; // mass in fragments over total mass
     std::vector<std::size_t> particles_by_generation() const;
 
@@ -225,9 +235,9 @@ private:
     //  stage_neighbours   positions, walls                   pair and wall lists (on rebuild),
     //                                                        blocks, storage order (sort)
     //  stage_contacts     partner records, lists, springs    pair and wall contacts (springs,
-    //                                                        loads), wall loads, overlap_
+    //                                                        loads), wall loads, overlap
     //  update_membrane    positions, velocities, membrane    membrane contacts and nodes'
-    //                                                        forces, overlap_
+    //                                                        forces, overlap
     //  stage_finish       contacts' loads, gravity           force, torque, velocity, spin
     //                                                        (the second half kick), time
     //  check_breakage     stress (summed from the loads)     storage (splits), lists, dt
@@ -237,7 +247,7 @@ private:
     void stage_finish();
 
     void evaluate_forces(double spring_dt);
-    void note_overlap(double ratio); // a step's largest, into overlap_
+    void note_overlap(double ratio); // a step's largest, into the overlap record
     // Stress and q from the current loads, unless they are already.
     void update_stress();
     // The membrane's candidates are rebuilt with the particles' list (the
@@ -255,10 +265,9 @@ private:
     void fit_to_lists();
     // After the storage or the sizes changed: lists, time step, forces, stresses.
     void refresh();
-    void split(std::size_t i, Vec3 direction, double measure);
     // Each particle's largest normal contact (grains, walls, membrane), for
     // the criteria that ask for it.
-    LargestContacts largest_contacts() const;
+    LargestContacts largest_contacts_now() const;
     // The normal elastic energy each of `grains` (id, index) holds in its
     // contacts with grains, walls and the membrane.
     std::vector<double>
@@ -266,24 +275,16 @@ private:
     double current_smallest_rayleigh_time() const;
 
     MaterialTable materials_;
-    Particles particles_;
-    std::vector<WallDef> walls_;
-    std::vector<WallLoad> wall_load_;
+    StepState now_;
     Vec3 gravity_;
     BroadPhase broad_phase_;
-    ParticleBlocks blocks_; // re-split at every neighbour rebuild
-    PairContacts pair_contacts_;
+    ParticleBlocks blocks_;          // re-split at every neighbour rebuild
     PairPacking pair_packing_;       // partner records and pair loads of the step
     double max_displacement2_ = 0.0; // since the lists' build, found by the drift
-    ContactColumns wall_contacts_;
     std::unique_ptr<Membrane> membrane_;
-    double dt_ = 0.0;
     bool dt_auto_ = true;
     bool allow_dt_above_rayleigh_ = false;
     double dt_fraction_ = 0.2;
-    double rayleigh_min_ = 0.0;
-    double time_ = 0.0;
-    std::uint64_t steps_ = 0;
     bool needs_stress_ = false;
     bool stress_current_ = false; // the stress columns follow the current loads
     ForceKernel force_kernel_ = ForceKernel::simd;
@@ -292,13 +293,8 @@ private:
     std::vector<BreakageEvent> breakage_events_;
     std::optional<BreakageSettings> breakage_;
     std::uint64_t seed_ = 1;
-    std::uint64_t next_id_ = 0;
-    bool automatic_breakage_ = true;
-    std::uint64_t breakages_ = 0;
-    std::uint64_t originals_broken_ = 0;
     std::unique_ptr<Graph> graph_;
     StabilityMonitor stability_;
-    OverlapRecord overlap_;
 };
 
 } // namespace crumble

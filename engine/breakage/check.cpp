@@ -1,0 +1,167 @@
+#include "engine/breakage/check.hpp"
+
+#include "engine/core/contact_laws.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+namespace crumble {
+
+LargestContacts largest_contacts(std::size_t particles, const PairList& pairs,
+                                 const PairContacts& pair_contacts,
+                                 std::span<const BoundaryContactList> boundaries) {
+    LargestContacts out{std::vector<double>(particles, 0.0), std::vector<Vec3>(particles)};
+    // A contact's normal force is its force along its normal (both on the
+    // first particle, the normal pointing to it): positive in compression.
+    const auto offer = [&](std::size_t i, double fn, Vec3 n) {
+        if (fn > out.force[i])
+            out.force[i] = fn, out.normal[i] = n;
+    };
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+        if (pair_contacts.overlap(k) <= 0.0)
+            continue;
+        const Vec3 n = pair_contacts.normal(k);
+        const double fn = dot(pair_contacts.force(k), n);
+        offer(pairs.first[k], fn, n);
+        offer(pairs.partner[k], fn, n);
+    }
+    for (const BoundaryContactList& b : boundaries)
+        for (std::size_t k = 0; k < b.pairs.size(); ++k)
+            if (b.contacts.overlap[k] > 0.0)
+                offer(b.pairs.particle[k], dot(b.contacts.force.get(k), b.contacts.normal.get(k)),
+                      b.contacts.normal.get(k));
+    return out;
+}
+
+bool needs_largest_contacts(BreakageCriterion c) {
+    return with_criterion(c, []<class Criterion>() { return Criterion::needs_largest_contacts; });
+}
+
+BreakingGrains find_breaking(const BreakageSettings& settings, const CriterionLoads& loads) {
+    const Particles& p = loads.particles;
+    BreakingGrains out;
+    with_criterion(settings.criterion, [&]<class Criterion>() {
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            if (Criterion::measure(loads, i) < p.strength[i] || p.inv_mass[i] == 0.0)
+                continue;
+            if (settings.min_diameter > 0.0 && 2.0 * p.radius[i] < settings.min_diameter)
+                continue;
+            out.grains.push_back({p.id[i], i});
+        }
+        std::sort(out.grains.begin(), out.grains.end());
+        for (const auto& [id, i] : out.grains) {
+            out.direction.push_back(Criterion::split_direction(loads, i));
+            out.measure.push_back(Criterion::measure(loads, i));
+        }
+    });
+    return out;
+}
+
+namespace {
+
+// Grain i in two: i keeps the first half, j (already a copy of i) takes
+// the second.
+BreakageEvent split_grain(Particles& p, std::size_t i, std::size_t j, Vec3 direction,
+                          double measure, const BreakageSettings& b, const MaterialTable& materials,
+                          std::uint64_t seed, double time, BreakageCount& count) {
+    const Split s = split_along(p.radius[i], direction);
+    BreakageEvent e;
+    e.time = time;
+    e.parent = p.id[i];
+    e.criterion = b.criterion;
+    e.measure = measure;
+    e.strength = p.strength[i];
+    e.position = p.position.get(i);
+    e.generation = p.generation[i] + 1;
+    e.children[0] = count.next_id++;
+    e.children[1] = count.next_id++;
+    if (p.generation[i] == 0)
+        ++count.originals_broken;
+    ++count.breakages;
+
+    // Halves of the parent's mass (density scaling: heavier by 2^(2/3), which
+    // keeps r sqrt(rho), and so the Rayleigh time, of the parent). Below
+    // density_scaling_below, the density that gives a sphere of that
+    // diameter's Rayleigh time.
+    double mass = 0.5 * p.mass[i] * (b.density_scaling ? std::cbrt(4.0) : 1.0);
+    if (b.density_scaling_below > 0.0 && 2.0 * s.radius < b.density_scaling_below) {
+        const double grain_density = materials.material(p.material[i]).density;
+        const double ratio = b.density_scaling_below / (2.0 * s.radius);
+        mass = std::max(mass, grain_density * sphere_volume(s.radius) * ratio * ratio);
+    }
+    const Vec3 centre = p.position.get(i), v = p.velocity.get(i);
+    const Vec3 w = p.has_spin() ? p.spin.get(i) : Vec3{};
+    const std::size_t halves[2] = {i, j};
+    for (int h = 0; h < 2; ++h) {
+        const std::size_t k = halves[h];
+        const Vec3 offset = h == 0 ? s.offset : -s.offset;
+        p.position.set(k, centre + offset);
+        p.velocity.set(k, v + cross(w, offset)); // the parent's rigid velocity field
+        p.force.set(k, {});
+        p.radius[k] = s.radius;
+        p.mass[k] = mass;
+        p.inv_mass[k] = 1.0 / mass;
+        if (p.has_spin()) {
+            p.inv_inertia[k] = 1.0 / (0.4 * mass * s.radius * s.radius);
+            p.torque.set(k, {});
+        }
+        p.id[k] = e.children[h];
+        p.parent[k] = e.parent;
+        p.generation[k] = e.generation;
+        p.strength[k] = weibull_strength(b, seed, p.id[k], 2.0 * s.radius);
+    }
+    return e;
+}
+
+} // namespace
+
+std::vector<BreakageEvent> split_grains(Particles& p, const BreakingGrains& breaking,
+                                        const BreakageSettings& settings,
+                                        const MaterialTable& materials, std::uint64_t seed,
+                                        double time, BreakageCount& count) {
+    std::vector<BreakageEvent> events;
+    events.reserve(breaking.size());
+    for (std::size_t k = 0; k < breaking.size(); ++k) {
+        const std::size_t i = breaking.grains[k].second, j = p.size();
+        p.push_copy(i);
+        events.push_back(split_grain(p, i, j, breaking.direction[k], breaking.measure[k], settings,
+                                     materials, seed, time, count));
+    }
+    return events;
+}
+
+void set_sibling_birth_overlaps(const Particles& p, const PairList& pairs,
+                                PairContacts& pair_contacts, std::span<const BreakageEvent> events,
+                                std::span<const double> held, const MaterialTable& materials) {
+    std::unordered_map<std::uint64_t, std::size_t> where;
+    for (const BreakageEvent& e : events)
+        for (std::uint64_t child : e.children)
+            where[child] = 0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+        if (auto it = where.find(p.id[i]); it != where.end())
+            it->second = i;
+    for (std::size_t e = 0; e < events.size(); ++e) {
+        std::size_t a = where[events[e].children[0]];
+        std::size_t c = where[events[e].children[1]];
+        if (a > c)
+            std::swap(a, c);
+        const double overlap =
+            p.radius[a] + p.radius[c] - norm(p.position.get(a) - p.position.get(c));
+        double inert = overlap;
+        if (!held.empty()) {
+            // The overlap whose law's energy is what the parent held.
+            const double r_eff = p.radius[a] * p.radius[c] / (p.radius[a] + p.radius[c]);
+            const double elastic = with_law(materials.law(), [&]<class Law>() {
+                return Law::overlap_storing(materials.pair<Law>(p.material[a], p.material[c]),
+                                            r_eff, held[e]);
+            });
+            inert = overlap - std::min(elastic, overlap);
+        }
+        for (std::uint32_t k = pairs.offset[a]; k < pairs.offset[a + 1]; ++k)
+            if (pairs.partner[k] == c)
+                pair_contacts.birth_overlap[k] = inert;
+    }
+}
+
+} // namespace crumble

@@ -1,0 +1,85 @@
+#pragma once
+// One breakage check (de Bono & McDowell 2014, §2.3) as functions of the
+// particles and their contacts, in the order Simulation::check_breakage
+// calls them: which grains break, their splits, and the birth overlap of
+// each split's halves. What the new sizes change besides (the neighbour
+// lists, the time step) is the simulation's to rebuild between them.
+
+#include "engine/breakage/breakage.hpp"
+#include "engine/breakage/criteria.hpp"
+#include "engine/breakage/event.hpp"
+#include "engine/core/contacts.hpp"
+#include "engine/core/materials.hpp"
+#include "engine/core/particles.hpp"
+
+#include <cstdint>
+#include <span>
+#include <utility>
+#include <vector>
+
+namespace crumble {
+
+// Contacts of particles with a boundary (the walls, the membrane): pair k
+// of `pairs` is contact k of `contacts`.
+struct BoundaryContactList {
+    const WallPairList& pairs;
+    const ContactColumns& contacts;
+};
+
+// Each of `particles` particles' largest normal contact force, with grains
+// and with every boundary, and that contact's normal.
+LargestContacts largest_contacts(std::size_t particles, const PairList& pairs,
+                                 const PairContacts& pair_contacts,
+                                 std::span<const BoundaryContactList> boundaries);
+
+// The grains that break: each loose grain (not fixed, not below
+// min_diameter) whose criterion's measure reaches its strength. In id order,
+// so that the ids of the fragments, and the strengths drawn by them, do not
+// depend on storage order; each with the line of its split and its measure,
+// all taken from the state checked.
+struct BreakingGrains {
+    std::vector<std::pair<std::uint64_t, std::size_t>> grains; // (id, index)
+    std::vector<Vec3> direction;
+    std::vector<double> measure;
+    std::size_t size() const { return grains.size(); }
+};
+BreakingGrains find_breaking(const BreakageSettings& settings, const CriterionLoads& loads);
+
+bool needs_largest_contacts(BreakageCriterion c);
+
+// What a simulation counts over its breakages (its checkpoint keeps them).
+struct BreakageCount {
+    std::uint64_t next_id = 0; // the id the next fragment takes
+    std::uint64_t breakages = 0;
+    std::uint64_t originals_broken = 0;
+};
+
+// Splits each breaking grain into two equal spheres along its line: the
+// first half takes the parent's slot, the second is appended. Returns one
+// event per grain, in the grains' order.
+std::vector<BreakageEvent> split_grains(Particles& p, const BreakingGrains& breaking,
+                                        const BreakageSettings& settings,
+                                        const MaterialTable& materials, std::uint64_t seed,
+                                        double time, BreakageCount& count);
+
+// Once the lists hold the new halves: each event's halves take their whole
+// birth overlap as inert (sibling_contact = "relaxed"), or, given `held`
+// (the normal elastic energy each parent's contacts held, by event), all
+// of it but the part whose elastic energy under the law is that
+// (sibling_contact = "energy").
+void set_sibling_birth_overlaps(const Particles& p, const PairList& pairs,
+                                PairContacts& pair_contacts, std::span<const BreakageEvent> events,
+                                std::span<const double> held, const MaterialTable& materials);
+
+// Check; if anything broke, relax; repeat until a check finds none (the
+// paper's relaxation between rounds). Returns the breakages of all rounds.
+template <class Check, class Relax> std::size_t break_and_relax(Check check, Relax relax) {
+    std::size_t total = 0;
+    while (const std::size_t n = check()) {
+        total += n;
+        relax();
+    }
+    return total;
+}
+
+} // namespace crumble
