@@ -20,12 +20,6 @@ namespace {
 
 using MaterialIndex = std::map<std::string, std::uint32_t>;
 
-double positive(TomlTable& t, const std::string& key, std::optional<double> v) {
-    if (v && !(*v > 0.0))
-        t.fail(key, "must be positive, got " + number_text(*v));
-    return v.value_or(0.0);
-}
-
 std::uint32_t material_of(TomlTable& t, const MaterialIndex& materials) {
     const std::string name = t.required_string("material");
     auto it = materials.find(name);
@@ -57,22 +51,20 @@ void read_elastic(TomlTable& t, MaterialDef& m) {
                 t.fail("poisson", "is required");
             if (!(m.poisson > -1.0 && m.poisson < 0.5))
                 t.fail("poisson", "must lie in (-1, 0.5), got " + number_text(m.poisson));
-            const auto g = t.number("shear_modulus");
-            const auto e = t.number("youngs_modulus");
+            const auto g = t.positive("shear_modulus");
+            const auto e = t.positive("youngs_modulus");
             if (g && e)
                 t.fail("youngs_modulus", "give shear_modulus or youngs_modulus, not both");
             if (!g && !e)
                 t.fail("shear_modulus", "is required (or youngs_modulus)");
-            m.shear_modulus = g ? positive(t, "shear_modulus", g)
-                                : positive(t, "youngs_modulus", e) / (2.0 * (1.0 + m.poisson));
+            m.shear_modulus = g ? *g : *e / (2.0 * (1.0 + m.poisson));
         } else if constexpr (std::is_same_v<Law, LinearSpring>) {
             refuse({"shear_modulus", "youngs_modulus", "poisson"}, HertzMindlin::name);
             for (const char* key : {"normal_stiffness", "tangential_stiffness"})
                 if (!t.has(key))
                     t.fail(key, "is required (N/m) with law = \"linear\"");
-            m.normal_stiffness = positive(t, "normal_stiffness", t.number("normal_stiffness"));
-            m.tangential_stiffness =
-                positive(t, "tangential_stiffness", t.number("tangential_stiffness"));
+            m.normal_stiffness = t.positive("normal_stiffness").value_or(0.0);
+            m.tangential_stiffness = t.positive("tangential_stiffness").value_or(0.0);
         }
     });
 }
@@ -82,12 +74,10 @@ MaterialDef read_material(TomlTable& t, const std::string& name) {
     m.name = name;
     m.law = static_cast<std::uint32_t>(t.choice("law", contact_law_names(), 0));
     read_elastic(t, m);
-    m.density = positive(t, "density", t.number("density"));
+    m.density = t.positive("density").value_or(0.0);
     if (!t.has("density"))
         t.fail("density", "is required");
-    m.friction = t.number("friction", 0.0);
-    if (m.friction < 0.0)
-        t.fail("friction", "must not be negative");
+    m.friction = t.non_negative("friction", 0.0);
     m.damping = t.choice(
         "damping",
         {{"viscous", Damping::viscous}, {"local", Damping::local}, {"none", Damping::none}},
@@ -127,15 +117,14 @@ WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t inde
         if (servo_stress) {
             if (!t.has("servo_area"))
                 t.fail("servo_area", "is required with servo_stress");
-            s.target_force = *servo_stress * positive(t, "servo_area", t.number("servo_area"));
+            s.target_force = *servo_stress * t.positive("servo_area").value_or(0.0);
         } else {
             s.target_force = *servo_force;
         }
         s.gain = t.number("servo_gain", s.gain);
         if (!(s.gain > 0.0 && s.gain < 1.0))
             t.fail("servo_gain", "must lie in (0, 1): a larger gain overshoots");
-        s.max_speed =
-            positive(t, "servo_max_speed", t.number("servo_max_speed").value_or(s.max_speed));
+        s.max_speed = t.positive("servo_max_speed", s.max_speed);
         w.servo = s;
         partner = t.string("servo_partner");
     } else if (t.has("servo_partner")) {
@@ -149,9 +138,9 @@ WallDef read_wall(TomlTable& t, const MaterialIndex& materials, std::size_t inde
     } else {
         w.point = t.vec3("point").value_or(Vec3{});
         w.normal = unit(t, "axis", t.vec3("axis").value_or(Vec3{0, 0, 1}));
-        w.radius = positive(t, "radius", t.number("radius"));
+        w.radius = t.positive("radius").value_or(0.0);
         w.radial_velocity = t.number("radial_velocity", 0.0);
-        w.height = positive(t, "height", t.number("height"));
+        w.height = t.positive("height").value_or(0.0);
         if (w.radius == 0.0 || w.height == 0.0)
             t.fail(w.radius == 0.0 ? "radius" : "height", "is required for a cylinder");
     }
@@ -206,37 +195,19 @@ ParticleDef read_particle(TomlTable& t, const MaterialIndex& materials) {
     p.position = *t.vec3("position");
     p.velocity = t.vec3("velocity").value_or(Vec3{});
     p.spin = t.vec3("spin").value_or(Vec3{});
-    p.density = positive(t, "density", t.number("density"));
+    p.density = t.positive("density").value_or(0.0);
     p.fixed = t.boolean("fixed").value_or(false);
-    p.strength = t.number("strength");
-    if (p.strength && !(*p.strength > 0.0))
-        t.fail("strength", "must be positive");
+    p.strength = t.positive("strength");
     p.origin = t.where(""); // later messages (overlaps) point at its table
     t.finish();
     return p;
 }
 
-std::int64_t positive_count(TomlTable& t, const std::string& key) {
-    const auto v = t.integer(key);
-    if (!v)
-        t.fail(key, "is required");
-    if (*v <= 0)
-        t.fail(key, "must be a positive integer");
-    return *v;
-}
-
 // [stability] (read first: it decides which time steps [run] may ask for)
 void read_stability(TomlTable& st, StabilitySettings& d) {
-    const auto every = st.integer("check_every").value_or(static_cast<std::int64_t>(d.check_every));
-    if (every < 0)
-        st.fail("check_every", "must not be negative");
-    d.check_every = static_cast<std::uint64_t>(every);
-    d.max_overlap = st.number("max_overlap");
-    if (d.max_overlap && !(*d.max_overlap >= 0.0))
-        st.fail("max_overlap", "must not be negative");
-    d.energy_tolerance = st.number("energy_tolerance", d.energy_tolerance);
-    if (!(d.energy_tolerance >= 0.0))
-        st.fail("energy_tolerance", "must not be negative");
+    d.check_every = st.count("check_every", d.check_every);
+    d.max_overlap = st.non_negative("max_overlap");
+    d.energy_tolerance = st.non_negative("energy_tolerance", d.energy_tolerance);
     const auto lo = st.vec3("domain_min"), hi = st.vec3("domain_max");
     if (lo.has_value() != hi.has_value())
         st.fail(lo ? "domain_max" : "domain_min", "give both domain_min and domain_max");
@@ -258,10 +229,7 @@ void read_run(TomlTable& run, Scene& scene) {
             if (*s != "auto")
                 run.fail("dt", "must be a number of seconds or \"auto\", got \"" + *s + "\"");
         } else {
-            const auto v = run.number("dt");
-            if (!(*v > 0.0))
-                run.fail("dt", "must be positive");
-            world.dt = v;
+            world.dt = run.positive("dt");
         }
     }
     world.dt_fraction = run.number("dt_fraction", 0.2);
@@ -269,38 +237,26 @@ void read_run(TomlTable& run, Scene& scene) {
           (world.dt_fraction <= 1.0 || world.stability.allow_dt_above_rayleigh)))
         run.fail("dt_fraction", "must lie in (0, 1] (above 1 only with "
                                 "stability.allow_dt_above_rayleigh = true)");
-    scene.duration = run.number("duration");
-    if (scene.duration && !(*scene.duration > 0.0))
-        run.fail("duration", "must be positive");
-    if (auto steps = run.integer("steps")) {
-        if (*steps <= 0)
-            run.fail("steps", "must be a positive integer");
+    scene.duration = run.positive("duration");
+    if (const auto steps = run.positive_count("steps")) {
         if (scene.duration)
             run.fail("steps", "give duration or steps, not both");
-        scene.steps = static_cast<std::uint64_t>(*steps);
+        scene.steps = *steps;
     }
-    const auto seed = run.integer("seed").value_or(1);
-    if (seed < 0)
-        run.fail("seed", "must not be negative");
-    scene.seed = static_cast<std::uint64_t>(seed);
+    scene.seed = run.count("seed", 1);
     world.seed = scene.seed;
     world.gravity = run.vec3("gravity").value_or(Vec3{});
-    world.max_initial_overlap = run.number("max_initial_overlap", 0.01);
+    world.max_initial_overlap = run.non_negative("max_initial_overlap", 0.01);
     world.force_kernel =
         run.choice("kernel", {{"simd", ForceKernel::simd}, {"scalar", ForceKernel::scalar}},
                    world.force_kernel);
-    if (!(world.max_initial_overlap >= 0.0))
-        run.fail("max_initial_overlap", "must not be negative");
     run.finish();
 }
 
 // [neighbor]
 void read_neighbor(TomlTable& nb, WorldDef& world) {
-    world.skin = positive(nb, "skin", nb.number("skin"));
-    const auto every = nb.integer("rebuild_every").value_or(0);
-    if (every < 0)
-        nb.fail("rebuild_every", "must not be negative");
-    world.rebuild_every = static_cast<int>(every);
+    world.skin = nb.positive("skin").value_or(0.0);
+    world.rebuild_every = static_cast<int>(nb.count("rebuild_every", 0));
     world.grid =
         nb.choice("grid", {{"hierarchical", GridKind::hierarchical}, {"single", GridKind::single}},
                   GridKind::hierarchical);
@@ -312,26 +268,12 @@ void read_neighbor(TomlTable& nb, WorldDef& world) {
 std::optional<BreakageSettings> read_breakage(TomlTable& br) {
     BreakageSettings b;
     const bool enabled = br.boolean("enabled").value_or(true);
-    b.q0 = br.number("q0", b.q0);
-    if (!(b.q0 > 0.0))
-        br.fail("q0", "must be positive");
-    b.weibull_m = br.number("weibull_m", b.weibull_m);
-    if (!(b.weibull_m > 0.0))
-        br.fail("weibull_m", "must be positive");
-    b.d_ref = br.number("d_ref", b.d_ref);
-    if (!(b.d_ref > 0.0))
-        br.fail("d_ref", "must be positive");
-    b.min_diameter = br.number("min_diameter", 0.0);
-    if (b.min_diameter < 0.0)
-        br.fail("min_diameter", "must not be negative");
-    const auto check = br.integer("check_every").value_or(1);
-    if (check <= 0)
-        br.fail("check_every", "must be a positive integer");
-    b.check_every = static_cast<std::uint64_t>(check);
-    const auto relax = br.integer("relax_steps").value_or(0);
-    if (relax < 0)
-        br.fail("relax_steps", "must not be negative");
-    b.relax_steps = static_cast<std::uint64_t>(relax);
+    b.q0 = br.positive("q0", b.q0);
+    b.weibull_m = br.positive("weibull_m", b.weibull_m);
+    b.d_ref = br.positive("d_ref", b.d_ref);
+    b.min_diameter = br.non_negative("min_diameter", 0.0);
+    b.check_every = br.positive_count("check_every", 1);
+    b.relax_steps = br.count("relax_steps", 0);
     b.sibling_contact = br.choice("sibling_contact",
                                   {{"relaxed", SiblingContact::relaxed},
                                    {"full", SiblingContact::full},
@@ -339,9 +281,7 @@ std::optional<BreakageSettings> read_breakage(TomlTable& br) {
                                   SiblingContact::relaxed);
     b.criterion = static_cast<BreakageCriterion>(br.choice("criterion", criterion_names(), 0));
     b.density_scaling = br.boolean("density_scaling").value_or(false);
-    b.density_scaling_below = br.number("density_scaling_below", 0.0);
-    if (!(b.density_scaling_below >= 0.0))
-        br.fail("density_scaling_below", "must not be negative");
+    b.density_scaling_below = br.non_negative("density_scaling_below", 0.0);
     br.finish();
     return enabled ? std::optional(b) : std::nullopt;
 }
@@ -358,9 +298,7 @@ PairDef read_pair(TomlTable& t, const MaterialIndex& materials) {
             t.fail("materials", "material '" + (*names)[k] + "' is not defined");
         (k == 0 ? pd.a : pd.b) = it->second;
     }
-    pd.friction = t.number("friction");
-    if (pd.friction && *pd.friction < 0.0)
-        t.fail("friction", "must not be negative");
+    pd.friction = t.non_negative("friction");
     pd.restitution = t.number("restitution");
     if (pd.restitution && !(*pd.restitution > 0.0 && *pd.restitution <= 1.0))
         t.fail("restitution", "must lie in (0, 1]");
@@ -429,7 +367,7 @@ void read_lattice(TomlTable& t, const MaterialIndex& materials, std::uint64_t se
     LatticeDef d;
     d.name = t.path();
     d.material = material_of(t, materials);
-    d.radius = positive(t, "radius", t.number("radius"));
+    d.radius = t.positive("radius").value_or(0.0);
     if (d.radius == 0.0)
         t.fail("radius", "is required");
     d.origin = t.vec3("origin").value_or(Vec3{});
@@ -437,7 +375,7 @@ void read_lattice(TomlTable& t, const MaterialIndex& materials, std::uint64_t se
         if (s->is_array())
             d.spacing = *t.vec3("spacing");
         else {
-            const double a = positive(t, "spacing", t.number("spacing"));
+            const double a = t.positive("spacing").value_or(0.0);
             d.spacing = {a, a, a};
         }
         if (!(d.spacing.x > 0 && d.spacing.y > 0 && d.spacing.z > 0))
@@ -454,9 +392,7 @@ void read_lattice(TomlTable& t, const MaterialIndex& materials, std::uint64_t se
         d.count[k] = (*count)[k];
     }
     d.velocity = t.vec3("velocity").value_or(Vec3{});
-    d.random_speed = t.number("random_speed", 0.0);
-    if (d.random_speed < 0.0)
-        t.fail("random_speed", "must not be negative");
+    d.random_speed = t.non_negative("random_speed", 0.0);
     t.finish();
     for (ParticleDef& p : lattice(d, seed, generator))
         world.particles.push_back(p);
@@ -468,16 +404,18 @@ void read_random_packing(TomlTable& t, const MaterialIndex& materials, std::uint
     RandomPackingDef d;
     d.name = t.path();
     d.material = material_of(t, materials);
-    d.count = positive_count(t, "count");
+    if (!t.has("count"))
+        t.fail("count", "is required");
+    d.count = *t.positive_count("count");
     if (t.has("radius")) {
         if (t.has("radius_min") || t.has("radius_max"))
             t.fail("radius", "give radius or radius_min and radius_max, not both");
-        d.radius_min = d.radius_max = positive(t, "radius", t.number("radius"));
+        d.radius_min = d.radius_max = t.positive("radius").value_or(0.0);
     } else {
         if (!t.has("radius_min") || !t.has("radius_max"))
             t.fail("radius", "is required (or radius_min and radius_max)");
-        d.radius_min = positive(t, "radius_min", t.number("radius_min"));
-        d.radius_max = positive(t, "radius_max", t.number("radius_max"));
+        d.radius_min = t.positive("radius_min").value_or(0.0);
+        d.radius_max = t.positive("radius_max").value_or(0.0);
         if (d.radius_max < d.radius_min)
             t.fail("radius_max", "must not be below radius_min");
     }
@@ -488,7 +426,7 @@ void read_random_packing(TomlTable& t, const MaterialIndex& materials, std::uint
     if (d.distribution == SizeDistribution::power_law) {
         if (!(d.radius_max > d.radius_min))
             t.fail("size_distribution", "\"power_law\" needs radius_min < radius_max");
-        d.fractal_dimension = positive(t, "fractal_dimension", t.number("fractal_dimension", 2.5));
+        d.fractal_dimension = t.positive("fractal_dimension", 2.5);
     } else if (t.has("fractal_dimension")) {
         t.fail("fractal_dimension", "needs size_distribution = \"power_law\"");
     }
@@ -501,24 +439,16 @@ void read_random_packing(TomlTable& t, const MaterialIndex& materials, std::uint
         d.box_min = *lo, d.box_max = *hi;
     } else {
         d.base = t.vec3("cylinder_base").value_or(Vec3{});
-        d.cylinder_radius = positive(t, "cylinder_radius", t.number("cylinder_radius"));
-        d.cylinder_height = positive(t, "cylinder_height", t.number("cylinder_height"));
+        d.cylinder_radius = t.positive("cylinder_radius").value_or(0.0);
+        d.cylinder_height = t.positive("cylinder_height").value_or(0.0);
         if (d.cylinder_radius == 0.0 || d.cylinder_height == 0.0)
             t.fail(d.cylinder_radius == 0.0 ? "cylinder_radius" : "cylinder_height",
                    "is required for region = \"cylinder\"");
     }
-    d.gap = t.number("gap", 0.0);
-    if (d.gap < 0.0)
-        t.fail("gap", "must not be negative");
+    d.gap = t.non_negative("gap", 0.0);
     d.velocity = t.vec3("velocity").value_or(Vec3{});
-    d.random_speed = t.number("random_speed", 0.0);
-    if (d.random_speed < 0.0)
-        t.fail("random_speed", "must not be negative");
-    if (auto a = t.integer("max_attempts")) {
-        if (*a <= 0)
-            t.fail("max_attempts", "must be a positive integer");
-        d.max_attempts = *a;
-    }
+    d.random_speed = t.non_negative("random_speed", 0.0);
+    d.max_attempts = t.positive_count("max_attempts", d.max_attempts);
     t.finish();
     auto placed = random_packing(d, world.particles, seed, generator);
     world.particles.insert(world.particles.end(), placed.begin(), placed.end());
@@ -527,12 +457,8 @@ void read_random_packing(TomlTable& t, const MaterialIndex& materials, std::uint
 // [output]
 void read_output(TomlTable& out, Scene& scene) {
     WorldDef& world = scene.world;
-    scene.output.every = out.number("every", 0.0);
-    if (scene.output.every < 0.0)
-        out.fail("every", "must not be negative");
-    scene.output.series_every = out.number("series_every", 0.0);
-    if (scene.output.series_every < 0.0)
-        out.fail("series_every", "must not be negative");
+    scene.output.every = out.non_negative("every", 0.0);
+    scene.output.series_every = out.non_negative("series_every", 0.0);
     scene.output.fields = out.strings("fields").value_or(std::vector<std::string>{});
     for (const std::string& f : scene.output.fields) {
         if (f == "velocity" || f == "strength" || f == "contacts")
@@ -545,12 +471,8 @@ void read_output(TomlTable& out, Scene& scene) {
             out.fail("fields", "unknown field \"" + f +
                                    "\" (known: velocity, spin, stress, q, strength, contacts)");
     }
-    scene.output.checkpoint_every = out.number("checkpoint_every", 0.0);
-    if (!(scene.output.checkpoint_every >= 0.0))
-        out.fail("checkpoint_every", "must not be negative");
-    scene.output.quantize = out.number("quantize", 0.0);
-    if (!(scene.output.quantize >= 0.0))
-        out.fail("quantize", "must not be negative");
+    scene.output.checkpoint_every = out.non_negative("checkpoint_every", 0.0);
+    scene.output.quantize = out.non_negative("quantize", 0.0);
     out.finish();
 }
 
@@ -559,7 +481,7 @@ OedometerDef read_oedometer(TomlTable& od, const WorldDef& world) {
     OedometerDef d;
     d.platen = od.required_string("platen");
     d.base = od.required_string("base");
-    d.area = positive(od, "area", od.number("area"));
+    d.area = od.positive("area").value_or(0.0);
     if (d.area == 0.0)
         od.fail("area", "is required");
     const toml::node* list = od.node("stresses");
@@ -572,19 +494,9 @@ OedometerDef read_oedometer(TomlTable& od, const WorldDef& world) {
             od.fail("stresses", "expected positive numbers");
         d.stresses.push_back(*v);
     }
-    d.tolerance = od.number("tolerance", d.tolerance);
-    if (!(d.tolerance > 0.0))
-        od.fail("tolerance", "must be positive");
-    if (auto s = od.integer("settle_steps")) {
-        if (*s <= 0)
-            od.fail("settle_steps", "must be a positive integer");
-        d.settle_steps = static_cast<std::uint64_t>(*s);
-    }
-    if (auto s = od.integer("max_stage_steps")) {
-        if (*s <= 0)
-            od.fail("max_stage_steps", "must be a positive integer");
-        d.max_stage_steps = static_cast<std::uint64_t>(*s);
-    }
+    d.tolerance = od.positive("tolerance", d.tolerance);
+    d.settle_steps = od.positive_count("settle_steps", d.settle_steps);
+    d.max_stage_steps = od.positive_count("max_stage_steps", d.max_stage_steps);
     od.finish();
     bool platen = false, base = false;
     for (const WallDef& w : world.walls) {
@@ -601,15 +513,8 @@ OedometerDef read_oedometer(TomlTable& od, const WorldDef& world) {
 // [triaxial]
 TriaxialDef read_triaxial(TomlTable& tx, const WorldDef& world, const MaterialIndex& materials) {
     TriaxialDef d;
-    const auto count = tx.integer("grains").value_or(d.grains);
-    if (count <= 0)
-        tx.fail("grains", "must be a positive integer");
-    d.grains = count;
-    const auto pos = [&](const char* key, double& v) {
-        v = tx.number(key, v);
-        if (!(v > 0.0))
-            tx.fail(key, "must be positive");
-    };
+    d.grains = tx.positive_count("grains", d.grains);
+    const auto pos = [&](const char* key, double& v) { v = tx.positive(key, v); };
     pos("grain_diameter", d.grain_diameter);
     pos("height", d.height);
     pos("diameter", d.diameter);
@@ -626,11 +531,7 @@ TriaxialDef read_triaxial(TomlTable& tx, const WorldDef& world, const MaterialIn
     pos("expansion_start", d.expansion_start);
     if (d.expansion_start >= 1.0)
         tx.fail("expansion_start", "must lie in (0, 1): the grains grow from it to their size");
-    if (tx.has("compression_friction")) {
-        d.compression_friction = tx.number("compression_friction", 0.0);
-        if (!(*d.compression_friction >= 0.0))
-            tx.fail("compression_friction", "must not be negative");
-    }
+    d.compression_friction = tx.non_negative("compression_friction");
     d.boundary = tx.choice(
         "boundary", {{"membrane", TriaxialBoundary::membrane}, {"rigid", TriaxialBoundary::rigid}},
         TriaxialBoundary::rigid);
@@ -640,13 +541,7 @@ TriaxialDef read_triaxial(TomlTable& tx, const WorldDef& world, const MaterialIn
         d.material = 0;
     else
         tx.fail("material", "is required when the scene defines several materials");
-    const auto steps = [&](const char* key, std::uint64_t& v) {
-        if (auto x = tx.integer(key)) {
-            if (*x <= 0)
-                tx.fail(key, "must be a positive integer");
-            v = static_cast<std::uint64_t>(*x);
-        }
-    };
+    const auto steps = [&](const char* key, std::uint64_t& v) { v = tx.positive_count(key, v); };
     steps("increment_steps", d.increment_steps);
     if (d.increment_steps % 2)
         tx.fail("increment_steps", "must be even (the platen accelerates, then decelerates)");
@@ -662,14 +557,10 @@ TriaxialDef read_triaxial(TomlTable& tx, const WorldDef& world, const MaterialIn
             tx.fail("membrane_nodes_around", "must be 0 (automatic) or an integer from 12 to 4096");
         d.membrane_nodes_around = static_cast<int>(*n);
     }
-    const auto non_negative = [&](const char* key, double& v) {
-        v = tx.number(key, v);
-        if (!(v >= 0.0))
-            tx.fail(key, "must not be negative");
-    };
-    non_negative("membrane_tension_stiffness", d.membrane_tension_stiffness);
-    non_negative("membrane_node_mass", d.membrane_node_mass);
-    non_negative("membrane_damping", d.membrane_damping);
+    d.membrane_tension_stiffness =
+        tx.non_negative("membrane_tension_stiffness", d.membrane_tension_stiffness);
+    d.membrane_node_mass = tx.non_negative("membrane_node_mass", d.membrane_node_mass);
+    d.membrane_damping = tx.non_negative("membrane_damping", d.membrane_damping);
     if (d.membrane_damping >= 1.0)
         tx.fail("membrane_damping", "must lie in [0, 1)");
     pos("membrane_shear_modulus", d.membrane_shear_modulus);

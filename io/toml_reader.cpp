@@ -105,6 +105,34 @@ double TomlTable::required_number(const std::string& key) {
     return *number(key);
 }
 
+std::optional<double> TomlTable::positive(const std::string& key) {
+    const auto v = number(key);
+    if (v && !(*v > 0.0))
+        fail(key, "must be positive, got " + number_text(*v));
+    return v;
+}
+
+std::optional<double> TomlTable::non_negative(const std::string& key) {
+    const auto v = number(key);
+    if (v && !(*v >= 0.0))
+        fail(key, "must not be negative, got " + number_text(*v));
+    return v;
+}
+
+std::optional<std::uint64_t> TomlTable::count(const std::string& key) {
+    const auto v = integer(key);
+    if (v && *v < 0)
+        fail(key, "must not be negative, got " + std::to_string(*v));
+    return v ? std::optional(static_cast<std::uint64_t>(*v)) : std::nullopt;
+}
+
+std::optional<std::uint64_t> TomlTable::positive_count(const std::string& key) {
+    const auto v = integer(key);
+    if (v && *v <= 0)
+        fail(key, "must be a positive integer, got " + std::to_string(*v));
+    return v ? std::optional(static_cast<std::uint64_t>(*v)) : std::nullopt;
+}
+
 std::optional<std::int64_t> TomlTable::integer(const std::string& key) {
     if (!has(key))
         return std::nullopt;

@@ -32,6 +32,26 @@ public:
         return number(key).value_or(fallback);
     }
     double required_number(const std::string& key);
+    // Numbers and integers of the sign a key demands: the value, or
+    // `fallback` (empty) when the key is absent. A value of the wrong sign
+    // fails: "must be positive, got 0", "must not be negative, got -1",
+    // "must be a positive integer, got 0".
+    std::optional<double> positive(const std::string& key);
+    double positive(const std::string& key, double fallback) {
+        return positive(key).value_or(fallback);
+    }
+    std::optional<double> non_negative(const std::string& key);
+    double non_negative(const std::string& key, double fallback) {
+        return non_negative(key).value_or(fallback);
+    }
+    std::optional<std::uint64_t> count(const std::string& key); // an integer >= 0
+    std::uint64_t count(const std::string& key, std::uint64_t fallback) {
+        return count(key).value_or(fallback);
+    }
+    std::optional<std::uint64_t> positive_count(const std::string& key); // an integer > 0
+    std::uint64_t positive_count(const std::string& key, std::uint64_t fallback) {
+        return positive_count(key).value_or(fallback);
+    }
     std::optional<std::int64_t> integer(const std::string& key);
     std::optional<std::string> string(const std::string& key);
     std::string required_string(const std::string& key);

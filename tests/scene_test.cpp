@@ -145,6 +145,17 @@ TEST_CASE("Error messages name keys as --set spells them, numbers as %g writes t
         refuses(one_grain, {"--set particle.0.radius: must be positive, got -0.001"},
                 {"particle.0.radius=-0.001"});
     }
+    SECTION("every signed key gives the value it refused") {
+        refuses(one_grain, {"--set breakage.q0: must be positive, got 0"}, {"breakage.q0=0"});
+        refuses(one_grain, {"--set neighbor.rebuild_every: must not be negative, got -3"},
+                {"neighbor.rebuild_every=-3"});
+        refuses(one_grain, {"--set stability.energy_tolerance: must not be negative, got -0.5"},
+                {"stability.energy_tolerance=-0.5"});
+        refuses(one_grain, {"--set breakage.check_every: must be a positive integer, got 0"},
+                {"breakage.check_every=0"});
+        refuses(one_grain, {"--set output.checkpoint_every: must not be negative, got -1"},
+                {"output.checkpoint_every=-1"});
+    }
     SECTION("negative zero is -0, not -0.000000") {
         std::string s = one_grain;
         s.replace(s.find("0.002"), 5, "-0.0");
