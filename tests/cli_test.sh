@@ -2,14 +2,9 @@
 # The command-line contract: a run writes its outputs; bad input exits
 # non-zero with one line naming the problem; a previous run is never overwritten.
 set -u
-# The python3 with numpy that CMake found (tests/CMakeLists.txt).
-python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
 crumble=$1
 src=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail=0
-check() { if ! eval "$2"; then echo "FAILED: $1"; fail=1; fi; }
+. "$src/tests/lib.sh"
 
 "$crumble" run "$src/scenes/impact-wall.toml" -o "$work/run" > "$work/out" 2> "$work/err"
 check "a good run exits 0" '[ $? -eq 0 ]'

@@ -5,14 +5,9 @@
 # started from a trajectory frame and from an exported CSV, which must
 # start with the same particles.
 set -u
-# The python3 with numpy that CMake found (tests/CMakeLists.txt).
-python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
 crumble=$1
 src=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail=0
-check() { if ! eval "$2"; then echo "FAILED: $1"; fail=1; fi; }
+. "$src/tests/lib.sh"
 vtk_check() { python3 "$src/tests/vtk_check.py" "$@" > "$work/vtk_check.out" || { cat "$work/vtk_check.out"; false; }; }
 
 "$crumble" run "$src/tests/export_scene.toml" -o "$work/run" > /dev/null 2>&1

@@ -5,13 +5,8 @@
 # package with find_package(crumble) and crumble::io.
 #   install_test.sh BUILD_DIR CONSUMER_SOURCE_DIR CXX_COMPILER SOURCE_DIR BUILD_TYPE
 set -u
-# The python3 with numpy that CMake found (tests/CMakeLists.txt).
-python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
 build=$1 consumer=$2 cxx=$3 src=$4 type=$5
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail=0
-check() { if ! eval "$2"; then echo "FAILED: $1"; fail=1; fi; }
+. "$src/tests/lib.sh"
 
 cmake --install "$build" --prefix "$work/prefix" > "$work/install.log" 2>&1
 check "cmake --install succeeds" '[ $? -eq 0 ]'

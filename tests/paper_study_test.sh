@@ -5,13 +5,9 @@
 # histograms, void ratio profiles), archived again without change, and
 # turned into the comparison page with its charts. Bad case names exit 2.
 set -u
-python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
 crumble=$1
 src=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-fail=0
-check() { if ! eval "$2"; then echo "FAILED: $1"; fail=1; fi; }
+. "$src/tests/lib.sh"
 export CRUMBLE="$crumble" CRUMBLE_STUDY="$work/study" CRUMBLE_ARCHIVE="$work/archive"
 
 "$crumble" sweep "$src/scenes/triaxial-quick.toml" -o "$work/study/sigma1-q20" --seeds 1..2 \

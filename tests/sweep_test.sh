@@ -2,14 +2,10 @@
 # crumble sweep: realisations, seeds, kill and resume, failures that do not
 # stop the others, the Slurm scripts run by hand, and every bad input.
 set -u
-# The python3 with numpy that CMake found (tests/CMakeLists.txt).
-python3() { "${CRUMBLE_PYTHON:-python3}" "$@"; }
 crumble=$1
 src=$2
-work=$(mktemp -d)
+. "$src/tests/lib.sh"
 trap 'pkill -KILL -f "sweep run-one $work" 2> /dev/null; rm -rf "$work"' EXIT
-fail=0
-check() { if ! eval "$2"; then echo "FAILED: $1"; fail=1; fi; }
 status_of() { # sweep dir, realisation index
   python3 -c 'import json,sys; print(json.load(open(sys.argv[1]+"/sweep.json"))["realisations"][int(sys.argv[2])]["status"])' "$1" "$2"
 }
