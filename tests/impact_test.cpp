@@ -120,17 +120,18 @@ std::string linear_sand(double restitution) {
 // (tests/contact_law_test.cpp). The bounds are the measured worst cases of
 // e = 0.05 ... 0.9 at 0.05 and 0.5 m/s, with a margin (docs/verification.md):
 // Hertz 0.71 %, 0.17 % and 0.033 % at dt_fraction 0.2, 0.05 and 0.0125. The
-// linear dashpot's force jumps to c v as a contact opens and closes, within
-// a step: its error stays first order in dt and depends on where the steps
-// fall, 1.0 % and 1.2 % at 0.05 and 0.0125.
+// linear dashpot's force jumps to c v as a contact opens and closes; the law
+// weighs it by the part of the step's force window the contact lasted, which
+// leaves 3.8 % at 0.05 (e = 0.05, where the steps fall badly) and 0.015 % at
+// 0.0125, against 2.6 % and 1.2 % unweighted.
 TEST_CASE("Restitution: both laws rebound at the requested e", "[impact]") {
     struct Case {
         const char* law;
         double fraction, bound;
     };
     const Case c = GENERATE(Case{"hertz", 0.2, 0.008}, Case{"hertz", 0.05, 0.002},
-                            Case{"hertz", 0.0125, 0.0005}, Case{"linear", 0.05, 0.015},
-                            Case{"linear", 0.0125, 0.015});
+                            Case{"hertz", 0.0125, 0.0005}, Case{"linear", 0.05, 0.045},
+                            Case{"linear", 0.0125, 0.0003});
     for (double e : {0.05, 0.1, 0.3, 0.5, 0.9}) {
         for (double v : {0.05, 0.5}) {
             const std::string sand = std::string(c.law) == "linear"

@@ -267,16 +267,18 @@ double pair_forces(const Particles& p, const MaterialTable& materials, const Pai
     });
 }
 
-void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
-                         const MaterialTable& materials, const PairList& pairs, PairContacts& c,
-                         PairPacking& packing, double dt, ForceKernel kernel) {
+double compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
+                           const MaterialTable& materials, const PairList& pairs, PairContacts& c,
+                           PairPacking& packing, double dt, ForceKernel kernel) {
     size_pair_packing(packing, p.size());
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
         pack_partners(p, first, last, dt, packing);
     });
+    std::atomic<double> largest{0.0};
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        pair_forces(p, materials, pairs, c, packing, dt, first, last, kernel);
+        raise_to(largest, pair_forces(p, materials, pairs, c, packing, dt, first, last, kernel));
     });
+    return largest.load();
 }
 
 namespace {
@@ -445,15 +447,18 @@ void sum_wall_loads(const Particles& p, const MaterialTable& materials,
     });
 }
 
-void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
-                         const MaterialTable& materials, const std::vector<WallDef>& walls,
-                         const WallPairList& wall_pairs, ContactColumns& c,
-                         const PairPacking& packing, double dt, std::vector<WallLoad>& wall_load,
-                         ForceKernel kernel) {
+double compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
+                           const MaterialTable& materials, const std::vector<WallDef>& walls,
+                           const WallPairList& wall_pairs, ContactColumns& c,
+                           const PairPacking& packing, double dt, std::vector<WallLoad>& wall_load,
+                           ForceKernel kernel) {
+    std::atomic<double> largest{0.0};
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        wall_forces(p, materials, walls, wall_pairs, c, packing, dt, first, last, kernel);
+        raise_to(largest,
+                 wall_forces(p, materials, walls, wall_pairs, c, packing, dt, first, last, kernel));
     });
     sum_wall_loads(p, materials, walls, wall_pairs, c, wall_load);
+    return largest.load();
 }
 
 namespace {

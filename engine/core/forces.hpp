@@ -93,16 +93,18 @@ void sum_wall_loads(const Particles& p, const MaterialTable& materials,
                     const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
                     const ContactColumns& contacts, std::vector<WallLoad>& wall_load);
 
-// Each stage over all particles, one parallel loop over the blocks per stage.
-void compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
-                         const MaterialTable& materials, const PairList& pairs,
-                         PairContacts& contacts, PairPacking& packing, double dt,
-                         ForceKernel kernel = ForceKernel::simd);
-void compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
-                         const MaterialTable& materials, const std::vector<WallDef>& walls,
-                         const WallPairList& wall_pairs, ContactColumns& contacts,
-                         const PairPacking& packing, double dt, std::vector<WallLoad>& wall_load,
-                         ForceKernel kernel = ForceKernel::simd);
+// Each stage over all particles, one parallel loop over the blocks per stage;
+// the pair and wall stages return the largest elastic overlap they gave the
+// law, over the smaller radius.
+double compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
+                           const MaterialTable& materials, const PairList& pairs,
+                           PairContacts& contacts, PairPacking& packing, double dt,
+                           ForceKernel kernel = ForceKernel::simd);
+double compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
+                           const MaterialTable& materials, const std::vector<WallDef>& walls,
+                           const WallPairList& wall_pairs, ContactColumns& contacts,
+                           const PairPacking& packing, double dt, std::vector<WallLoad>& wall_load,
+                           ForceKernel kernel = ForceKernel::simd);
 void sum_particle_forces(const ParticleBlocks& blocks, Particles& p, const MaterialTable& materials,
                          const PairList& pairs, const PairContacts& pair_contacts,
                          const WallPairList& wall_pairs, const ContactColumns& wall_contacts,

@@ -27,6 +27,13 @@
 
 namespace crumble {
 
+// The blocks' running maximum: `seen` becomes at least m.
+inline void raise_to(std::atomic<double>& seen, double m) {
+    double now = seen.load();
+    while (m > now && !seen.compare_exchange_weak(now, m)) {
+    }
+}
+
 class ParticleBlocks {
 public:
     // Splits particles 0 ... n-1 into one block per thread of the current

@@ -31,13 +31,6 @@ std::string fmt(double v) {
     return s.str();
 }
 
-// The blocks' running maximum: `seen` becomes at least m.
-void raise_to(std::atomic<double>& seen, double m) {
-    double now = seen.load();
-    while (m > now && !seen.compare_exchange_weak(now, m)) {
-    }
-}
-
 } // namespace
 
 using tbb::flow::continue_msg;
@@ -214,6 +207,7 @@ Simulation::Simulation(WorldDef def)
     }
 
     now_.wall_loads.assign(now_.walls.size(), WallLoad{});
+    now_.overlap.valid = with_law(materials_.law(), []<class Law>() { return Law::valid_overlap; });
     evaluate_forces(0.0);
     if (!def.stability.max_overlap)
         def.stability.max_overlap = breakable() ? 0.0 : 1.0;
@@ -223,7 +217,6 @@ Simulation::Simulation(WorldDef def)
     const DomainBox domain =
         def.stability.domain ? *def.stability.domain : default_domain(now_.particles, now_.walls);
     stability_ = StabilityMonitor(def.stability, domain);
-    now_.overlap.valid = with_law(materials_.law(), []<class Law>() { return Law::valid_overlap; });
     stability_.rebase(*this);
 
     // The step graph, with only the nodes this scene needs (the stages'
@@ -371,11 +364,11 @@ void Simulation::fit_to_lists() {
 }
 
 void Simulation::evaluate_forces(double spring_dt) {
-    compute_pair_forces(blocks_, now_.particles, materials_, broad_phase_.pairs(),
-                        now_.pair_contacts, pair_packing_, spring_dt, force_kernel_);
-    compute_wall_forces(blocks_, now_.particles, materials_, now_.walls, broad_phase_.wall_pairs(),
-                        now_.wall_contacts, pair_packing_, spring_dt, now_.wall_loads,
-                        force_kernel_);
+    note_overlap(compute_pair_forces(blocks_, now_.particles, materials_, broad_phase_.pairs(),
+                                     now_.pair_contacts, pair_packing_, spring_dt, force_kernel_));
+    note_overlap(compute_wall_forces(blocks_, now_.particles, materials_, now_.walls,
+                                     broad_phase_.wall_pairs(), now_.wall_contacts, pair_packing_,
+                                     spring_dt, now_.wall_loads, force_kernel_));
     if (membrane_)
         update_membrane(spring_dt);
     sum_particle_forces(blocks_, now_.particles, materials_, broad_phase_.pairs(),

@@ -54,11 +54,22 @@ struct LinearSpring {
     template <class T>
     static ContactForceT<T> evaluate(const ConstantsT<T>& c, const ContactStateT<T>& s,
                                      Vec3T<T>& shear, std::type_identity_t<T> dt) {
+        using std::abs;
         using std::sqrt;
         const Vec3T<T> n = s.normal;
         const T vn = dot(s.v_end, n);
         const T fn_elastic = c.normal_stiffness * s.overlap;
-        const T fn = fn_elastic + c.viscous * sqrt(c.normal_stiffness * s.m_eff) * vn;
+        // The dashpot's force jumps to c v_n where a contact opens or closes.
+        // A step's force acts over the window of half a step either side of
+        // it; in the step where the overlap is less than one step's travel
+        // (the first, or the last), the contact lasted `part` of a step
+        // before it, or will after, and the step before (or after) saw no
+        // force: half a step plus `part` of the dashpot's impulse is the
+        // contact's. Unweighted, the rebound's error stays first order in dt
+        // (docs/verification.md).
+        const T part = s.overlap / (abs(dot(s.v_mid, n)) * dt + T(1e-300));
+        const T lasted = select(part < T(1), part + T(0.5), T(1));
+        const T fn = fn_elastic + lasted * c.viscous * sqrt(c.normal_stiffness * s.m_eff) * vn;
 
         advance_spring(shear, n, s.v_mid, dt);
         const T kt = c.tangential_stiffness;
