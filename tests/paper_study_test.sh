@@ -40,6 +40,16 @@ check "the page says what is not run yet" 'grep -q "| 4 MPa | breakages | 1949 |
 check "the Fig. 5 chart is drawn and linked" \
   '[ -s "$work/doc/figures/fig5.png" ] && grep -q "](figures/fig5.png)" "$work/doc/reproduction.md"'
 
+# The radius profile: the quick specimen (diameter 24.6 mm) just after
+# isotropic compression is a cylinder of about its radius, slice by slice.
+python3 "$src/tools/radius_profile.py" "$work/study/sigma1-q20/runs/run.seed=1/trajectory.crumble" \
+  0 last --slices 4 --crumble "$crumble" > "$work/profile.csv" 2> "$work/profile.err"
+check "radius_profile.py gives a row per frame and slice" '[ $? -eq 0 ] && [ "$(wc -l < "$work/profile.csv")" -eq 9 ]'
+check "each slice's radius is the specimen's within 10 %, and off the axis by less than a grain" \
+  'python3 -c "import csv, sys; rows = list(csv.DictReader(open(sys.argv[1]))); sys.exit(not all(abs(float(r[\"radius\"]) / 0.0123135 - 1) < 0.1 and float(r[\"axis_shift\"]) < 0.004 for r in rows))" "$work/profile.csv"'
+python3 "$src/tools/radius_profile.py" "$work/nowhere.crumble" 0 --crumble "$crumble" > /dev/null 2> "$work/err"
+check "a missing trajectory exits non-zero naming it" '[ $? -ne 0 ] && grep -q "nowhere.crumble" "$work/err"'
+
 bash "$src/tools/paper_study.sh" run nosuch > /dev/null 2> "$work/err"
 check "an unknown case exits 2 by name" '[ $? -eq 2 ] && grep -q "no case named '\''nosuch'\''" "$work/err"'
 check "and runs nothing" '[ ! -e "$work/study/nosuch" ]'
