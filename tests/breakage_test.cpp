@@ -206,7 +206,7 @@ TEST_CASE("Splits conserve mass, volume and momentum, and every fragment traces 
     const auto [mass0, volume0] = totals();
     std::map<std::uint64_t, BreakageEvent> made_by; // child id -> its event
     sim->set_automatic_breakage(false);
-    while (sim->breakages() < 40 && sim->steps() < 40000) {
+    while (sim->breakages() < 40 && sim->steps() < 120000) {
         sim->step();
         // Momentum just before and just after a round of splits.
         Vec3 before{};
@@ -251,6 +251,11 @@ TEST_CASE("Splits conserve mass, volume and momentum, and every fragment traces 
         deepest = std::max<std::size_t>(deepest, p.generation[i]);
     }
     CHECK(deepest >= 2); // fragments broke again
+    // A fragment that breaks again presses its own fragments into its
+    // sibling no deeper than it pressed itself (engine/breakage/check.hpp):
+    // no contact leaves Hertz's range. Without that, 166 % here.
+    INFO("largest elastic overlap " << sim->overlap_record().largest);
+    CHECK(sim->overlap_record().largest < 0.05);
 }
 
 TEST_CASE("Breakage events are the same at one and two threads", "[breakage][determinism]") {

@@ -131,23 +131,62 @@ std::vector<BreakageEvent> split_grains(Particles& p, const BreakingGrains& brea
     return events;
 }
 
-void set_sibling_birth_overlaps(const Particles& p, const PairList& pairs,
-                                PairContacts& pair_contacts, std::span<const BreakageEvent> events,
-                                std::span<const double> held, const MaterialTable& materials) {
-    std::unordered_map<std::uint64_t, std::size_t> where;
+namespace {
+
+std::pair<std::uint64_t, std::uint64_t> id_pair(std::uint64_t a, std::uint64_t b) {
+    return a < b ? std::pair(a, b) : std::pair(b, a);
+}
+
+double geometric_overlap(const Particles& p, std::size_t a, std::size_t b) {
+    return p.radius[a] + p.radius[b] - norm(p.position.get(a) - p.position.get(b));
+}
+
+// body(k, other) for each pair k of particle i, other being its partner in it.
+template <class Body> void for_each_pair_of(const PairList& pairs, std::size_t i, Body body) {
+    for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k)
+        body(k, pairs.partner[k]);
+    for (std::uint32_t r = pairs.reverse_offset[i]; r < pairs.reverse_offset[i + 1]; ++r)
+        body(pairs.reverse_pair[r], pairs.first[pairs.reverse_pair[r]]);
+}
+
+} // namespace
+
+InertContacts inert_contacts(const Particles& p, const PairList& pairs,
+                             const PairContacts& pair_contacts, const BreakingGrains& breaking) {
+    InertContacts out;
+    if (!pair_contacts.tracks_birth_overlap)
+        return out;
+    for (const auto& [id, i] : breaking.grains)
+        for_each_pair_of(pairs, i, [&](std::size_t k, std::size_t other) {
+            const double inert = pair_contacts.birth_overlap[k];
+            if (inert > 0.0)
+                out[id_pair(id, p.id[other])] =
+                    std::max(0.0, geometric_overlap(p, i, other) - inert);
+        });
+    return out;
+}
+
+void set_birth_overlaps(const Particles& p, const PairList& pairs, PairContacts& pair_contacts,
+                        std::span<const BreakageEvent> events, std::span<const double> held,
+                        const MaterialTable& materials, const InertContacts& before) {
+    std::unordered_map<std::uint64_t, std::size_t> where; // each new half's index
+    std::unordered_map<std::uint64_t, std::uint64_t> parent;
     for (const BreakageEvent& e : events)
         for (std::uint64_t child : e.children)
-            where[child] = 0;
+            where[child] = 0, parent[child] = e.parent;
     for (std::size_t i = 0; i < p.size(); ++i)
         if (auto it = where.find(p.id[i]); it != where.end())
             it->second = i;
+    const auto parent_or_self = [&](std::uint64_t id) {
+        const auto it = parent.find(id);
+        return it == parent.end() ? id : it->second;
+    };
     for (std::size_t e = 0; e < events.size(); ++e) {
         std::size_t a = where[events[e].children[0]];
         std::size_t c = where[events[e].children[1]];
         if (a > c)
             std::swap(a, c);
-        const double overlap =
-            p.radius[a] + p.radius[c] - norm(p.position.get(a) - p.position.get(c));
+        const double overlap = geometric_overlap(p, a, c);
         double inert = overlap;
         if (!held.empty()) {
             // The overlap whose law's energy is what the parent held.
@@ -161,6 +200,18 @@ void set_sibling_birth_overlaps(const Particles& p, const PairList& pairs,
         for (std::uint32_t k = pairs.offset[a]; k < pairs.offset[a + 1]; ++k)
             if (pairs.partner[k] == c)
                 pair_contacts.birth_overlap[k] = inert;
+        if (before.empty())
+            continue;
+        for (const std::size_t half : {a, c})
+            for_each_pair_of(pairs, half, [&](std::size_t k, std::size_t other) {
+                if (other == a || other == c)
+                    return; // the siblings, above
+                const auto it = before.find(id_pair(events[e].parent, parent_or_self(p.id[other])));
+                if (it == before.end())
+                    return;
+                const double deeper = geometric_overlap(p, half, other) - it->second;
+                pair_contacts.birth_overlap[k] = std::max(pair_contacts.birth_overlap[k], deeper);
+            });
     }
 }
 

@@ -13,6 +13,7 @@
 #include "engine/core/particles.hpp"
 
 #include <cstdint>
+#include <map>
 #include <span>
 #include <utility>
 #include <vector>
@@ -62,14 +63,28 @@ std::vector<BreakageEvent> split_grains(Particles& p, const BreakingGrains& brea
                                         const MaterialTable& materials, std::uint64_t seed,
                                         double time, BreakageCount& count);
 
-// Once the lists hold the new halves: each event's halves take their whole
-// birth overlap as inert (sibling_contact = "relaxed"), or, given `held`
-// (the normal elastic energy each parent's contacts held, by event), all
-// of it but the part whose elastic energy under the law is that
-// (sibling_contact = "energy").
-void set_sibling_birth_overlaps(const Particles& p, const PairList& pairs,
-                                PairContacts& pair_contacts, std::span<const BreakageEvent> events,
-                                std::span<const double> held, const MaterialTable& materials);
+// Before the splits: the elastic overlap (the overlap less its inert part)
+// of each breaking grain with each partner it overlaps inertly (a sibling
+// of its own birth, or one it was pressed into by another's split), keyed
+// by the pair's ids, smaller first.
+using InertContacts = std::map<std::pair<std::uint64_t, std::uint64_t>, double>;
+InertContacts inert_contacts(const Particles& p, const PairList& pairs,
+                             const PairContacts& pair_contacts, const BreakingGrains& breaking);
+
+// Once the lists hold the new halves, the overlaps they are born with:
+// - each event's two halves take their whole birth overlap as inert
+//   (sibling_contact = "relaxed"), or, given `held` (the normal elastic
+//   energy each parent's contacts held, by event), all of it but the part
+//   whose elastic energy under the law is that (sibling_contact = "energy");
+// - a half overlaps a partner of its parent no deeper than its parent did,
+//   being inside it, but it may overlap it deeper than the parent's elastic
+//   overlap when the parent's overlap was partly inert: it then feels only
+//   the parent's elastic overlap, and the rest is inert. Without this, a
+//   fragment breaking again would press its own fragments into its sibling
+//   with the whole of their birth overlap.
+void set_birth_overlaps(const Particles& p, const PairList& pairs, PairContacts& pair_contacts,
+                        std::span<const BreakageEvent> events, std::span<const double> held,
+                        const MaterialTable& materials, const InertContacts& before);
 
 // Check; if anything broke, relax; repeat until a check finds none (the
 // paper's relaxation between rounds). Returns the breakages of all rounds.

@@ -500,12 +500,14 @@ std::size_t Simulation::check_breakage() {
     const std::vector<double> held = b.sibling_contact == SiblingContact::energy
                                          ? contact_energy(breaking.grains)
                                          : std::vector<double>{};
+    const InertContacts inert =
+        inert_contacts(now_.particles, broad_phase_.pairs(), now_.pair_contacts, breaking);
     std::vector<BreakageEvent> events =
         split_grains(now_.particles, breaking, b, materials_, seed_, now_.time, now_.breakage);
     rebuild_lists();
     if (now_.pair_contacts.tracks_birth_overlap)
-        set_sibling_birth_overlaps(now_.particles, broad_phase_.pairs(), now_.pair_contacts, events,
-                                   held, materials_);
+        set_birth_overlaps(now_.particles, broad_phase_.pairs(), now_.pair_contacts, events, held,
+                           materials_, inert);
     breakage_events_.insert(breakage_events_.end(), events.begin(), events.end());
     refresh();
     return breaking.size();
