@@ -156,13 +156,16 @@ InertContacts inert_contacts(const Particles& p, const PairList& pairs,
     InertContacts out;
     if (!pair_contacts.tracks_birth_overlap)
         return out;
-    for (const auto& [id, i] : breaking.grains)
+    for (const auto& grain : breaking.grains) {
+        const std::uint64_t id = grain.first;
+        const std::size_t i = grain.second;
         for_each_pair_of(pairs, i, [&](std::size_t k, std::size_t other) {
             const double inert = pair_contacts.birth_overlap[k];
             if (inert > 0.0)
                 out[id_pair(id, p.id[other])] =
                     std::max(0.0, geometric_overlap(p, i, other) - inert);
         });
+    }
     return out;
 }
 
