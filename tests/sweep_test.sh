@@ -41,15 +41,22 @@ check "... and its trajectory" 'cmp -s "$work/plain/trajectory.crumble" "$work/s
 long=(--seeds 1..3 --jobs 2 --set random_packing.0.count=300 --set run.duration=0.06
       --set output.every=0.01 --set output.checkpoint_every=0.005)
 "$crumble" sweep "$settle" -o "$work/whole" "${long[@]}" > /dev/null 2>&1
-"$crumble" sweep "$settle" -o "$work/killed" "${long[@]}" > /dev/null 2> "$work/err" &
-pid=$!
-for _ in $(seq 600); do
-  ls "$work"/killed/runs/*/checkpoint.bin > /dev/null 2>&1 && break
-  sleep 0.05
-done
-kill -KILL $pid
-wait $pid 2> /dev/null
-sleep 0.5
+# kill_at_checkpoint DIR SWEEP-OPTIONS...: starts the sweep of $settle in DIR
+# and kills it with SIGKILL once a realisation has written a checkpoint.
+kill_at_checkpoint() {
+  local dir=$1 pid
+  shift
+  "$crumble" sweep "$settle" -o "$dir" "$@" > /dev/null 2> "$work/err" &
+  pid=$!
+  for _ in $(seq 600); do
+    ls "$dir"/runs/*/checkpoint.bin > /dev/null 2>&1 && break
+    sleep 0.05
+  done
+  kill -KILL $pid
+  wait $pid 2> /dev/null
+  sleep 0.5
+}
+kill_at_checkpoint "$work/killed" "${long[@]}"
 check "the sweep was killed mid-way (a checkpoint, no summary)" 'ls "$work"/killed/runs/*/checkpoint.bin > /dev/null 2>&1 && [ ! -e "$work/killed/summary.csv" ]'
 check "its realisations died with it" '! pgrep -f "sweep run-one $work/killed" > /dev/null'
 "$crumble" sweep "$settle" -o "$work/killed" "${long[@]}" --resume > /dev/null 2> "$work/err"
@@ -71,15 +78,7 @@ for _ in $(seq 600); do [ -e "$work/cadence/sweep.json" ] && break; sleep 0.05; 
 kill -KILL $pid
 wait $pid 2> /dev/null
 check "a sweep started without --checkpoint-every records 0" 'python3 -c "import json,sys; sys.exit(json.load(open(sys.argv[1]))[\"checkpoint_every\"] != 0)" "$work/cadence/sweep.json"'
-"$crumble" sweep "$settle" -o "$work/cadence" "${cadence[@]}" --resume --checkpoint-every 0.005 > /dev/null 2> "$work/err" &
-pid=$!
-for _ in $(seq 600); do
-  ls "$work"/cadence/runs/*/checkpoint.bin > /dev/null 2>&1 && break
-  sleep 0.05
-done
-kill -KILL $pid
-wait $pid 2> /dev/null
-sleep 0.5
+kill_at_checkpoint "$work/cadence" "${cadence[@]}" --resume --checkpoint-every 0.005
 check "--checkpoint-every on --resume makes its runs checkpoint" 'ls "$work"/cadence/runs/*/checkpoint.bin > /dev/null 2>&1'
 check "sweep.json records the cadence" 'python3 -c "import json,sys; sys.exit(json.load(open(sys.argv[1]))[\"checkpoint_every\"] != 0.005)" "$work/cadence/sweep.json"'
 check "another cadence is refused, naming the recorded one" '"$crumble" sweep "$settle" -o "$work/cadence" "${cadence[@]}" --resume --checkpoint-every 0.01 2>&1 | grep -q "checkpoints every 0.005 s, and its checkpoints continue only at that cadence"'

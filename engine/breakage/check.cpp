@@ -9,8 +9,8 @@
 namespace crumble {
 
 LargestContacts largest_contacts(std::size_t particles, const PairList& pairs,
-                                 const PairContacts& pair_contacts,
-                                 std::span<const BoundaryContactList> boundaries) {
+                                 const PairContacts& pair_contacts, const WallPairList& wall_pairs,
+                                 const ContactColumns& wall_contacts, BoundaryContacts membrane) {
     LargestContacts out{std::vector<double>(particles, 0.0), std::vector<Vec3>(particles)};
     // A contact's normal force is its force along its normal (both on the
     // first particle, the normal pointing to it): positive in compression.
@@ -26,11 +26,14 @@ LargestContacts largest_contacts(std::size_t particles, const PairList& pairs,
         offer(pairs.first[k], fn, n);
         offer(pairs.partner[k], fn, n);
     }
-    for (const BoundaryContactList& b : boundaries)
-        for (std::size_t k = 0; k < b.pairs.size(); ++k)
-            if (b.contacts.overlap[k] > 0.0)
-                offer(b.pairs.particle[k], dot(b.contacts.force.get(k), b.contacts.normal.get(k)),
-                      b.contacts.normal.get(k));
+    const auto boundary = [&](const WallPairList& bp, const ContactColumns& bc) {
+        for (std::size_t k = 0; k < bp.size(); ++k)
+            if (bc.overlap[k] > 0.0)
+                offer(bp.particle[k], dot(bc.force.get(k), bc.normal.get(k)), bc.normal.get(k));
+    };
+    boundary(wall_pairs, wall_contacts);
+    if (membrane.pairs)
+        boundary(*membrane.pairs, *membrane.contacts);
     return out;
 }
 

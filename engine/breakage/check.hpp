@@ -20,18 +20,11 @@
 
 namespace crumble {
 
-// Contacts of particles with a boundary (the walls, the membrane): pair k
-// of `pairs` is contact k of `contacts`.
-struct BoundaryContactList {
-    const WallPairList& pairs;
-    const ContactColumns& contacts;
-};
-
-// Each of `particles` particles' largest normal contact force, with grains
-// and with every boundary, and that contact's normal.
+// Each of `particles` particles' largest normal contact force, with grains,
+// walls and the membrane (when it has one), and that contact's normal.
 LargestContacts largest_contacts(std::size_t particles, const PairList& pairs,
-                                 const PairContacts& pair_contacts,
-                                 std::span<const BoundaryContactList> boundaries);
+                                 const PairContacts& pair_contacts, const WallPairList& wall_pairs,
+                                 const ContactColumns& wall_contacts, BoundaryContacts membrane);
 
 // The grains that break: each loose grain (not fixed, not below
 // min_diameter) whose criterion's measure reaches its strength. In id order,

@@ -492,7 +492,10 @@ std::size_t Simulation::check_breakage() {
     update_stress();
     const BreakageSettings& b = *breakage_;
     const LargestContacts largest =
-        needs_largest_contacts(b.criterion) ? largest_contacts_now() : LargestContacts{};
+        needs_largest_contacts(b.criterion)
+            ? largest_contacts(now_.particles.size(), broad_phase_.pairs(), now_.pair_contacts,
+                               broad_phase_.wall_pairs(), now_.wall_contacts, membrane_contacts())
+            : LargestContacts{};
     const BreakingGrains breaking = find_breaking(b, {now_.particles, largest});
     if (breaking.size() == 0)
         return 0;
@@ -622,14 +625,6 @@ Simulation::contact_energy(const std::vector<std::pair<std::uint64_t, std::size_
             add(*j, u);
     });
     return held;
-}
-
-LargestContacts Simulation::largest_contacts_now() const {
-    std::vector<BoundaryContactList> boundaries{{broad_phase_.wall_pairs(), now_.wall_contacts}};
-    if (membrane_)
-        boundaries.push_back({membrane_->candidates(), membrane_->contacts()});
-    return largest_contacts(now_.particles.size(), broad_phase_.pairs(), now_.pair_contacts,
-                            boundaries);
 }
 
 std::size_t Simulation::break_and_relax(const std::function<void()>& relax) {

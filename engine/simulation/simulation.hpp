@@ -265,9 +265,6 @@ private:
     void fit_to_lists();
     // After the storage or the sizes changed: lists, time step, forces, stresses.
     void refresh();
-    // Each particle's largest normal contact (grains, walls, membrane), for
-    // the criteria that ask for it.
-    LargestContacts largest_contacts_now() const;
     // The normal elastic energy each of `grains` (id, index) holds in its
     // contacts with grains, walls and the membrane.
     std::vector<double>
