@@ -3,15 +3,18 @@
 # a two-seed sweep of the quick triaxial scene, placed where the study keeps
 # the σ3 = 1 MPa, q0 = 20 MPa case, is archived (summary, compressed series,
 # histograms, void ratio profiles), archived again without change, and
-# turned into the comparison page with its charts. Bad case names exit 2.
+# turned into the comparison page with its charts. A sweep killed mid-way
+# is parked in the archive, unpacked on a clean study folder and continued
+# to the series of the sweep that was never stopped. Bad case names exit 2.
 set -u
 crumble=$1
 src=$2
 . "$src/tests/lib.sh"
 export CRUMBLE="$crumble" CRUMBLE_STUDY="$work/study" CRUMBLE_ARCHIVE="$work/archive"
 
-"$crumble" sweep "$src/scenes/triaxial-quick.toml" -o "$work/study/sigma1-q20" --seeds 1..2 \
-  --set triaxial.axial_strain_max=0.012 --set triaxial.frame_every=10 > "$work/sweep.log" 2>&1
+standin=("$src/scenes/triaxial-quick.toml" --set triaxial.axial_strain_max=0.012
+         --set triaxial.frame_every=10 --checkpoint-every 0.002)
+"$crumble" sweep "${standin[@]}" -o "$work/study/sigma1-q20" --seeds 1..2 > "$work/sweep.log" 2>&1
 check "the stand-in sweep runs" '[ $? -eq 0 ]'
 
 bash "$src/tools/paper_study.sh" harvest > "$work/harvest.log" 2>&1
@@ -27,6 +30,39 @@ check "the archived series is the run's, compressed" \
 check "no .partial is left in the archive" '[ -z "$(find "$work/archive" -name "*.partial")" ]'
 bash "$src/tools/paper_study.sh" harvest > "$work/again.log" 2>&1
 check "a second harvest archives nothing again" '[ $? -eq 0 ] && ! grep -q archived "$work/again.log"'
+
+# Park and unpark: seed 1 again as the σ3 = 2 MPa case, killed once it
+# has a checkpoint in shear.
+"$crumble" sweep "${standin[@]}" -o "$work/study/sigma2-q20" --seeds 1 > /dev/null 2>&1 &
+pid=$!
+for _ in $(seq 3000); do
+  [ -e "$work/study/sigma2-q20/runs/run.seed=1/checkpoint.bin" ] && break
+  sleep 0.02
+done
+kill -KILL $pid
+wait $pid 2> /dev/null
+sleep 0.5
+check "the stand-in σ3 = 2 MPa sweep was killed with a checkpoint" \
+  '[ -e "$work/study/sigma2-q20/runs/run.seed=1/checkpoint.bin" ] && [ ! -e "$work/study/sigma2-q20/runs/run.seed=1/summary.json" ]'
+bash "$src/tools/paper_study.sh" park > "$work/park.log" 2>&1
+check "park exits 0 and names the unfinished case" '[ $? -eq 0 ] && grep -q "parked sigma2-q20 (1 unfinished" "$work/park.log"'
+check "the unfinished case is parked in the archive" '[ -s "$work/archive/sigma2-q20/unfinished.tar.zst" ]'
+check "a finished case is not" '[ ! -e "$work/archive/sigma1-q20/unfinished.tar.zst" ]'
+check "no .partial is left after park" '[ -z "$(find "$work/archive" -name "*.partial")" ]'
+mv "$work/study" "$work/old-study"
+bash "$src/tools/paper_study.sh" unpark > "$work/unpark.log" 2>&1
+check "unpark restores the checkpoint on a clean study folder" \
+  '[ $? -eq 0 ] && cmp -s "$work/old-study/sigma2-q20/runs/run.seed=1/checkpoint.bin" "$work/study/sigma2-q20/runs/run.seed=1/checkpoint.bin"'
+check "and only the parked case" '[ ! -e "$work/study/sigma1-q20" ]'
+"$crumble" sweep "${standin[@]}" -o "$work/study/sigma2-q20" --seeds 1 --resume > /dev/null 2>&1
+check "the unparked sweep continues from the checkpoint" \
+  '[ $? -eq 0 ] && grep -q "^crumble sweep: resuming" "$work"/study/sigma2-q20/logs/*.log'
+check "to the series of the sweep never stopped" \
+  'cmp -s "$work/old-study/sigma1-q20/runs/run.seed=1/series.csv" "$work/study/sigma2-q20/runs/run.seed=1/series.csv"'
+bash "$src/tools/paper_study.sh" park > /dev/null 2>&1
+check "park of a finished case removes its parked state" '[ ! -e "$work/archive/sigma2-q20/unfinished.tar.zst" ]'
+rm -rf "$work/study/sigma2-q20" "$work/archive/sigma2-q20"
+mkdir -p "$work/study" && mv "$work/old-study/sigma1-q20" "$work/study/"
 
 python3 "$src/tools/reproduction.py" --crumble "$crumble" --archive "$work/archive" \
   --doc "$work/doc/reproduction.md" --figures "$work/doc/figures" > "$work/repro.log" 2>&1

@@ -10,6 +10,10 @@
 #                                       study folder, archiving each case
 #                                       when its sweep stops
 #   tools/paper_study.sh harvest        archive every finished realisation
+#   tools/paper_study.sh park           archive every unfinished sweep's
+#                                       state, for the next machine
+#   tools/paper_study.sh unpark         unpack the parked sweeps into the
+#                                       study folder (`run` does it too)
 #   tools/paper_study.sh list           the cases and their sweeps
 #
 # The study folder is $CRUMBLE_STUDY (default: ./study, beside results/),
@@ -19,6 +23,13 @@
 # The archive keeps, per realisation: summary.json, series.csv.zst (zstd -19),
 # and from its trajectory the fragment histograms by height and by radius and
 # the void ratio profile, at 10 % axial strain and at the end.
+#
+# A study folder does not outlive its machine. `park` keeps, per case whose
+# sweep has realisations still to finish, its sweep.json and those
+# realisations' folders (checkpoint, trajectory, series) as
+# unfinished.tar.zst in the archive; `run` unpacks it into a study folder
+# that has no such sweep, so that the realisations continue from their
+# checkpoints on another machine. Commit the archive after `park`.
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -95,10 +106,60 @@ harvest_case() {
   return 0
 }
 
+# The realisations of a sweep still to finish, as their output folders.
+unfinished() {
+  python3 - "$1/sweep.json" <<'PY'
+import json, sys
+for r in json.load(open(sys.argv[1]))["realisations"]:
+    if r["status"] not in ("completed", "unstable"):
+        print(r["output"])
+PY
+}
+
+park_case() {
+  local name=$1 from=$study/$1 to=$archive/$1
+  [ -f "$from/sweep.json" ] || return 0
+  local outputs=() output
+  while IFS= read -r output; do
+    [ -d "$from/$output" ] && outputs+=("$output")
+  done < <(unfinished "$from")
+  if [ ${#outputs[@]} -eq 0 ]; then
+    rm -f "$to/unfinished.tar.zst"
+    return 0
+  fi
+  # The realisations may be running: each checkpoint is copied first (a new
+  # one replaces it by a rename, so an open copy reads this one whole), then
+  # the series and trajectory, which only grow past what it records.
+  local stage
+  stage=$(mktemp -d)
+  cp "$from/sweep.json" "$stage/"
+  for output in "${outputs[@]}"; do
+    mkdir -p "$stage/$output"
+    if [ -f "$from/$output/checkpoint.bin" ]; then
+      cp "$from/$output/checkpoint.bin" "$stage/$output/"
+    fi
+    find "$from/$output" -maxdepth 1 -type f ! -name checkpoint.bin -exec cp {} "$stage/$output/" \;
+  done
+  mkdir -p "$to"
+  tar -C "$stage" -cf - . | zstd -q -19 -o "$to/unfinished.tar.zst.partial"
+  rm -rf "$stage"
+  mv "$to/unfinished.tar.zst.partial" "$to/unfinished.tar.zst"
+  echo "paper_study: parked $name (${#outputs[@]} unfinished realisations)"
+}
+
+unpark_case() {
+  local name=$1 from=$archive/$1/unfinished.tar.zst to=$study/$1
+  [ -f "$from" ] && [ ! -f "$to/sweep.json" ] || return 0
+  mkdir -p "$to"
+  zstd -q -d -c "$from" | tar -C "$to" -xf -
+  echo "paper_study: unparked $name"
+}
+
 run_case() {
   local name=$1 scene options
   scene=$(case_field "$name" 2)
   options=$(case_field "$name" 3)
+  unpark_case "$name"
   local resume=()
   [ -f "$study/$name/sweep.json" ] && resume=(--resume)
   mkdir -p "$study"
@@ -111,6 +172,7 @@ run_case() {
   "$crumble" sweep "$here/$scene" -o "$study/$name" $options --jobs "$jobs" \
     --threads-per-job 1 --checkpoint-every 0.005 "${resume[@]}" || true
   harvest_case "$name"
+  park_case "$name"
 }
 
 command=${1:-}
@@ -129,13 +191,19 @@ case "$command" in
   harvest)
     for c in "${cases[@]}"; do harvest_case "${c%%|*}"; done
     ;;
+  park)
+    for c in "${cases[@]}"; do park_case "${c%%|*}"; done
+    ;;
+  unpark)
+    for c in "${cases[@]}"; do unpark_case "${c%%|*}"; done
+    ;;
   list)
     for c in "${cases[@]}"; do
       echo "${c%%|*}: crumble sweep $(echo "$c" | cut -d'|' -f2) $(echo "$c" | cut -d'|' -f3)"
     done
     ;;
   *)
-    sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,32p' "$0" | sed 's/^# \{0,1\}//'
     [ "$command" = help ] || [ "$command" = -h ] || exit 2
     ;;
 esac
