@@ -97,18 +97,21 @@ struct Timed {
     double seconds = 0.0;
     std::size_t contacts = 0; // touching, pairs and walls, mean of start and end
     std::uint64_t rebuilds = 0;
+    std::uint64_t prunes = 0; // of the contact list
 };
 
 Timed time_steps(Simulation& sim, std::uint64_t steps) {
     const std::size_t contacts_before = sim.touching_contacts();
     const std::uint64_t rebuilds_before = sim.broad_phase().rebuilds();
+    const std::uint64_t prunes_before = sim.broad_phase().prunes();
     const auto t0 = std::chrono::steady_clock::now();
     for (std::uint64_t s = 0; s < steps; ++s)
         sim.step();
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return {seconds, (contacts_before + sim.touching_contacts()) / 2,
-            sim.broad_phase().rebuilds() - rebuilds_before};
+            sim.broad_phase().rebuilds() - rebuilds_before,
+            sim.broad_phase().prunes() - prunes_before};
 }
 
 } // namespace
@@ -134,8 +137,9 @@ int bench_command(const BenchOptions& o) {
     std::printf("%s; timed %llu steps after %llu, median of %d\n", version_line().c_str(),
                 static_cast<unsigned long long>(o.steps), static_cast<unsigned long long>(o.warmup),
                 o.repeats);
-    std::printf("%-16s %8s %3s %-10s %12s %21s %9s %9s %8s %6s\n", "scene", "N", "thr", "variant",
-                "psteps/s", "(min - max)", "ns/cont", "cont/part", "rebuilds", "load");
+    std::printf("%-16s %8s %3s %-10s %12s %21s %9s %9s %8s %6s %8s %9s\n", "scene", "N", "thr",
+                "variant", "psteps/s", "(min - max)", "ns/cont", "cont/part", "rebuilds", "load",
+                "prunes", "pair/part");
     for (std::size_t s = 0; s < names.size(); ++s) {
         const std::string& name = names[s];
         const std::filesystem::path& path = paths[s];
@@ -161,13 +165,16 @@ int bench_command(const BenchOptions& o) {
                 const Simulation& sim = *sims[v];
                 const double n = static_cast<double>(sim.particles().size());
                 std::vector<double> rates, seconds, contacts;
-                std::uint64_t rebuilds = 0;
+                std::uint64_t rebuilds = 0, prunes = 0;
                 for (const Timed& run : runs[v]) {
                     rates.push_back(n * static_cast<double>(o.steps) / run.seconds);
                     seconds.push_back(run.seconds);
                     contacts.push_back(static_cast<double>(run.contacts));
                     rebuilds += run.rebuilds;
+                    prunes += run.prunes;
                 }
+                // The pairs the stages evaluate a step, per particle.
+                const double listed = static_cast<double>(sim.broad_phase().pairs().size()) / n;
                 const double rate = median(rates), wall = median(seconds);
                 const double touching = median(contacts);
                 // Core-nanoseconds of the whole step per touching contact, the
@@ -193,6 +200,8 @@ int bench_command(const BenchOptions& o) {
                     {"touching_contacts", touching},
                     {"contacts_per_particle", touching / n},
                     {"neighbour_rebuilds", rebuilds},
+                    {"contact_list_prunes", prunes},
+                    {"listed_pairs_per_particle", listed},
                     {"peak_memory_mb", peak_rss_mb()},
                     {"load_average", median(loads)},
                     {"dt", sim.dt()},
@@ -202,11 +211,13 @@ int bench_command(const BenchOptions& o) {
                     {"commit", build["commit"]},
                     {"version", build["version"]}};
                 records.push_back(rec);
-                std::printf("%-16s %8zu %3d %-10s %12.4g (%8.3g - %8.3g) %9.1f %9.2f %8llu %6.2f\n",
+                std::printf("%-16s %8zu %3d %-10s %12.4g (%8.3g - %8.3g) %9.1f %9.2f %8llu %6.2f "
+                            "%8llu %9.2f\n",
                             name.c_str(), sim.particles().size(), t, variants[v].name.c_str(), rate,
                             rec["particle_steps_per_second_min"].get<double>(),
                             rec["particle_steps_per_second_max"].get<double>(), ns_per_contact,
-                            touching / n, static_cast<unsigned long long>(rebuilds), median(loads));
+                            touching / n, static_cast<unsigned long long>(rebuilds), median(loads),
+                            static_cast<unsigned long long>(prunes), listed);
                 std::fflush(stdout);
             }
         }

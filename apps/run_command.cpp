@@ -418,6 +418,7 @@ int run_command(const RunOptions& o) {
         summary["particles_final"] = sim->particles().size();
         summary["contacts_final"] = sim->touching_contacts();
         summary["neighbor_rebuilds"] = sim->broad_phase().rebuilds();
+        summary["contact_list_prunes"] = sim->broad_phase().prunes();
         summary["breakages"] = sim->breakages();
         LawRange::report(*sim, summary);
         if (sim->breakable()) {

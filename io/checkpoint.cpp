@@ -184,7 +184,7 @@ template <class Io, class T> void triaxial_progress(Io& io, T& t) {
     io.column(t.recent);
 }
 
-template <class Io, class C> void checkpoint_body(Io& io, C& c) {
+template <class Io, class C> void checkpoint_body(Io& io, C& c, std::uint32_t version) {
     io.value(c.scene_hash);
     io.text(c.build);
     auto& s = c.state;
@@ -197,6 +197,12 @@ template <class Io, class C> void checkpoint_body(Io& io, C& c) {
     io.column(s.broad_phase.position_at_build);
     io.column(s.broad_phase.wall_point_at_build);
     io.column(s.broad_phase.wall_radius_at_build);
+    if (version >= 7) {
+        pair_list(io, s.broad_phase.candidates);
+        io.column(s.broad_phase.candidate_of);
+        io.column(s.broad_phase.position_at_prune);
+        io.value(s.broad_phase.prunes);
+    }
     pair_contacts(io, s.step.pair_contacts);
     contact_columns(io, s.step.wall_contacts);
     io.maybe(s.membrane, [&](auto& m) { membrane(io, m); });
@@ -242,7 +248,7 @@ void write_checkpoint(const std::filesystem::path& path, const Checkpoint& c) {
     out.value(magic);
     out.value(checkpoint_version);
     out.value(std::uint32_t{0x01020304}); // byte order
-    checkpoint_body(out, c);
+    checkpoint_body(out, c, checkpoint_version);
     out.value(codec::crc32(out.bytes.data(), out.bytes.size()));
 
     // Temporary file, fsync, rename, fsync of the directory: a kill or a
@@ -281,14 +287,14 @@ Checkpoint read_checkpoint(const std::filesystem::path& path) {
     const Bytes body(bytes.begin() + sizeof magic, bytes.end() - 4);
     In in(body, name);
     const auto version = in.get<std::uint32_t>();
-    if (version != checkpoint_version)
+    if (version != checkpoint_version && version != 6)
         throw InputError(name + ": checkpoint version " + std::to_string(version) +
-                         ", this build reads version " + std::to_string(checkpoint_version));
+                         ", this build reads versions 6 and " + std::to_string(checkpoint_version));
     if (in.get<std::uint32_t>() != 0x01020304)
         throw InputError(name + ": checkpoint written on a machine of another byte order");
 
     Checkpoint c;
-    checkpoint_body(in, c);
+    checkpoint_body(in, c, version);
     if (!in.done())
         in.damaged();
     return c;

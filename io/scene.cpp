@@ -257,6 +257,7 @@ void read_run(TomlTable& run, Scene& scene) {
 void read_neighbor(TomlTable& nb, WorldDef& world) {
     world.skin = nb.positive("skin").value_or(0.0);
     world.rebuild_every = static_cast<int>(nb.count("rebuild_every", 0));
+    world.contact_margin = nb.non_negative("contact_margin");
     world.grid =
         nb.choice("grid", {{"hierarchical", GridKind::hierarchical}, {"single", GridKind::single}},
                   GridKind::hierarchical);

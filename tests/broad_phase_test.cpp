@@ -1,9 +1,11 @@
 // Broad phase: the Verlet list holds every pair it must (both grids, against
-// brute force, at size ratios to 1000), springs survive rebuilds, and the
-// trajectory depends neither on the thread count nor on the grid.
+// brute force, at size ratios to 1000), the contact list pruned from it every
+// pair within its margin, springs survive rebuilds and prunings, and the
+// trajectory depends neither on the thread count, nor on the grid, nor on
+// the contact margin.
 
-#include "engine/protocols/packing.hpp"
 #include "engine/core/random.hpp"
+#include "engine/protocols/packing.hpp"
 #include "helpers.hpp"
 
 #include <catch2/catch.hpp>
@@ -34,6 +36,19 @@ std::string sheared_block() {
            "normal = [0.0, 0.0, -1.0]\nvelocity = [0.5, 0.0, -0.01]\n"
            "[[wall]]\nkind = \"cylinder\"\nmaterial = \"sand\"\npoint = [0.015, 0.015, 0.0]\n"
            "radius = 0.0213\nheight = 0.05\n";
+}
+
+// A polydisperse packing (ratio 10) colliding in a box: many rebuilds,
+// springs carried through collisions.
+std::string colliding_packing() {
+    return "[run]\nduration = 1.0\nseed = 4\n" + material("sand", "viscous", 0.5, 0.5) +
+           "[[random_packing]]\nmaterial = \"sand\"\ncount = 380\nradius_min = 2e-4\n"
+           "radius_max = 2e-3\nsize_distribution = \"power_law\"\nfractal_dimension = 1.0\n"
+           "region = \"box\"\nbox_min = [0.0, 0.0, 0.0]\nbox_max = [0.012, 0.012, 0.012]\n"
+           "random_speed = 3.0\n"
+           "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 0.0, 1.0]\n"
+           "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.0, 0.012]\n"
+           "normal = [0.0, 0.0, -1.0]\n";
 }
 
 // A bit-level fingerprint of positions, velocities and spins.
@@ -237,19 +252,68 @@ TEST_CASE("Both grids find the pairs of clusters far apart (cells widened to fit
     }
 }
 
+TEST_CASE("The contact list holds exactly the Verlet pairs within its margin at its pruning",
+          "[broad_phase]") {
+    auto sim = simulation_from(colliding_packing(),
+                               {"neighbor.skin=2e-4", "neighbor.contact_margin=2e-5"});
+    for (int s = 0; s < 1500; ++s)
+        sim->step();
+    const BroadPhase& b = sim->broad_phase();
+    REQUIRE(b.pruning());
+    REQUIRE(b.prunes() > 5);
+    const BroadPhaseState state = b.state();
+    const PairList &list = b.pairs(), &candidates = b.candidates();
+    REQUIRE(b.candidate_of().size() == list.size());
+    REQUIRE(list.size() < candidates.size());
+    std::set<std::uint32_t> kept;
+    for (std::size_t k = 0; k < list.size(); ++k) {
+        const std::uint32_t c = b.candidate_of()[k];
+        CHECK(list.first[k] == candidates.first[c]);
+        CHECK(list.partner[k] == candidates.partner[c]);
+        if (k > 0)
+            CHECK(c > b.candidate_of()[k - 1]); // in the Verlet list's order
+        kept.insert(c);
+    }
+    const Particles& p = sim->particles();
+    const auto at_prune = [&](std::uint32_t i) { return state.position_at_prune.get(i); };
+    std::size_t within = 0;
+    for (std::uint32_t c = 0; c < candidates.size(); ++c) {
+        const std::uint32_t i = candidates.first[c], j = candidates.partner[c];
+        const double gap = norm(at_prune(i) - at_prune(j)) - p.radius[i] - p.radius[j];
+        within += gap < 2e-5;
+        CHECK((gap < 2e-5) == (kept.count(c) == 1));
+    }
+    CHECK(within == list.size());
+    // The transpose lists each pair under its partner.
+    for (std::uint32_t j = 0; j < p.size(); ++j)
+        for (std::uint32_t r = list.reverse_offset[j]; r < list.reverse_offset[j + 1]; ++r)
+            CHECK(list.partner[list.reverse_pair[r]] == j);
+    CHECK(list.reverse_pair.size() == list.size());
+}
+
+TEST_CASE("The contact margin leaves the trajectory's bits as they are",
+          "[broad_phase][determinism]") {
+    // Without a contact list, with one pruned every few steps, and with one
+    // pruned most steps: a pair left out touches no partner, so its spring
+    // and its load are zero and every sum adds the same terms in one order.
+    auto whole = simulation_from(sheared_block(), {"neighbor.contact_margin=0"});
+    auto pruned = simulation_from(sheared_block(), {"neighbor.contact_margin=5e-6"});
+    auto tight = simulation_from(sheared_block(), {"neighbor.contact_margin=1e-7"});
+    for (int s = 0; s < 2000; ++s)
+        whole->step(), pruned->step(), tight->step();
+    CHECK_FALSE(whole->broad_phase().pruning());
+    CHECK(pruned->broad_phase().prunes() > 20);
+    CHECK(tight->broad_phase().prunes() > 1000);
+    CHECK(pruned->broad_phase().pairs().size() < whole->broad_phase().pairs().size());
+    CHECK(whole->touching_contacts() > 50);
+    CHECK(state_hash(pruned->particles()) == state_hash(whole->particles()));
+    CHECK(state_hash(tight->particles()) == state_hash(whole->particles()));
+    CHECK(pruned->broad_phase().rebuilds() == whole->broad_phase().rebuilds());
+}
+
 TEST_CASE("Single and hierarchical grids give bit-identical trajectories",
           "[broad_phase][determinism]") {
-    // A polydisperse packing (ratio 10) colliding in a box: many rebuilds,
-    // springs carried through collisions.
-    const std::string scene =
-        "[run]\nduration = 1.0\nseed = 4\n" + material("sand", "viscous", 0.5, 0.5) +
-        "[[random_packing]]\nmaterial = \"sand\"\ncount = 380\nradius_min = 2e-4\n"
-        "radius_max = 2e-3\nsize_distribution = \"power_law\"\nfractal_dimension = 1.0\n"
-        "region = \"box\"\nbox_min = [0.0, 0.0, 0.0]\nbox_max = [0.012, 0.012, 0.012]\n"
-        "random_speed = 3.0\n"
-        "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\nnormal = [0.0, 0.0, 1.0]\n"
-        "[[wall]]\nkind = \"plane\"\nmaterial = \"sand\"\npoint = [0.0, 0.0, 0.012]\n"
-        "normal = [0.0, 0.0, -1.0]\n";
+    const std::string scene = colliding_packing();
     auto single = simulation_from(scene, {"neighbor.grid=single"});
     auto hierarchical = simulation_from(scene, {"neighbor.grid=hierarchical"});
     std::size_t most_touching = 0;

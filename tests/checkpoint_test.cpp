@@ -1,7 +1,8 @@
 // Checkpoints: a simulation restored from one continues with the same bits
 // as the one that was never stopped (fragments, springs, servos included),
 // and a damaged or foreign file is refused by name; a triaxial test (rigid
-// cell or membrane) resumed mid-shear ends as the one never stopped.
+// cell or membrane) resumed mid-shear ends as the one never stopped; a file
+// of version 6 continues.
 
 #include "io/checkpoint.hpp"
 
@@ -42,6 +43,7 @@ void require_same(const Simulation& a, const Simulation& b) {
     REQUIRE(same_bits(p.strength, q.strength));
     REQUIRE(same_bits(a.pair_contacts().shear, b.pair_contacts().shear));
     REQUIRE(a.broad_phase().rebuilds() == b.broad_phase().rebuilds());
+    REQUIRE(a.broad_phase().prunes() == b.broad_phase().prunes());
     for (std::size_t w = 0; w < a.walls().size(); ++w) {
         REQUIRE(std::memcmp(&a.walls()[w].point, &b.walls()[w].point, sizeof(Vec3)) == 0);
         REQUIRE(std::memcmp(&a.walls()[w].velocity, &b.walls()[w].velocity, sizeof(Vec3)) == 0);
@@ -93,6 +95,32 @@ TEST_CASE("Checkpoint: a restored simulation continues with the same bits", "[ch
         a->step(), b->step(), c->step();
     require_same(*a, *b);
     require_same(*a, *c);
+}
+
+TEST_CASE("Checkpoint: a version 6 file, without a contact list, continues pruning its Verlet list",
+          "[checkpoint]") {
+    // tests/data/checkpoint-v6.bin: the crushing lattice, written by the
+    // build before the contact list (`crumble run` with
+    // output.checkpoint_every = 0.0003), after its first breakages.
+    Checkpoint c = read_checkpoint(CRUMBLE_SOURCE_DIR "/tests/data/checkpoint-v6.bin");
+    CHECK(c.state.broad_phase.candidates.offset.empty());
+    REQUIRE(c.state.step.breakage.breakages > 0);
+    const std::string scene = crushing_lattice();
+    auto pruned = simulation_from(scene);
+    auto whole = simulation_from(scene, {"neighbor.contact_margin=0"});
+    const std::size_t listed = c.state.broad_phase.pairs.size();
+    pruned->restore(c.state);
+    whole->restore(std::move(c.state));
+    for (int s = 0; s < 2000; ++s)
+        pruned->step(), whole->step();
+    REQUIRE(pruned->broad_phase().prunes() > 0);
+    CHECK(pruned->broad_phase().pairs().size() < listed);
+    const Particles &p = pruned->particles(), &q = whole->particles();
+    CHECK(pruned->breakages() == whole->breakages());
+    CHECK(same_bits(p.id, q.id));
+    CHECK(same_bits(p.position, q.position));
+    CHECK(same_bits(p.velocity, q.velocity));
+    CHECK(same_bits(p.spin, q.spin));
 }
 
 TEST_CASE("Checkpoint: a damaged or foreign file is refused by name", "[checkpoint]") {

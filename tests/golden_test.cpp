@@ -52,7 +52,17 @@ struct StateHash {
         column(p.id), column(p.position), column(p.velocity), column(p.radius);
         if (p.has_spin())
             column(p.spin);
-        column(sim.pair_contacts().shear);
+        // The springs over the Verlet list, as a run that evaluates every
+        // candidate holds them: a pair the contact list leaves out has none.
+        const BroadPhase& b = sim.broad_phase();
+        Vec3Column shear = sim.pair_contacts().shear;
+        if (b.pruning()) {
+            shear = Vec3Column{};
+            shear.resize(b.candidates().size());
+            for (std::size_t k = 0; k < b.pairs().size(); ++k)
+                shear.set(b.candidate_of()[k], sim.pair_contacts().shear.get(k));
+        }
+        column(shear);
         for (const WallDef& w : sim.walls())
             value(w.point), value(w.velocity), value(w.radius);
         if (const Membrane* m = sim.membrane())

@@ -149,6 +149,8 @@ TEST_CASE("Error messages name keys as --set spells them, numbers as %g writes t
         refuses(one_grain, {"--set breakage.q0: must be positive, got 0"}, {"breakage.q0=0"});
         refuses(one_grain, {"--set neighbor.rebuild_every: must not be negative, got -3"},
                 {"neighbor.rebuild_every=-3"});
+        refuses(one_grain, {"--set neighbor.contact_margin: must not be negative, got -1e-05"},
+                {"neighbor.contact_margin=-1e-5"});
         refuses(one_grain, {"--set stability.energy_tolerance: must not be negative, got -0.5"},
                 {"stability.energy_tolerance=-0.5"});
         refuses(one_grain, {"--set breakage.check_every: must be a positive integer, got 0"},

@@ -136,18 +136,130 @@ inline std::size_t table_slot(std::uint64_t key, int shift) {
 
 } // namespace
 
-double BroadPhase::displacement2_since_build(const Particles& p, std::size_t first,
-                                             std::size_t last) const {
-    if (p.size() != position_at_build_.x.size())
+namespace {
+
+double largest_move2(const Particles& p, const Vec3Column& from, std::size_t first,
+                     std::size_t last) {
+    if (p.size() != from.x.size())
         return INFINITY;
     double m = 0.0;
     for (std::size_t i = first; i != last; ++i) {
-        const double dx = p.position.x[i] - position_at_build_.x[i];
-        const double dy = p.position.y[i] - position_at_build_.y[i];
-        const double dz = p.position.z[i] - position_at_build_.z[i];
+        const double dx = p.position.x[i] - from.x[i];
+        const double dy = p.position.y[i] - from.y[i];
+        const double dz = p.position.z[i] - from.z[i];
         m = std::max(m, dx * dx + dy * dy + dz * dz);
     }
     return m;
+}
+
+// The transpose and the first particles of a list whose rows are filled.
+void finish_pairs(PairList& pairs, std::size_t n) {
+    const std::size_t pair_count = pairs.partner.size();
+    pairs.first.resize(pair_count);
+    tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+        for (std::uint32_t k = pairs.offset[i]; k < pairs.offset[i + 1]; ++k)
+            pairs.first[k] = static_cast<std::uint32_t>(i);
+    });
+    pairs.reverse_offset.assign(n + 1, 0);
+    for (std::size_t k = 0; k < pair_count; ++k)
+        ++pairs.reverse_offset[pairs.partner[k] + 1];
+    for (std::size_t i = 0; i < n; ++i)
+        pairs.reverse_offset[i + 1] += pairs.reverse_offset[i];
+    pairs.reverse_pair.resize(pair_count);
+    std::vector<std::uint32_t> cursor(pairs.reverse_offset.begin(), pairs.reverse_offset.end() - 1);
+    for (std::size_t k = 0; k < pair_count; ++k)
+        pairs.reverse_pair[cursor[pairs.partner[k]]++] = static_cast<std::uint32_t>(k);
+}
+
+} // namespace
+
+Displacement2 BroadPhase::displacement2(const Particles& p, std::size_t first,
+                                        std::size_t last) const {
+    if (!pruning())
+        return {largest_move2(p, position_at_build_, first, last), 0.0};
+    if (p.size() != position_at_build_.x.size() || p.size() != position_at_prune_.x.size())
+        return {INFINITY, INFINITY};
+    // One pass: the positions are read once for both.
+    double build = 0.0, prune = 0.0;
+    for (std::size_t i = first; i != last; ++i) {
+        const double x = p.position.x[i], y = p.position.y[i], z = p.position.z[i];
+        const double bx = x - position_at_build_.x[i], by = y - position_at_build_.y[i],
+                     bz = z - position_at_build_.z[i];
+        const double px = x - position_at_prune_.x[i], py = y - position_at_prune_.y[i],
+                     pz = z - position_at_prune_.z[i];
+        build = std::max(build, bx * bx + by * by + bz * bz);
+        prune = std::max(prune, px * px + py * py + pz * pz);
+    }
+    return {build, prune};
+}
+
+bool BroadPhase::needs_prune(double max_displacement2_since_prune) const {
+    return pruning() && std::sqrt(max_displacement2_since_prune) > 0.5 * settings_.contact_margin;
+}
+
+void BroadPhase::prune_candidates(const Particles& p) {
+    const std::size_t n = p.size();
+    const double margin = settings_.contact_margin;
+    pairs_.offset.assign(n + 1, 0);
+    pairs_.partner.clear();
+    candidate_of_.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+        const Vec3 x = p.position.get(i);
+        for (std::uint32_t k = candidates_.offset[i]; k < candidates_.offset[i + 1]; ++k) {
+            const std::uint32_t j = candidates_.partner[k];
+            const double reach = p.radius[i] + p.radius[j] + margin;
+            const Vec3 d = x - p.position.get(j);
+            if (dot(d, d) < reach * reach) {
+                pairs_.partner.push_back(j);
+                candidate_of_.push_back(k);
+            }
+        }
+        pairs_.offset[i + 1] = static_cast<std::uint32_t>(pairs_.partner.size());
+    }
+    finish_pairs(pairs_, n);
+    position_at_prune_ = p.position;
+}
+
+void BroadPhase::prune(const Particles& p, PairContacts& pair_contacts) {
+    // Both lists are subsets of the Verlet list in its order: the springs
+    // follow their pairs' indices there in one merge.
+    const std::vector<std::uint32_t> before = std::move(candidate_of_);
+    Vec3Column shear = std::move(pair_contacts.shear);
+    std::vector<double> born = std::move(pair_contacts.birth_overlap);
+    pair_contacts.shear = {};
+    pair_contacts.birth_overlap = {};
+    prune_candidates(p);
+    pair_contacts.resize(pairs_.size());
+    std::size_t o = 0;
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+        while (o < before.size() && before[o] < candidate_of_[k])
+            ++o;
+        if (o == before.size() || before[o] != candidate_of_[k])
+            continue;
+        pair_contacts.shear.set(k, shear.get(o));
+        if (pair_contacts.tracks_birth_overlap)
+            pair_contacts.birth_overlap[k] = born[o];
+    }
+    ++prunes_;
+}
+
+void BroadPhase::restore(BroadPhaseState s) {
+    pairs_ = std::move(s.pairs), wall_pairs_ = std::move(s.wall_pairs);
+    position_at_build_ = std::move(s.position_at_build);
+    wall_point_at_build_ = std::move(s.wall_point_at_build);
+    wall_radius_at_build_ = std::move(s.wall_radius_at_build);
+    rebuilds_ = s.rebuilds, steps_since_build_ = s.steps_since_build;
+    levels_used_ = s.levels_used;
+    candidates_ = std::move(s.candidates), candidate_of_ = std::move(s.candidate_of);
+    position_at_prune_ = std::move(s.position_at_prune);
+    prunes_ = s.prunes;
+    if (pruning() && candidates_.offset.empty()) {
+        candidates_ = pairs_;
+        candidate_of_.resize(pairs_.size());
+        for (std::size_t k = 0; k < pairs_.size(); ++k)
+            candidate_of_[k] = static_cast<std::uint32_t>(k);
+        position_at_prune_ = position_at_build_;
+    }
 }
 
 bool BroadPhase::needs_rebuild(const Particles& p, const std::vector<WallDef>& walls,
@@ -185,6 +297,10 @@ void BroadPhase::rebuild(const Particles& p, const std::vector<WallDef>& walls,
     ids = &p.id;
 
     build_pairs(p);
+    if (pruning()) {
+        candidates_ = std::move(pairs_);
+        prune_candidates(p);
+    }
     build_wall_pairs(p, walls);
 
     pair_contacts.resize(pairs_.size());
@@ -217,7 +333,7 @@ void BroadPhase::build_pairs(const Particles& p) {
         build_pairs_single(p);
     else
         build_pairs_hierarchical(p);
-    finish_pairs(n);
+    finish_pairs(pairs_, n);
 }
 
 void BroadPhase::build_pairs_single(const Particles& p) {
@@ -474,24 +590,6 @@ void BroadPhase::build_pairs_hierarchical(const Particles& p) {
         std::sort(pairs_.partner.begin() + pairs_.offset[i],
                   pairs_.partner.begin() + pairs_.offset[i + 1]);
     });
-}
-
-void BroadPhase::finish_pairs(std::size_t n) {
-    const std::size_t pair_count = pairs_.partner.size();
-    pairs_.first.resize(pair_count);
-    tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
-        for (std::uint32_t k = pairs_.offset[i]; k < pairs_.offset[i + 1]; ++k)
-            pairs_.first[k] = static_cast<std::uint32_t>(i);
-    });
-    for (std::size_t k = 0; k < pair_count; ++k)
-        ++pairs_.reverse_offset[pairs_.partner[k] + 1];
-    for (std::size_t i = 0; i < n; ++i)
-        pairs_.reverse_offset[i + 1] += pairs_.reverse_offset[i];
-    pairs_.reverse_pair.resize(pair_count);
-    std::vector<std::uint32_t> cursor(pairs_.reverse_offset.begin(),
-                                      pairs_.reverse_offset.end() - 1);
-    for (std::size_t k = 0; k < pair_count; ++k)
-        pairs_.reverse_pair[cursor[pairs_.partner[k]]++] = static_cast<std::uint32_t>(k);
 }
 
 void BroadPhase::build_wall_pairs(const Particles& p, const std::vector<WallDef>& walls) {

@@ -34,13 +34,28 @@ struct BroadPhaseSettings {
     double skin = 0.0;     // m
     int rebuild_every = 0; // > 0: rebuild every that many steps whatever moved (tests)
     GridKind grid = GridKind::hierarchical;
+    // > 0 and < skin: the stages evaluate only the candidates closer than
+    // R_i + R_j + contact_margin, pruned again from the Verlet list when a
+    // particle has moved half the margin (GROMACS's dynamic pruning), m.
+    double contact_margin = 0.0;
+};
+
+// The contact margin, as a fraction of the skin, when a scene sets none
+// (docs/performance.md, "The contact list").
+inline constexpr double default_contact_margin = 0.1;
+
+// The largest squared displacements of a range of particles since the last
+// build of the Verlet list and since the last pruning of the contact list.
+struct Displacement2 {
+    double since_build = 0.0;
+    double since_prune = 0.0;
 };
 
 // Everything a broad phase carries from step to step (the lists and what
 // decides the next rebuild): a checkpoint saves it whole, so a resumed run
 // rebuilds exactly when the uninterrupted one does.
 struct BroadPhaseState {
-    PairList pairs;
+    PairList pairs; // the contact list the stages evaluate
     WallPairList wall_pairs;
     Vec3Column position_at_build;
     std::vector<Vec3> wall_point_at_build;
@@ -48,19 +63,33 @@ struct BroadPhaseState {
     std::uint64_t rebuilds = 0;
     int steps_since_build = 0;
     std::size_t levels_used = 0;
+    // With a contact margin: the Verlet list the contact list is pruned
+    // from, each contact-list pair's index in it, and the positions at the
+    // last pruning. Empty without one (the Verlet list is the contact list).
+    PairList candidates;
+    std::vector<std::uint32_t> candidate_of;
+    Vec3Column position_at_prune;
+    std::uint64_t prunes = 0;
 };
 
 class BroadPhase {
 public:
     explicit BroadPhase(BroadPhaseSettings settings) : settings_(settings) {}
 
-    // The largest squared displacement among particles first ... last - 1
-    // since the last build (infinite when the particles changed in number):
-    // the drift stage takes it per block, where the positions are in cache.
-    double displacement2_since_build(const Particles& p, std::size_t first, std::size_t last) const;
-    // Given the largest of those over all particles.
+    // The largest squared displacements among particles first ... last - 1
+    // since the last build and the last pruning (infinite when the particles
+    // changed in number): the drift stage takes them per block, where the
+    // positions are in cache.
+    Displacement2 displacement2(const Particles& p, std::size_t first, std::size_t last) const;
+    // Given the largest since the build over all particles.
     bool needs_rebuild(const Particles& p, const std::vector<WallDef>& walls,
                        double max_displacement2) const;
+    // Given the largest since the pruning: a particle has moved half the
+    // contact margin, so a pair left out might now touch.
+    bool needs_prune(double max_displacement2_since_prune) const;
+    // Prunes the contact list again from the Verlet list, carrying the
+    // contacts' springs (a pair left out touches no partner, so has none).
+    void prune(const Particles& p, PairContacts& pair_contacts);
     // Rebuilds both lists; contacts are resized to the new lists with their
     // springs carried over by (id, id) and (id, wall). When the storage was
     // reordered since the last build, `ids_of_old_lists` gives the particles'
@@ -70,7 +99,17 @@ public:
                  const std::vector<std::uint64_t>* ids_of_old_lists = nullptr);
     void count_step() { ++steps_since_build_; }
 
+    // The contact list: every pair that may touch before the next pruning
+    // (or rebuild), by first particle and ascending partner.
     const PairList& pairs() const { return pairs_; }
+    // The Verlet list it is pruned from, and each of its pairs' index there
+    // (the same list, and none, without a contact margin).
+    const PairList& candidates() const { return pruning() ? candidates_ : pairs_; }
+    const std::vector<std::uint32_t>& candidate_of() const { return candidate_of_; }
+    bool pruning() const {
+        return settings_.contact_margin > 0.0 && settings_.contact_margin < settings_.skin;
+    }
+    std::uint64_t prunes() const { return prunes_; }
     const WallPairList& wall_pairs() const { return wall_pairs_; }
     std::uint64_t rebuilds() const { return rebuilds_; }
     double skin() const { return settings_.skin; }
@@ -87,22 +126,21 @@ public:
                 wall_radius_at_build_,
                 rebuilds_,
                 steps_since_build_,
-                levels_used_};
+                levels_used_,
+                candidates_,
+                candidate_of_,
+                position_at_prune_,
+                prunes_};
     }
-    void restore(BroadPhaseState s) {
-        pairs_ = std::move(s.pairs), wall_pairs_ = std::move(s.wall_pairs);
-        position_at_build_ = std::move(s.position_at_build);
-        wall_point_at_build_ = std::move(s.wall_point_at_build);
-        wall_radius_at_build_ = std::move(s.wall_radius_at_build);
-        rebuilds_ = s.rebuilds, steps_since_build_ = s.steps_since_build;
-        levels_used_ = s.levels_used;
-    }
+    // A state saved without a contact list of its own (by a build without
+    // pruning, or checkpoint version 6) starts pruning from its Verlet list.
+    void restore(BroadPhaseState s);
 
 private:
     void build_pairs(const Particles& p);
     void build_pairs_single(const Particles& p);
     void build_pairs_hierarchical(const Particles& p);
-    void finish_pairs(std::size_t n);
+    void prune_candidates(const Particles& p);
     void build_wall_pairs(const Particles& p, const std::vector<WallDef>& walls);
 
     BroadPhaseSettings settings_;
@@ -114,6 +152,10 @@ private:
     std::uint64_t rebuilds_ = 0;
     int steps_since_build_ = 0;
     std::size_t levels_used_ = 0;
+    PairList candidates_;
+    std::vector<std::uint32_t> candidate_of_;
+    Vec3Column position_at_prune_;
+    std::uint64_t prunes_ = 0;
 
     // Grid scratch, kept to avoid reallocating on every rebuild.
     std::vector<std::uint32_t> cell_of_, cell_start_, cell_particles_;

@@ -163,7 +163,8 @@ Simulation::Simulation(WorldDef def)
     for (double r : p.radius)
         r_min = std::min(r_min, r);
     const double skin = def.skin > 0.0 ? def.skin : (n > 0 ? 0.2 * r_min : 0.0);
-    broad_phase_ = BroadPhase(BroadPhaseSettings{skin, def.rebuild_every, def.grid});
+    const double margin = def.contact_margin.value_or(default_contact_margin * skin);
+    broad_phase_ = BroadPhase(BroadPhaseSettings{skin, def.rebuild_every, def.grid, margin});
     rebuild_lists();
 
     // Refuse grossly overlapping starts: they would explode on the first step.
@@ -252,13 +253,15 @@ Simulation::Simulation(WorldDef def)
 // so a step has three parallel loops (barriers), not seven: kick, drift and
 // packing; the contact forces; sum and kick.
 void Simulation::stage_drift() {
-    std::atomic<double> moved2{0.0}; // the largest squared move since the lists' build
+    // The largest squared moves since the lists' build and pruning.
+    std::atomic<double> since_build{0.0}, since_prune{0.0};
     blocks_.for_each(now_.particles.size(), [&](std::size_t first, std::size_t last) {
         kick_drift_and_pack(now_.particles, first, last, now_.dt, pair_packing_);
-        const double m = broad_phase_.displacement2_since_build(now_.particles, first, last);
-        raise_to(moved2, m);
+        const Displacement2 m = broad_phase_.displacement2(now_.particles, first, last);
+        raise_to(since_build, m.since_build);
+        raise_to(since_prune, m.since_prune);
     });
-    max_displacement2_ = moved2.load();
+    max_displacement2_ = {since_build.load(), since_prune.load()};
     for (std::size_t k = 0; k < now_.walls.size(); ++k) {
         WallDef& w = now_.walls[k];
         if (w.servo) {
@@ -287,9 +290,12 @@ void Simulation::stage_drift() {
 
 void Simulation::stage_neighbours() {
     broad_phase_.count_step();
-    if (broad_phase_.needs_rebuild(now_.particles, now_.walls, max_displacement2_)) {
+    if (broad_phase_.needs_rebuild(now_.particles, now_.walls, max_displacement2_.since_build)) {
         stability_.check_positions(*this);
         rebuild_neighbours();
+    } else if (broad_phase_.needs_prune(max_displacement2_.since_prune)) {
+        broad_phase_.prune(now_.particles, now_.pair_contacts);
+        fit_to_lists();
     }
 }
 

@@ -56,6 +56,9 @@ struct WorldDef {
     double skin = 0.0; // 0 = 0.1 of the smallest particle diameter
     int rebuild_every = 0;
     GridKind grid = GridKind::hierarchical;
+    // The contact list's margin (BroadPhaseSettings::contact_margin), m;
+    // empty: default_contact_margin of the skin.
+    std::optional<double> contact_margin;
     ForceKernel force_kernel = ForceKernel::simd;
     // Reorder the particle storage along a Morton curve at each neighbour
     // rebuild of the step (engine/core/morton.hpp).
@@ -275,9 +278,9 @@ private:
     StepState now_;
     Vec3 gravity_;
     BroadPhase broad_phase_;
-    ParticleBlocks blocks_;          // re-split at every neighbour rebuild
-    PairPacking pair_packing_;       // partner records and pair loads of the step
-    double max_displacement2_ = 0.0; // since the lists' build, found by the drift
+    ParticleBlocks blocks_;           // re-split at every neighbour rebuild
+    PairPacking pair_packing_;        // partner records and pair loads of the step
+    Displacement2 max_displacement2_; // since the lists' build and pruning, found by the drift
     std::unique_ptr<Membrane> membrane_;
     bool dt_auto_ = true;
     bool allow_dt_above_rayleigh_ = false;
