@@ -61,14 +61,21 @@ struct HertzMindlin {
         const T sqrt_rd = sqrt(s.r_eff * s.overlap);
 
         const T vn = dot(s.v_end, n);
-        const T stiffness_n = T(2.0) * c.e_star * sqrt_rd; // S_n
         const T fn_elastic = T(4.0 / 3.0) * c.e_star * sqrt_rd * s.overlap;
-        const T fn = fn_elastic + c.viscous * sqrt(stiffness_n * s.m_eff) * vn;
+        // Without viscous damping in any lane (local damping, the paper's)
+        // its two roots are not taken: adding its zero changes no bit.
+        const bool damped = Lanes<T>::any(c.viscous != T(0));
+        T fn = fn_elastic;
+        if (damped) {
+            const T stiffness_n = T(2.0) * c.e_star * sqrt_rd; // S_n
+            fn = fn_elastic + c.viscous * sqrt(stiffness_n * s.m_eff) * vn;
+        }
 
         advance_spring(shear, n, s.v_mid, dt);
         const T kt = T(8.0) * c.g_star * sqrt_rd; // Mindlin no-slip stiffness, also S_t
-        const Vec3T<T> damping = c.viscous * sqrt(kt * s.m_eff) * (s.v_end - vn * n);
-        Vec3T<T> ft = -kt * shear + damping;
+        Vec3T<T> ft = -kt * shear;
+        if (damped)
+            ft = ft + c.viscous * sqrt(kt * s.m_eff) * (s.v_end - vn * n);
         // The Coulomb limit is set by the Hertz force alone, as PFC writes it. The damped total
         // turns tensile just before separation, and its positive part overestimates the normal
         // impulse by 3 % at e = 0.5; the elastic part integrates to (1 + e) m v_n

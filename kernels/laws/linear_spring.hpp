@@ -67,14 +67,20 @@ struct LinearSpring {
         // force: half a step plus `part` of the dashpot's impulse is the
         // contact's. Unweighted, the rebound's error stays first order in dt
         // (docs/verification.md).
-        const T part = s.overlap / (abs(dot(s.v_mid, n)) * dt + T(1e-300));
-        const T lasted = select(part < T(1), part + T(0.5), T(1));
-        const T fn = fn_elastic + lasted * c.viscous * sqrt(c.normal_stiffness * s.m_eff) * vn;
+        // As in HertzMindlin, no dashpot is computed where no lane has one.
+        const bool damped = Lanes<T>::any(c.viscous != T(0));
+        T fn = fn_elastic;
+        if (damped) {
+            const T part = s.overlap / (abs(dot(s.v_mid, n)) * dt + T(1e-300));
+            const T lasted = select(part < T(1), part + T(0.5), T(1));
+            fn = fn_elastic + lasted * c.viscous * sqrt(c.normal_stiffness * s.m_eff) * vn;
+        }
 
         advance_spring(shear, n, s.v_mid, dt);
         const T kt = c.tangential_stiffness;
-        const Vec3T<T> damping = c.viscous * sqrt(kt * s.m_eff) * (s.v_end - vn * n);
-        Vec3T<T> ft = -kt * shear + damping;
+        Vec3T<T> ft = -kt * shear;
+        if (damped)
+            ft = ft + c.viscous * sqrt(kt * s.m_eff) * (s.v_end - vn * n);
         // As in HertzMindlin: the elastic normal force sets the Coulomb limit.
         coulomb_slip(ft, shear, kt, c.friction * fn_elastic);
         // An idle lane (zero overlap) has no force, as the Hertz law gives.
