@@ -35,7 +35,8 @@ check "a second harvest archives nothing again" '[ $? -eq 0 ] && ! grep -q archi
 # has a checkpoint in shear.
 "$crumble" sweep "${standin[@]}" -o "$work/study/sigma2-q20" --seeds 1 > /dev/null 2>&1 &
 pid=$!
-for _ in $(seq 3000); do
+# As long as the sweep runs (a sanitizer build under load takes minutes).
+while kill -0 $pid 2> /dev/null; do
   [ -e "$work/study/sigma2-q20/runs/run.seed=1/checkpoint.bin" ] && break
   sleep 0.02
 done
