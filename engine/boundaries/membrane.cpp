@@ -374,22 +374,34 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
                     look_at(k);
                 }
             }
-            if (passed_over && !(nearest <= radius))
-                for (std::uint32_t k = first; k < last; ++k)
-                    if (near[k - first].distance == INFINITY)
-                        look_at(k);
             // A centre that has got outside (its nearest points all see it
             // on their outer side) is pushed back by the nearest triangle's
             // plane, with the whole depth as overlap: no leak is stable.
             const double tie = 1e-9 * radius;
             bool escaped = true;
             std::uint32_t escape_through = last;
-            for (std::uint32_t k = first; k < last; ++k) {
-                const Near& n = near[k - first];
-                if (n.distance > nearest + tie)
-                    continue;
-                escaped &= n.side < 0.0;
-                escape_through = std::min(escape_through, k);
+            const auto find_escape = [&] {
+                escaped = true;
+                escape_through = last;
+                for (std::uint32_t k = first; k < last; ++k) {
+                    const Near& n = near[k - first];
+                    if (n.distance == INFINITY || n.distance > nearest + tie)
+                        continue;
+                    escaped &= n.side < 0.0;
+                    escape_through = std::min(escape_through, k);
+                }
+            };
+            find_escape();
+            // No candidate looked at touches. The ones passed over lie
+            // farther than R, so they matter only if the centre may have
+            // escaped: were one of them the nearest, it would see the
+            // centre inside; were a looked-at one, it does already unless
+            // all the nearest see it outside. Otherwise nothing touches.
+            if (passed_over && !(nearest <= radius) && nearest < INFINITY && escaped) {
+                for (std::uint32_t k = first; k < last; ++k)
+                    if (near[k - first].distance == INFINITY)
+                        look_at(k);
+                find_escape();
             }
             // Inside, a nearest point on an edge or a vertex shared by several
             // candidate triangles is one contact, and none when an adjacent
