@@ -45,6 +45,13 @@ wait $pid 2> /dev/null
 sleep 0.5
 check "the stand-in σ3 = 2 MPa sweep was killed with a checkpoint" \
   '[ -e "$work/study/sigma2-q20/runs/run.seed=1/checkpoint.bin" ] && [ ! -e "$work/study/sigma2-q20/runs/run.seed=1/summary.json" ]'
+# As if parked from a checkout elsewhere: unpark names this one's scene.
+python3 - "$work/study/sigma2-q20/sweep.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+s["scene"] = "/elsewhere/crumble/scenes/" + s["scene"].rsplit("/scenes/", 1)[1]
+json.dump(s, open(sys.argv[1], "w"), indent=2)
+PY
 bash "$src/tools/paper_study.sh" park > "$work/park.log" 2>&1
 check "park exits 0 and names the unfinished case" '[ $? -eq 0 ] && grep -q "parked sigma2-q20 (1 unfinished" "$work/park.log"'
 check "the unfinished case is parked in the archive" '[ -s "$work/archive/sigma2-q20/unfinished.tar.zst" ]'
@@ -55,6 +62,8 @@ bash "$src/tools/paper_study.sh" unpark > "$work/unpark.log" 2>&1
 check "unpark restores the checkpoint on a clean study folder" \
   '[ $? -eq 0 ] && cmp -s "$work/old-study/sigma2-q20/runs/run.seed=1/checkpoint.bin" "$work/study/sigma2-q20/runs/run.seed=1/checkpoint.bin"'
 check "and only the parked case" '[ ! -e "$work/study/sigma1-q20" ]'
+check "the parked sweep's scene is this checkout's" \
+  'grep -q "\"scene\": \"$src/scenes/triaxial-quick.toml\"" "$work/study/sigma2-q20/sweep.json"'
 "$crumble" sweep "${standin[@]}" -o "$work/study/sigma2-q20" --seeds 1 --resume > /dev/null 2>&1
 check "the unparked sweep continues from the checkpoint" \
   '[ $? -eq 0 ] && grep -q "^crumble sweep: resuming" "$work"/study/sigma2-q20/logs/*.log'

@@ -29,7 +29,9 @@
 # realisations' folders (checkpoint, trajectory, series) as
 # unfinished.tar.zst in the archive; `run` unpacks it into a study folder
 # that has no such sweep, so that the realisations continue from their
-# checkpoints on another machine. Commit the archive after `park`.
+# checkpoints on another machine, from a checkout anywhere (the sweep's
+# scene is taken from this checkout's scenes/). Commit the archive after
+# `park`.
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -152,6 +154,21 @@ unpark_case() {
   [ -f "$from" ] && [ ! -f "$to/sweep.json" ] || return 0
   mkdir -p "$to"
   zstd -q -d -c "$from" | tar -C "$to" -xf -
+  # The sweep names its scene by absolute path: one under another
+  # checkout's scenes/ is this checkout's (the scene hash still checks it).
+  python3 - "$to/sweep.json" "$here" <<'PY'
+import json, os, sys
+path, here = sys.argv[1], sys.argv[2]
+sweep = json.load(open(path))
+scene = sweep["scene"]
+if "/scenes/" in scene:
+    mine = os.path.join(here, "scenes", scene.rsplit("/scenes/", 1)[1])
+    if os.path.isfile(mine) and mine != scene:
+        sweep["scene"] = mine
+        with open(path + ".partial", "w") as f:
+            json.dump(sweep, f, indent=2)
+        os.replace(path + ".partial", path)
+PY
   echo "paper_study: unparked $name"
 }
 
@@ -203,7 +220,7 @@ case "$command" in
     done
     ;;
   *)
-    sed -n '2,32p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,34p' "$0" | sed 's/^# \{0,1\}//'
     [ "$command" = help ] || [ "$command" = -h ] || exit 2
     ;;
 esac
