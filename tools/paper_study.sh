@@ -64,12 +64,17 @@ case_field() { # case_field NAME FIELD(1-3)
   return 2
 }
 
-# The realisations of a sweep that finished, as "name<TAB>output".
-finished() {
-  python3 - "$1/sweep.json" <<'PY'
+# A sweep's realisations as "name<TAB>output": `completed` those that
+# finished, `unfinished` those still to run (neither completed nor unstable).
+realisations() { # realisations DIR completed|unfinished
+  python3 - "$1/sweep.json" "$2" <<'PY'
 import json, sys
+wanted = {
+    "completed": lambda status: status == "completed",
+    "unfinished": lambda status: status not in ("completed", "unstable"),
+}[sys.argv[2]]
 for r in json.load(open(sys.argv[1]))["realisations"]:
-    if r["status"] == "completed":
+    if wanted(r["status"]):
         print(r["name"] + "\t" + r["output"])
 PY
 }
@@ -104,27 +109,17 @@ harvest_case() {
     rm -rf "$dir"
     mv "$dir.partial" "$dir"
     echo "paper_study: archived $name/$run"
-  done < <(finished "$from")
+  done < <(realisations "$from" completed)
   return 0
-}
-
-# The realisations of a sweep still to finish, as their output folders.
-unfinished() {
-  python3 - "$1/sweep.json" <<'PY'
-import json, sys
-for r in json.load(open(sys.argv[1]))["realisations"]:
-    if r["status"] not in ("completed", "unstable"):
-        print(r["output"])
-PY
 }
 
 park_case() {
   local name=$1 from=$study/$1 to=$archive/$1
   [ -f "$from/sweep.json" ] || return 0
   local outputs=() output
-  while IFS= read -r output; do
+  while IFS=$'\t' read -r _ output; do
     [ -d "$from/$output" ] && outputs+=("$output")
-  done < <(unfinished "$from")
+  done < <(realisations "$from" unfinished)
   if [ ${#outputs[@]} -eq 0 ]; then
     rm -f "$to/unfinished.tar.zst"
     return 0
