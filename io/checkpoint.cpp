@@ -287,9 +287,11 @@ Checkpoint read_checkpoint(const std::filesystem::path& path) {
     const Bytes body(bytes.begin() + sizeof magic, bytes.end() - 4);
     In in(body, name);
     const auto version = in.get<std::uint32_t>();
-    if (version != checkpoint_version && version != 6)
+    if (version < oldest_checkpoint_version || version > checkpoint_version)
         throw InputError(name + ": checkpoint version " + std::to_string(version) +
-                         ", this build reads versions 6 and " + std::to_string(checkpoint_version));
+                         ", this build reads versions " +
+                         std::to_string(oldest_checkpoint_version) + " to " +
+                         std::to_string(checkpoint_version));
     if (in.get<std::uint32_t>() != 0x01020304)
         throw InputError(name + ": checkpoint written on a machine of another byte order");
 

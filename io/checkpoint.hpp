@@ -18,6 +18,7 @@ namespace crumble {
 
 // Version 7 added the contact list's Verlet list; version 6 is read too.
 inline constexpr std::uint32_t checkpoint_version = 7;
+inline constexpr std::uint32_t oldest_checkpoint_version = 6;
 inline constexpr const char* checkpoint_file = "checkpoint.bin";
 
 // Where the run loop and its outputs stood at the checkpoint.
