@@ -11,13 +11,17 @@
 # it for SECONDS with each build and counts the steps done; prints each
 # build's median steps per second and the median of the per-round ratios.
 # Builds that give the same bits do the same work per step; otherwise the
-# ratio is of steps, not of physics done.
+# ratio is of steps, not of physics done. $CRUMBLE_THREADS sets the worker
+# threads of the timed runs (default: all cores; the study runs each
+# realisation at 1).
 set -euo pipefail
 base=$1 new=$2 rounds=$3 seconds=$4 strain=${5:-0.05}
 here=$(cd "$(dirname "$0")/.." && pwd)
 scene=$here/scenes/triaxial/sigma1-q20.toml
 dir=${CRUMBLE_BENCH_DIR:-/tmp/crumble-paper-run}
 cadence=(--set output.checkpoint_every=0.005)
+threads=()
+[ -n "${CRUMBLE_THREADS:-}" ] && threads=(--threads "$CRUMBLE_THREADS")
 
 # The last step of a run folder's series (its 20th column).
 last_step() { tail -n 1 "$1/series.csv.partial" | cut -d, -f20; }
@@ -54,7 +58,7 @@ if [ ! -f "$dir/start/checkpoint.bin" ]; then
   mv "$dir/start.partial" "$dir/start"
 fi
 from=$(checkpoint_step "$dir/start/checkpoint.bin")
-echo "paper_run: from step $from, $seconds s a run, $rounds rounds"
+echo "paper_run: from step $from, $seconds s a run, $rounds rounds, threads: ${CRUMBLE_THREADS:-all cores}"
 
 rows=$(mktemp)
 trap 'rm -f "$rows"' EXIT
@@ -62,7 +66,7 @@ for _ in $(seq "$rounds"); do
   for tag in base new; do
     bin=$base; [ "$tag" = new ] && bin=$new
     rm -rf "$dir/run" && cp -r "$dir/start" "$dir/run"
-    timeout "$seconds" "$bin" run "$scene" -o "$dir/run" --resume "${cadence[@]}" > /dev/null 2>&1 || true
+    timeout "$seconds" "$bin" run "$scene" -o "$dir/run" --resume "${cadence[@]}" ${threads[@]+"${threads[@]}"} > /dev/null 2>&1 || true
     echo "$tag $(($(last_step "$dir/run") - from))" >> "$rows"
   done
 done

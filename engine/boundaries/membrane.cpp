@@ -24,41 +24,6 @@ std::array<std::uint32_t, 2> edge_key(std::uint32_t a, std::uint32_t b) {
 
 } // namespace
 
-// Ericson, Real-Time Collision Detection §5.1.5: the Voronoi regions of the
-// vertices, then of the edges, else the face.
-TrianglePoint closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
-    const Vec3 ab = b - a, ac = c - a, ap = p - a;
-    const double d1 = dot(ab, ap), d2 = dot(ac, ap);
-    if (d1 <= 0.0 && d2 <= 0.0)
-        return {a, {1, 0, 0}, TriangleFeature::vertex_a};
-    const Vec3 bp = p - b;
-    const double d3 = dot(ab, bp), d4 = dot(ac, bp);
-    if (d3 >= 0.0 && d4 <= d3)
-        return {b, {0, 1, 0}, TriangleFeature::vertex_b};
-    const double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
-        const double t = d1 / (d1 - d3);
-        return {a + t * ab, {1 - t, t, 0}, TriangleFeature::edge_ab};
-    }
-    const Vec3 cp = p - c;
-    const double d5 = dot(ab, cp), d6 = dot(ac, cp);
-    if (d6 >= 0.0 && d5 <= d6)
-        return {c, {0, 0, 1}, TriangleFeature::vertex_c};
-    const double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
-        const double t = d2 / (d2 - d6);
-        return {a + t * ac, {1 - t, 0, t}, TriangleFeature::edge_ca};
-    }
-    const double va = d3 * d6 - d5 * d4;
-    if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0) {
-        const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return {b + t * (c - b), {0, 1 - t, t}, TriangleFeature::edge_bc};
-    }
-    const double denom = 1.0 / (va + vb + vc);
-    const double v = vb * denom, w = vc * denom;
-    return {a + v * ab + w * ac, {1 - v - w, v, w}, TriangleFeature::face};
-}
-
 Membrane::Membrane(const MembraneDef& def) : def_(def), around_(def.nodes_around) {
     const auto fail = [](const std::string& what) { throw InputError("membrane: " + what); };
     if (around_ < 12)
@@ -336,8 +301,8 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
                               const MaterialTable& materials, double dt) {
     struct Near {
         TrianglePoint at;
-        double distance; // from the nearest point; infinite for a candidate not looked at
-        double side;     // of that point's offset along the triangle's inward normal
+        double distance2; // squared, from the nearest point; infinite for one not looked at
+        double side;      // of that point's offset along the triangle's inward normal
     };
     update_faces();
     blocks.for_each(p.size(), [&](std::size_t first_particle, std::size_t last_particle) {
@@ -355,20 +320,23 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
             // holds the edge or vertex a touching neighbour shares with it
             // (that point would be nearer): its nearest point is not needed.
             const double clear = radius * (1.0 + 1e-6);
-            double nearest = INFINITY;
+            // Distances are compared squared; a root is taken only for the
+            // nearest and for the candidates that may touch or tie with it
+            // (a root is monotone, so the same comparisons and bits).
+            double nearest2 = INFINITY;
             const auto look_at = [&](std::uint32_t k) {
                 const auto& tri = triangles_[candidates_.wall[k]];
                 const TrianglePoint at =
                     closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2]));
                 const Vec3 d = x - at.point;
-                near[k - first] = {at, norm(d), dot(d, face_inward_.get(candidates_.wall[k]))};
-                nearest = std::min(nearest, near[k - first].distance);
+                near[k - first] = {at, dot(d, d), dot(d, face_inward_.get(candidates_.wall[k]))};
+                nearest2 = std::min(nearest2, near[k - first].distance2);
             };
             bool passed_over = false;
             for (std::uint32_t k = first; k < last; ++k) {
                 const std::uint32_t t = candidates_.wall[k];
                 if (dot(x - node(triangles_[t][0]), face_inward_.get(t)) > clear) {
-                    near[k - first].distance = INFINITY;
+                    near[k - first].distance2 = INFINITY;
                     passed_over = true;
                 } else {
                     look_at(k);
@@ -380,12 +348,21 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
             const double tie = 1e-9 * radius;
             bool escaped = true;
             std::uint32_t escape_through = last;
+            double nearest = INFINITY;
+            // Beyond nearest + tie for certain: a margin far above the
+            // square's rounding, so that only the others take a root.
+            const auto beyond = [](double distance2, double bound) {
+                return distance2 > bound * bound * (1.0 + 1e-12) ||
+                       (distance2 > bound * bound * (1.0 - 1e-12) &&
+                        std::sqrt(distance2) > bound);
+            };
             const auto find_escape = [&] {
+                nearest = std::sqrt(nearest2);
                 escaped = true;
                 escape_through = last;
                 for (std::uint32_t k = first; k < last; ++k) {
                     const Near& n = near[k - first];
-                    if (n.distance == INFINITY || n.distance > nearest + tie)
+                    if (n.distance2 == INFINITY || beyond(n.distance2, nearest + tie))
                         continue;
                     escaped &= n.side < 0.0;
                     escape_through = std::min(escape_through, k);
@@ -399,7 +376,7 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
             // all the nearest see it outside. Otherwise nothing touches.
             if (passed_over && !(nearest <= radius) && nearest < INFINITY && escaped) {
                 for (std::uint32_t k = first; k < last; ++k)
-                    if (near[k - first].distance == INFINITY)
+                    if (near[k - first].distance2 == INFINITY)
                         look_at(k);
                 find_escape();
             }
@@ -437,7 +414,7 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
                 const auto f = feature_nodes(k);
                 const bool vertex = f[0] == f[1];
                 for (std::uint32_t o = first; o < last; ++o) {
-                    if (o == k || near[o - first].distance == INFINITY || !contains(o, f[0]) ||
+                    if (o == k || near[o - first].distance2 == INFINITY || !contains(o, f[0]) ||
                         !contains(o, f[1]))
                         continue;
                     const auto g = feature_nodes(o);
@@ -454,13 +431,14 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
                 const Vec3 inward = face_inward_.get(candidates_.wall[k]);
                 Vec3 normal;
                 double overlap = 0.0; // a candidate passed over is clear of the sphere
-                if (n.distance < INFINITY) {
+                if (n.distance2 < INFINITY) {
                     if (escaped) {
                         normal = inward;
                         overlap = radius - n.side;
-                    } else {
-                        normal = n.distance > 0.0 ? (1.0 / n.distance) * (x - n.at.point) : inward;
-                        overlap = radius - n.distance;
+                    } else if (!beyond(n.distance2, radius)) {
+                        const double distance = std::sqrt(n.distance2);
+                        normal = distance > 0.0 ? (1.0 / distance) * (x - n.at.point) : inward;
+                        overlap = radius - distance;
                     }
                 }
                 if ((escaped && k != escape_through) || overlap <= 0.0 ||

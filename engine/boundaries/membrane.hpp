@@ -8,6 +8,7 @@
 // take by barycentric weights. With the two platen polygons it closes the
 // specimen, so the volume is that of a polyhedron, exactly.
 
+#include "engine/boundaries/triangle.hpp"
 #include "engine/core/contacts.hpp"
 #include "engine/core/materials.hpp"
 #include "engine/core/particle_blocks.hpp"
@@ -36,23 +37,6 @@ struct MembraneDef {
     std::optional<std::size_t> bottom_wall, top_wall;
 };
 
-// Where a point lies nearest on a triangle: the point, its barycentric
-// weights on (a, b, c), and the feature it lies on.
-enum class TriangleFeature : std::uint8_t {
-    face,
-    vertex_a,
-    vertex_b,
-    vertex_c,
-    edge_ab,
-    edge_bc,
-    edge_ca
-};
-struct TrianglePoint {
-    Vec3 point;
-    std::array<double, 3> weight;
-    TriangleFeature feature;
-};
-TrianglePoint closest_point_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c);
 
 // What changes in a membrane as it runs, for checkpoints: the nodes, the
 // grains' candidate triangles and contacts, and where the nodes stood at the

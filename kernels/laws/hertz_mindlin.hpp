@@ -71,6 +71,12 @@ struct HertzMindlin {
             fn = fn_elastic + c.viscous * sqrt(stiffness_n * s.m_eff) * vn;
         }
 
+        // Frictionless in every lane (the membrane's contacts): the Coulomb
+        // limit is zero, so the spring would be truncated to carry nothing.
+        if (!Lanes<T>::any(c.friction != T(0))) {
+            shear = Vec3T<T>{};
+            return {fn * n, fn};
+        }
         advance_spring(shear, n, s.v_mid, dt);
         const T kt = T(8.0) * c.g_star * sqrt_rd; // Mindlin no-slip stiffness, also S_t
         Vec3T<T> ft = -kt * shear;

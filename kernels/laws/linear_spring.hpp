@@ -76,6 +76,13 @@ struct LinearSpring {
             fn = fn_elastic + lasted * c.viscous * sqrt(c.normal_stiffness * s.m_eff) * vn;
         }
 
+        // An idle lane (zero overlap) has no force, as the Hertz law gives.
+        const auto idle = !(s.overlap > T(0));
+        // As in HertzMindlin: frictionless in every lane, no spring.
+        if (!Lanes<T>::any(c.friction != T(0))) {
+            shear = Vec3T<T>{};
+            return {select(idle, Vec3T<T>{}, fn * n), select(idle, T(0), fn)};
+        }
         advance_spring(shear, n, s.v_mid, dt);
         const T kt = c.tangential_stiffness;
         Vec3T<T> ft = -kt * shear;
@@ -83,8 +90,6 @@ struct LinearSpring {
             ft = ft + c.viscous * sqrt(kt * s.m_eff) * (s.v_end - vn * n);
         // As in HertzMindlin: the elastic normal force sets the Coulomb limit.
         coulomb_slip(ft, shear, kt, c.friction * fn_elastic);
-        // An idle lane (zero overlap) has no force, as the Hertz law gives.
-        const auto idle = !(s.overlap > T(0));
         return {select(idle, Vec3T<T>{}, fn * n + ft), select(idle, T(0), fn)};
     }
 
