@@ -297,16 +297,20 @@ void Membrane::update_faces() {
     }
 }
 
-void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
-                              const MaterialTable& materials, double dt) {
+double Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
+                                const MaterialTable& materials, double dt) {
     struct Near {
         TrianglePoint at;
         double distance2; // squared, from the nearest point; infinite for one not looked at
         double side;      // of that point's offset along the triangle's inward normal
     };
     update_faces();
+    // Taken in the blocks: a pass after them would read every block's
+    // contacts on one core.
+    std::atomic<double> largest_overlap{0.0};
     blocks.for_each(p.size(), [&](std::size_t first_particle, std::size_t last_particle) {
         static thread_local std::vector<Near> near;
+        double largest = 0.0;
         for (std::size_t i = first_particle; i != last_particle; ++i) {
             const std::uint32_t first = candidates_.offset[i], last = candidates_.offset[i + 1];
             if (first == last)
@@ -469,8 +473,10 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
                 contacts_.normal.set(k, normal);
                 contacts_.overlap[k] = overlap;
                 weight_.set(k, {n.at.weight[0], n.at.weight[1], n.at.weight[2]});
+                largest = std::max(largest, overlap / radius);
             }
         }
+        raise_to(largest_overlap, largest);
     });
 
     // Each edge resists stretching unlike its family: the even part, a
@@ -520,6 +526,7 @@ void Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
         node_force_.y[k] -= a * std::abs(node_force_.y[k]) * sign(node_velocity_.y[k]);
         node_force_.z[k] -= a * std::abs(node_force_.z[k]) * sign(node_velocity_.z[k]);
     }
+    return largest_overlap.load();
 }
 
 double Membrane::volume() const {

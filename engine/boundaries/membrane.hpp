@@ -69,7 +69,8 @@ public:
     void rebuild(const Particles& p, double skin);
     // The grains' contacts with the triangles (force on the particle), and
     // the nodes' forces: pressure, springs, contact reactions, damping.
-    void compute_forces(const ParticleBlocks& blocks, const Particles& p,
+    // Returns the largest contact overlap over its grain's radius.
+    double compute_forces(const ParticleBlocks& blocks, const Particles& p,
                         const MaterialTable& materials, double dt);
 
     const WallPairList& candidates() const { return candidates_; }

@@ -404,13 +404,7 @@ void Simulation::update_membrane(double spring_dt) {
         m.rebuild(now_.particles, broad_phase_.skin());
         m.set_built_with(broad_phase_.rebuilds());
     }
-    m.compute_forces(blocks_, now_.particles, materials_, spring_dt);
-    const ContactColumns& mc = m.contacts();
-    double largest = 0.0;
-    for (std::size_t k = 0; k < m.candidates().size(); ++k)
-        largest =
-            std::max(largest, mc.overlap[k] / now_.particles.radius[m.candidates().particle[k]]);
-    note_overlap(largest);
+    note_overlap(m.compute_forces(blocks_, now_.particles, materials_, spring_dt));
 }
 
 void Simulation::note_overlap(double ratio) {
