@@ -196,6 +196,8 @@ void Membrane::restore(MembraneState s) {
     weight_ = std::move(s.weight);
     built_with_ = s.built_with;
     node_at_build_ = std::move(s.node_at_build);
+    if (!candidates_.offset.empty())
+        blocks_.split(candidates_.offset.size() - 1, candidates_.offset.data());
 }
 
 bool Membrane::needs_rebuild(double skin) const {
@@ -286,6 +288,7 @@ void Membrane::rebuild(const Particles& p, double skin) {
     candidates_.offset[p.size()] = static_cast<std::uint32_t>(candidates_.particle.size());
     contacts_.resize(candidates_.size());
     weight_.resize(candidates_.size());
+    blocks_.split(p.size(), candidates_.offset.data());
     node_at_build_ = node_position_;
 }
 
@@ -297,8 +300,7 @@ void Membrane::update_faces() {
     }
 }
 
-double Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p,
-                                const MaterialTable& materials, double dt) {
+double Membrane::compute_forces(const Particles& p, const MaterialTable& materials, double dt) {
     struct Near {
         TrianglePoint at;
         double distance2; // squared, from the nearest point; infinite for one not looked at
@@ -308,7 +310,7 @@ double Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p
     // Taken in the blocks: a pass after them would read every block's
     // contacts on one core.
     std::atomic<double> largest_overlap{0.0};
-    blocks.for_each(p.size(), [&](std::size_t first_particle, std::size_t last_particle) {
+    blocks_.for_each(p.size(), [&](std::size_t first_particle, std::size_t last_particle) {
         static thread_local std::vector<Near> near;
         double largest = 0.0;
         for (std::size_t i = first_particle; i != last_particle; ++i) {
@@ -478,6 +480,7 @@ double Membrane::compute_forces(const ParticleBlocks& blocks, const Particles& p
         }
         raise_to(largest_overlap, largest);
     });
+    blocks_.end_step();
 
     // Each edge resists stretching unlike its family: the even part, a
     // bulge or a shortening, is relieved (no hoop tension), the uneven

@@ -70,8 +70,7 @@ public:
     // The grains' contacts with the triangles (force on the particle), and
     // the nodes' forces: pressure, springs, contact reactions, damping.
     // Returns the largest contact overlap over its grain's radius.
-    double compute_forces(const ParticleBlocks& blocks, const Particles& p,
-                        const MaterialTable& materials, double dt);
+    double compute_forces(const Particles& p, const MaterialTable& materials, double dt);
 
     const WallPairList& candidates() const { return candidates_; }
     const ContactColumns& contacts() const { return contacts_; }
@@ -140,6 +139,9 @@ private:
     std::vector<std::uint32_t> family_start_; // edges_ is sorted by family
 
     WallPairList candidates_; // `wall` holds the triangle
+    // The grains split among the threads by their candidates, not by the
+    // step's blocks, whose bounds balance the other stages.
+    ParticleBlocks blocks_;
     ContactColumns contacts_;
     Vec3Column weight_; // barycentric weights of each contact on its triangle's nodes
     std::size_t built_with_ = ~std::size_t{0};

@@ -404,7 +404,7 @@ void Simulation::update_membrane(double spring_dt) {
         m.rebuild(now_.particles, broad_phase_.skin());
         m.set_built_with(broad_phase_.rebuilds());
     }
-    note_overlap(m.compute_forces(blocks_, now_.particles, materials_, spring_dt));
+    note_overlap(m.compute_forces(now_.particles, materials_, spring_dt));
 }
 
 void Simulation::note_overlap(double ratio) {
