@@ -461,9 +461,14 @@ double Membrane::compute_forces(const Particles& p, const MaterialTable& materia
                     surface_v_end += n.at.weight[m] *
                                      (vm + (0.5 * dt / def_.node_mass) * node_force_.get(tri[m]));
                 }
-                const ContactState s{normal,        overlap,
-                                     p.radius[i],   1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass),
-                                     v - surface_v, v_end - surface_v_end};
+                const ContactState s{normal,
+                                     overlap,
+                                     p.radius[i],
+                                     materials.any_viscous_damping()
+                                         ? 1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass)
+                                         : 0.0,
+                                     v - surface_v,
+                                     v_end - surface_v_end};
                 // The membrane is frictionless: its contacts take no spring.
                 const Vec3 force = with_law(materials.law(), [&]<class Law>() {
                     auto law = materials.pair<Law>(p.material[i], def_.material);

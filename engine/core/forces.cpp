@@ -115,7 +115,9 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
         const ContactStateT<T> s{n,
                                  select(pushing, elastic_overlap, zero),
                                  ri * rj / reach,
-                                 reduced_mass(at(p.inv_mass, i), at(p.inv_mass, j)),
+                                 materials.any_viscous_damping()
+                                     ? reduced_mass(at(p.inv_mass, i), at(p.inv_mass, j))
+                                     : zero,
                                  vi - vj,
                                  vi_end - vj_end};
         V advanced = shear;
@@ -221,6 +223,7 @@ double law_pair_forces(const Particles& p, const MaterialTable& materials, const
     };
     const double* partners = packing.partners.data();
     const bool several_materials = materials.size() > 1;
+    const bool reduced_mass = materials.any_viscous_damping();
     const std::size_t end = aligned(pairs.offset[last]);
     double largest = 0.0;
     SimdDouble largest_lanes(0.0);
@@ -241,7 +244,8 @@ double law_pair_forces(const Particles& p, const MaterialTable& materials, const
                 const double* r = partners + j * PairPacking::partner_stride;
                 __builtin_prefetch(r);
                 __builtin_prefetch(r + 8);
-                __builtin_prefetch(&p.inv_mass[j]);
+                if (reduced_mass)
+                    __builtin_prefetch(&p.inv_mass[j]);
                 if (several_materials)
                     __builtin_prefetch(&p.material[j]);
             }
@@ -363,8 +367,12 @@ void wall_lanes(const Particles& p, const MaterialTable& materials,
         v_end = v_end + cross(record_vec(a, R::wx_end), arm);
     }
     const V wall_velocity{at(wc.vx, w), at(wc.vy, w), at(wc.vz, w)};
-    const ContactStateT<T> s{
-        n, overlap, radius, at(p.mass, i), v_mid - wall_velocity, v_end - wall_velocity};
+    const ContactStateT<T> s{n,
+                             overlap,
+                             radius,
+                             materials.any_viscous_damping() ? at(p.mass, i) : zero,
+                             v_mid - wall_velocity,
+                             v_end - wall_velocity};
     const auto constants =
         lane_constants<Law, T>(materials, [&](std::size_t l) -> const typename Law::Constants& {
             return materials.pair<Law>(p.material[L::lane(i, l)], walls[L::lane(w, l)].material);

@@ -54,6 +54,7 @@ MaterialTable::MaterialTable(std::vector<MaterialDef> materials, const std::vect
                 if (friction)
                     c.friction = *friction;
                 any_friction_ = any_friction_ || c.friction > 0.0;
+                any_viscous_ = any_viscous_ || (e && *e < 1.0);
                 table[a * n + b] = c;
             }
         }

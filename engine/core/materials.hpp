@@ -35,6 +35,9 @@ public:
     // Local (PFC) damping coefficient of particles of this material; 0 if none.
     double local_damping(std::uint32_t m) const { return local_[m]; }
     bool any_friction() const { return any_friction_; }
+    // A pair damps viscously (restitution below 1): only then does a law
+    // read a contact's reduced mass.
+    bool any_viscous_damping() const { return any_viscous_; }
     bool any_local_damping() const;
     // The time scale that run.dt_fraction multiplies, of a particle of this
     // material, radius, density and mass (the law's critical_step).
@@ -51,7 +54,7 @@ private:
     // Only the scene's law's table is filled: n x n pairs.
     PairTables<ContactLaws>::type pairs_;
     std::vector<double> local_;
-    bool any_friction_ = false;
+    bool any_friction_ = false, any_viscous_ = false;
 };
 
 } // namespace crumble

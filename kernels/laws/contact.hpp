@@ -50,7 +50,7 @@ template <class T> struct ContactStateT {
     Vec3T<T> normal; // unit normal pointing from the partner (or wall) to the particle
     T overlap;       // delta > 0 (0 gives zero force, for the idle lanes of a batch)
     T r_eff;         // R*
-    T m_eff;         // m*
+    T m_eff;         // m*; 0 where no pair damps viscously (no law reads it then)
     // Velocity of the particle's contact point relative to the partner's, at
     // mid-step (it moves the spring) and predicted at the end of the step (it
     // sets the damping, which must see the velocity at the time of the force).
