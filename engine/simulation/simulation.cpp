@@ -302,7 +302,7 @@ void Simulation::stage_neighbours() {
 void Simulation::stage_contacts() {
     const bool walls = !now_.walls.empty();
     std::atomic<double> largest{0.0};
-    blocks_.for_each(now_.particles.size(), [&](std::size_t first, std::size_t last) {
+    contact_blocks_.for_each(now_.particles.size(), [&](std::size_t first, std::size_t last) {
         double m = pair_forces(now_.particles, materials_, broad_phase_.pairs(), now_.pair_contacts,
                                pair_packing_, now_.dt, first, last, force_kernel_);
         if (walls)
@@ -331,6 +331,7 @@ void Simulation::stage_finish() {
     ++now_.steps;
     stress_current_ = false;
     blocks_.end_step();
+    contact_blocks_.end_step();
 }
 
 Simulation::~Simulation() = default;
@@ -366,6 +367,7 @@ void Simulation::rebuild_lists(const std::vector<std::uint64_t>* ids_of_old_list
 
 void Simulation::fit_to_lists() {
     blocks_.split(now_.particles.size(), broad_phase_.pairs().offset.data());
+    contact_blocks_.split(now_.particles.size(), broad_phase_.pairs().offset.data());
     size_pair_packing(pair_packing_, now_.particles.size());
 }
 

@@ -278,7 +278,13 @@ private:
     StepState now_;
     Vec3 gravity_;
     BroadPhase broad_phase_;
-    ParticleBlocks blocks_;           // re-split at every neighbour rebuild
+    // The per-particle loops' blocks, re-split at every rebuild and pruning.
+    // The contact loop balances apart from the drift and the force sum: its
+    // cost per particle differs from theirs (in the membrane's specimen one
+    // block was heavy in it and light in the others, and every loop waits
+    // for its slower block).
+    ParticleBlocks blocks_;
+    ParticleBlocks contact_blocks_;
     PairPacking pair_packing_;        // partner records and pair loads of the step
     Displacement2 max_displacement2_; // since the lists' build and pruning, found by the drift
     std::unique_ptr<Membrane> membrane_;
