@@ -303,6 +303,48 @@ TEST_CASE("SIMD pair kernel equals the scalar reference without spin", "[kernel]
     compare(c, table(1), 2e-7, unused);
 }
 
+TEST_CASE("Grains of one material among several: their pair's constants, broadcast, give the "
+          "lane-by-lane look-up's bits",
+          "[kernel]") {
+    // The table holds three materials (as a scene's walls and membrane add
+    // theirs); the grains are all of the third, so the kernel broadcasts
+    // one pair's constants. One far grain of the first material makes it
+    // look each lane's pair up instead; it touches nothing, so every
+    // contact must come out the same to the bit.
+    const MaterialTable m = table(3);
+    for (const ForceKernel kernel : {ForceKernel::simd, ForceKernel::scalar}) {
+        Case shared = make_case(3, 1, false);
+        std::fill(shared.p.material.begin(), shared.p.material.end(), 2u);
+        Case looked_up = shared;
+        std::mt19937_64 rng(5);
+        add_particle(looked_up.p, Vec3{1.0, 1.0, 1.0}, 1e-3, rng, 0);
+        looked_up.pairs.offset.push_back(looked_up.pairs.offset.back());
+        if (!looked_up.pairs.reverse_offset.empty())
+            looked_up.pairs.reverse_offset.push_back(looked_up.pairs.reverse_offset.back());
+        Case other = shared; // the grains of the first material instead
+        std::fill(other.p.material.begin(), other.p.material.end(), 0u);
+        for (Case* c : {&shared, &looked_up, &other}) {
+            PairPacking packing;
+            compute_pair_forces(ParticleBlocks{}, c->p, m, c->pairs, c->contacts, packing, 2e-7,
+                                kernel);
+        }
+        INFO((kernel == ForceKernel::simd ? "SIMD" : "scalar") << " kernel");
+        REQUIRE(shared.contacts.loads == looked_up.contacts.loads);
+        CHECK(shared.contacts.shear.x == looked_up.contacts.shear.x);
+        CHECK(shared.contacts.shear.y == looked_up.contacts.shear.y);
+        CHECK(shared.contacts.shear.z == looked_up.contacts.shear.z);
+        // And the pair taken is the grains' own: the first material's is stiffer.
+        std::size_t stiffer = 0, touching = 0;
+        for (std::size_t k = 0; k < shared.contacts.size(); ++k)
+            if (shared.contacts.overlap(k) > 0.0 && shared.contacts.load(k)[0] != 0.0) {
+                ++touching;
+                stiffer += norm(other.contacts.force(k)) > norm(shared.contacts.force(k));
+            }
+        CHECK(touching > 50);
+        CHECK(stiffer == touching);
+    }
+}
+
 namespace {
 
 // A jittered lattice of grains pressed together, each in pairs on both

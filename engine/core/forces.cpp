@@ -1,6 +1,10 @@
 #include "engine/core/forces.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <optional>
+#include <type_traits>
 #if defined(__AVX2__)
 #include <immintrin.h>
 #endif
@@ -17,17 +21,49 @@ template <class T> T reduced_mass(T inv_a, T inv_b) {
 }
 
 // The law's constants of each lane's contact, `of(l)` giving lane l's pair
-// (MaterialTable::pair): one broadcast in a single-material scene, else
-// looked up lane by lane. The pair and wall stages both take them so.
+// (MaterialTable::pair), looked up lane by lane; or `shared`, the one pair
+// of every contact of the stage, broadcast once for all its batches.
 template <class Law, class T, class Of>
-typename Law::template ConstantsT<T> lane_constants(const MaterialTable& materials, Of of) {
+typename Law::template ConstantsT<T>
+lane_constants(const typename Law::template ConstantsT<T>* shared, Of of) {
     using L = Lanes<T>;
-    const bool uniform = materials.size() == 1;
+    if (shared)
+        return *shared;
     const typename Law::Constants* pair[L::width];
-    for (std::size_t l = 0; l < (uniform ? 1 : L::width); ++l)
+    for (std::size_t l = 0; l < L::width; ++l)
         pair[l] = &of(l);
-    return Law::template lanes<T>(pair, uniform);
+    return Law::template lanes<T>(pair, false);
 }
+
+// The material every particle has, if they share one. The table holds the
+// walls' and the membrane's materials besides, so its size does not tell:
+// in the paper's specimen, the lane-by-lane look-up of one pair's
+// constants cost a sixth of the pair kernel (docs/performance.md, session 16).
+std::optional<std::uint32_t> shared_material(const std::vector<std::uint32_t>& material) {
+    if (material.empty())
+        return std::nullopt;
+    std::uint32_t differ = 0; // a branch-free pass, which vectorises
+    for (const std::uint32_t m : material)
+        differ |= m ^ material[0];
+    if (differ != 0)
+        return std::nullopt;
+    return material[0];
+}
+
+// One pair's constants for the batch and the scalar lanes.
+template <class Law> struct SharedConstants {
+    typename Law::template ConstantsT<SimdDouble> batch;
+    typename Law::Constants scalar;
+
+    explicit SharedConstants(const typename Law::Constants& c)
+        : batch(Law::template lanes<SimdDouble>(std::array{&c}.data(), true)), scalar(c) {}
+    template <class T> const typename Law::template ConstantsT<T>* get() const {
+        if constexpr (std::is_same_v<T, double>)
+            return &scalar;
+        else
+            return &batch;
+    }
+};
 
 // The larger of the lanes' running largest overlap ratios and this batch's.
 template <class T> T running_max(const T& largest, const T& ratio) {
@@ -46,7 +82,8 @@ template <class T> Vec3T<T> record_vec(const T* record, std::size_t f) {
 // their particles' partner records.
 template <class Law, class T>
 void pair_lanes(const Particles& p, const MaterialTable& materials, const PairList& pairs,
-                PairContacts& c, const double* partners, double dt, std::size_t k, T& largest) {
+                PairContacts& c, const double* partners, double dt, std::size_t k, T& largest,
+                const typename Law::template ConstantsT<T>* shared) {
     using L = Lanes<T>;
     using V = Vec3T<T>;
     using R = PairPacking;
@@ -122,7 +159,7 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
                                  vi_end - vj_end};
         V advanced = shear;
         const ContactForceT<T> f = Law::evaluate(
-            lane_constants<Law, T>(materials,
+            lane_constants<Law, T>(shared,
                                    [&](std::size_t l) -> const typename Law::Constants& {
                                        return materials.pair<Law>(p.material[L::lane(i, l)],
                                                                   p.material[L::lane(j, l)]);
@@ -227,6 +264,10 @@ double law_pair_forces(const Particles& p, const MaterialTable& materials, const
     const std::size_t end = aligned(pairs.offset[last]);
     double largest = 0.0;
     SimdDouble largest_lanes(0.0);
+    std::optional<SharedConstants<Law>> one_pair;
+    if (const auto m = shared_material(p.material))
+        one_pair.emplace(materials.pair<Law>(*m, *m));
+    const auto shared = [&]<class T>() { return one_pair ? one_pair->template get<T>() : nullptr; };
     for (std::size_t k = aligned(pairs.offset[first]); k < end; k += width) {
         // The partners' records are where the kernel misses cache when the
         // table outgrows it (27.6 MB on dense-60): ask for those of the pairs
@@ -250,14 +291,17 @@ double law_pair_forces(const Particles& p, const MaterialTable& materials, const
                     __builtin_prefetch(&p.material[j]);
             }
         if (kernel == ForceKernel::simd)
-            pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest_lanes);
+            pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest_lanes,
+                            shared.template operator()<SimdDouble>());
         else
-            pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest);
+            pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest,
+                            shared.template operator()<double>());
     }
     // The pairs after the last full batch take the scalar lane.
     if (last == p.size() && first != last)
         for (std::size_t k = batched; k < total; ++k)
-            pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest);
+            pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest,
+                            shared.template operator()<double>());
     return std::max(largest, Lanes<SimdDouble>::reduce_max(largest_lanes));
 }
 
@@ -311,7 +355,8 @@ template <class Law, class T>
 void wall_lanes(const Particles& p, const MaterialTable& materials,
                 const std::vector<WallDef>& walls, const WallColumns& wc,
                 const WallPairList& wall_pairs, ContactColumns& c, const double* partners,
-                double dt, std::size_t k, T& largest) {
+                double dt, std::size_t k, T& largest,
+                const typename Law::template ConstantsT<T>* shared) {
     using L = Lanes<T>;
     using V = Vec3T<T>;
     using R = PairPacking;
@@ -374,7 +419,7 @@ void wall_lanes(const Particles& p, const MaterialTable& materials,
                              v_mid - wall_velocity,
                              v_end - wall_velocity};
     const auto constants =
-        lane_constants<Law, T>(materials, [&](std::size_t l) -> const typename Law::Constants& {
+        lane_constants<Law, T>(shared, [&](std::size_t l) -> const typename Law::Constants& {
             return materials.pair<Law>(p.material[L::lane(i, l)], walls[L::lane(w, l)].material);
         });
     V shear{L::load(&c.shear.x[k]), L::load(&c.shear.y[k]), L::load(&c.shear.z[k])};
@@ -409,15 +454,26 @@ double law_wall_forces(const Particles& p, const MaterialTable& materials,
     const std::size_t end = aligned(wall_pairs.offset[last]);
     double largest = 0.0;
     SimdDouble largest_lanes(0.0);
+    std::optional<SharedConstants<Law>> one_pair;
+    const auto grains = shared_material(p.material);
+    const bool one_wall_material = std::all_of(walls.begin(), walls.end(), [&](const WallDef& w) {
+        return w.material == walls.front().material;
+    });
+    if (grains && !walls.empty() && one_wall_material)
+        one_pair.emplace(materials.pair<Law>(*grains, walls.front().material));
+    const auto shared = [&]<class T>() { return one_pair ? one_pair->template get<T>() : nullptr; };
     for (std::size_t k = aligned(wall_pairs.offset[first]); k < end; k += width) {
         if (kernel == ForceKernel::simd)
-            wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest_lanes);
+            wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest_lanes,
+                            shared.template operator()<SimdDouble>());
         else
-            wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest);
+            wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest,
+                            shared.template operator()<double>());
     }
     if (last == p.size() && first != last)
         for (std::size_t k = batched; k < total; ++k)
-            wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest);
+            wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest,
+                            shared.template operator()<double>());
     return std::max(largest, Lanes<SimdDouble>::reduce_max(largest_lanes));
 }
 
