@@ -259,14 +259,14 @@ double law_pair_forces(const Particles& p, const MaterialTable& materials, const
         return std::min(batched, (k + width - 1) / width * width);
     };
     const double* partners = packing.partners.data();
-    const bool several_materials = materials.size() > 1;
+    std::optional<SharedConstants<Law>> one_pair;
+    if (const auto m = shared_material(p.material))
+        one_pair.emplace(materials.pair<Law>(*m, *m));
+    const bool several_materials = !one_pair; // the lanes look their materials up
     const bool reduced_mass = materials.any_viscous_damping();
     const std::size_t end = aligned(pairs.offset[last]);
     double largest = 0.0;
     SimdDouble largest_lanes(0.0);
-    std::optional<SharedConstants<Law>> one_pair;
-    if (const auto m = shared_material(p.material))
-        one_pair.emplace(materials.pair<Law>(*m, *m));
     const auto shared = [&]<class T>() { return one_pair ? one_pair->template get<T>() : nullptr; };
     for (std::size_t k = aligned(pairs.offset[first]); k < end; k += width) {
         // The partners' records are where the kernel misses cache when the
