@@ -278,8 +278,12 @@ std::optional<BreakageSettings> read_breakage(TomlTable& br) {
     b.sibling_contact = br.choice("sibling_contact",
                                   {{"relaxed", SiblingContact::relaxed},
                                    {"full", SiblingContact::full},
-                                   {"energy", SiblingContact::energy}},
+                                   {"energy", SiblingContact::energy},
+                                   {"separating", SiblingContact::separating}},
                                   SiblingContact::relaxed);
+    if (b.sibling_contact == SiblingContact::separating && b.relax_steps == 0)
+        br.fail("sibling_contact", "\"separating\" releases the halves' overlap over "
+                                   "breakage.relax_steps, which is 0: set it");
     b.criterion = static_cast<BreakageCriterion>(br.choice("criterion", criterion_names(), 0));
     b.density_scaling = br.boolean("density_scaling").value_or(false);
     b.density_scaling_below = br.non_negative("density_scaling_below", 0.0);

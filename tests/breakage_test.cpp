@@ -378,6 +378,57 @@ TEST_CASE("Energy sibling contacts store what the parent's contacts held", "[bre
     CHECK(sim->energies().elastic < 0.01 * after.elastic);
 }
 
+TEST_CASE("Separating siblings release their birth overlap over one relaxation", "[breakage]") {
+    // The platen splits the grain into halves side by side across it, clear
+    // of both walls: nothing holds them but each other.
+    // Their push is work the energy balance cannot count: it must wait, at
+    // the steps' own checks (every 100 steps) and at checks between them
+    // (before output is written), here the only ones.
+    const std::uint64_t relax_steps = 400;
+    const std::string check_every = GENERATE(as<std::string>{}, "100", "1000000");
+    auto sim = simulation_from(platen_scene(
+        "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.002]\n"
+        "strength = 3e6\n[stability]\ncheck_every = " +
+            check_every + "\n",
+        "sibling_contact = \"separating\"\nrelax_steps = " + std::to_string(relax_steps) + "\n"));
+    const double dt0 = sim->dt();
+    Energies before;
+    while (sim->breakages() == 0) {
+        before = sim->energies();
+        sim->step();
+    }
+    const double born_at = sim->time();
+    const Particles& p = sim->particles();
+    REQUIRE(p.size() == 2);
+    const double r = p.radius[0];
+    const auto overlap = [&] { return 2.0 * r - norm(p.position.get(0) - p.position.get(1)); };
+    const double birth = (4.0 - std::cbrt(16.0)) * r; // halves 2 (R - r) apart
+    CHECK(overlap() == Approx(birth).epsilon(1e-9));
+    const double relaxation = static_cast<double>(relax_steps) * dt0;
+    double peak_kinetic = 0.0;
+    // They follow the inert part as it shrinks at its steady pace.
+    while (sim->time() < born_at + 0.5 * relaxation) {
+        sim->step();
+        peak_kinetic = std::max(peak_kinetic, sim->energies().translational);
+    }
+    INFO("overlap " << overlap() / birth << " of the birth overlap halfway");
+    CHECK(overlap() == Approx(0.5 * birth).margin(0.1 * birth));
+    CHECK_NOTHROW(sim->check_stability());
+    while (sim->time() < born_at + 1.05 * relaxation) {
+        sim->step();
+        peak_kinetic = std::max(peak_kinetic, sim->energies().translational);
+    }
+    INFO("overlap " << overlap() / r << " of the radius after one relaxation");
+    CHECK(overlap() < 0.02 * r);
+    // Moving apart at the pace, each half at birth / relaxation / 2: a far
+    // cry from "full", whose spike is over 100 times the energy before.
+    const double mass = 1.0 / p.inv_mass[0];
+    const double pace = 0.5 * birth / relaxation;
+    INFO("peak kinetic energy " << peak_kinetic << " J; at the pace " << mass * pace * pace
+                                << " J; before the split " << before.total() << " J");
+    CHECK(peak_kinetic < 4.0 * mass * pace * pace);
+}
+
 TEST_CASE("Breakage scene keys are checked", "[breakage][scene]") {
     const std::string grain =
         "[run]\nduration = 1.0\n" + material("sand") +
@@ -388,6 +439,9 @@ TEST_CASE("Breakage scene keys are checked", "[breakage][scene]") {
     CHECK_THROWS_WITH(
         parse_scene(grain + "[breakage]\nsibling_contact = \"glued\"\n", "s.toml", "."),
         Catch::Contains("breakage.sibling_contact"));
+    CHECK_THROWS_WITH(
+        parse_scene(grain + "[breakage]\nsibling_contact = \"separating\"\n", "s.toml", "."),
+        Catch::Contains("breakage.sibling_contact") && Catch::Contains("relax_steps"));
     CHECK_THROWS_WITH(parse_scene(grain + "[breakage]\nweibull_m = -1\n", "s.toml", "."),
                       Catch::Contains("breakage.weibull_m") && Catch::Contains("positive"));
     const Scene off = parse_scene(grain + "[breakage]\nenabled = false\n", "s.toml", ".");

@@ -6,6 +6,8 @@
 # turned into the comparison page with its charts. A sweep killed mid-way
 # is parked in the archive, unpacked on a clean study folder and continued
 # to the series of the sweep that was never stopped. Bad case names exit 2.
+# The tools that read a study's trajectories: radius_profile.py and
+# fragment_contacts.py.
 set -u
 crumble=$1
 src=$2
@@ -95,6 +97,54 @@ check "each slice's radius is the specimen's within 10 %, and off the axis by le
   'python3 -c "import csv, sys; rows = list(csv.DictReader(open(sys.argv[1]))); sys.exit(not all(abs(float(r[\"radius\"]) / 0.0123135 - 1) < 0.1 and float(r[\"axis_shift\"]) < 0.004 for r in rows))" "$work/profile.csv"'
 python3 "$src/tools/radius_profile.py" "$work/nowhere.crumble" 0 --crumble "$crumble" > /dev/null 2> "$work/err"
 check "a missing trajectory exits non-zero naming it" '[ $? -ne 0 ] && grep -q "nowhere.crumble" "$work/err"'
+
+# Fragment contacts: one grain crushed between a floor and a platen splits
+# into halves born overlapping by 4 - 2^(4/3) = 1.480 of their radius, which
+# with relaxed sibling contacts they keep, touching nothing else.
+cat > "$work/split.toml" <<'TOML'
+[run]
+duration = 0.004
+seed = 11
+[material.sand]
+shear_modulus = 28e9
+poisson = 0.25
+density = 2650.0
+friction = 0.5
+damping = "viscous"
+restitution = 0.5
+[breakage]
+[[particle]]
+material = "sand"
+radius = 0.002
+position = [0.0, 0.0, 0.002]
+strength = 3e6
+[[wall]]
+name = "floor"
+kind = "plane"
+material = "sand"
+normal = [0.0, 0.0, 1.0]
+[[wall]]
+name = "platen"
+kind = "plane"
+material = "sand"
+point = [0.0, 0.0, 0.004]
+normal = [0.0, 0.0, -1.0]
+velocity = [0.0, 0.0, -0.01]
+[output]
+every = 0.001
+TOML
+"$crumble" run "$work/split.toml" -o "$work/split" -q
+check "the split scene runs" '[ $? -eq 0 ]'
+python3 "$src/tools/fragment_contacts.py" "$work/split/trajectory.crumble" 0 last --margin 0 \
+  --inset 0 --crumble "$crumble" > "$work/contacts.csv" 2> "$work/contacts.err"
+check "fragment_contacts.py exits 0" '[ $? -eq 0 ]'
+check "before the split: one grain of generation 0, touching nothing" \
+  'grep -qx "0,0,1,0.00,1.000,," "$work/contacts.csv"'
+check "after it: two halves, rattlers, each overlapping its sibling by 1.480 of its radius" \
+  'grep -qx "last,1,2,0.00,1.000,1.000,1.480" "$work/contacts.csv"'
+python3 "$src/tools/fragment_contacts.py" "$work/nowhere.crumble" 0 --crumble "$crumble" > /dev/null 2> "$work/err"
+check "fragment_contacts.py: a missing trajectory exits non-zero naming it" \
+  '[ $? -ne 0 ] && grep -q "nowhere.crumble" "$work/err"'
 
 bash "$src/tools/paper_study.sh" run nosuch > /dev/null 2> "$work/err"
 check "an unknown case exits 2 by name" '[ $? -eq 2 ] && grep -q "no case named '\''nosuch'\''" "$work/err"'

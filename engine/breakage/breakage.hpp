@@ -25,7 +25,18 @@ enum class SiblingContact {
     // when it broke: a spike of the parent's own energy, released as they
     // separate; the rest of the overlap is inert as with `relaxed`.
     energy,
+    // The halves start as with `relaxed` and their inert overlap shrinks
+    // at a steady pace, so that the whole of it goes within one relaxation
+    // (breakage.relax_steps at the scene's first step): they move apart
+    // along the split line, as the paper's fragments do, pushing their
+    // neighbours aside as hard as it takes, without `full`'s release.
+    separating,
 };
+
+// The pace of `separating`: the inert overlap each pair loses per second,
+// over its smaller radius. A split's halves are born overlapping by
+// (4 - 2^(4/3)) of their radius, which goes in relax_steps steps of dt0.
+double sibling_release_rate(std::uint64_t relax_steps, double dt0);
 
 struct BreakageSettings {
     double q0 = 20e6;              // Pa, 37 % strength at d_ref

@@ -66,6 +66,10 @@ struct PairContacts {
     // fragments was born with, which exerts no force (engine/breakage/breakage.hpp).
     std::vector<double> birth_overlap;
     bool tracks_birth_overlap = false;
+    // sibling_contact = "separating": the inert overlap each pair loses per
+    // second, over its smaller radius (0: kept). A setting of the scene, not
+    // history: the simulation sets it.
+    double birth_overlap_release = 0.0;
     std::vector<float, xsimd::aligned_allocator<float, 64>> loads;
 
     void resize(std::size_t n) {

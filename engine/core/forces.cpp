@@ -127,7 +127,13 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
     if (c.tracks_birth_overlap) {
         const T born = L::load(&c.birth_overlap[k]);
         const auto relaxed = born > zero;
-        const T closest = select(relaxed, select(overlap < born, overlap, born), born);
+        T closest = select(relaxed, select(overlap < born, overlap, born), born);
+        if (c.birth_overlap_release > 0.0) {
+            // "separating": the inert part shrinks, so the halves push apart.
+            const T smaller = select(ri < rj, ri, rj);
+            const T kept = closest - T(c.birth_overlap_release * dt) * smaller;
+            closest = select(relaxed && kept > zero, kept, zero);
+        }
         elastic_overlap = select(relaxed, overlap - closest, overlap);
         L::store(&c.birth_overlap[k], select(touching, closest, zero));
     }

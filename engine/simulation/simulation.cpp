@@ -158,6 +158,9 @@ Simulation::Simulation(WorldDef def)
                              critical + " of");
         now_.dt = def.dt_fraction * now_.rayleigh_min;
     }
+    if (breakable() && breakage_->sibling_contact == SiblingContact::separating)
+        now_.pair_contacts.birth_overlap_release =
+            sibling_release_rate(breakage_->relax_steps, now_.dt);
 
     double r_min = INFINITY;
     for (double r : p.radius)
@@ -441,8 +444,27 @@ void Simulation::step() {
     graph_->entry->try_put(continue_msg{});
     graph_->graph.wait_for_all();
     stability_.end_step(*this);
-    if (stability_.check_due(now_.steps))
+    if (stability_.check_due(now_.steps)) {
+        // Halves separating (sibling_contact = "separating") push with work
+        // the balance cannot count: the energy is checked from a new
+        // reference at each check until one after the last pair has parted.
+        const bool releasing = releasing_birth_overlap();
+        if (releasing || released_since_check_)
+            stability_.rebase(*this);
+        released_since_check_ = releasing;
         stability_.check(*this);
+    }
+}
+
+void Simulation::check_stability() const {
+    stability_.check(*this, !(released_since_check_ || releasing_birth_overlap()));
+}
+
+bool Simulation::releasing_birth_overlap() const {
+    const PairContacts& c = now_.pair_contacts;
+    return c.birth_overlap_release > 0.0 &&
+           std::any_of(c.birth_overlap.begin(), c.birth_overlap.end(),
+                       [](double inert) { return inert > 0.0; });
 }
 
 SimulationState Simulation::state() const {
@@ -482,6 +504,7 @@ void Simulation::restore(SimulationState s) {
     to.overlap.valid = now_.overlap.valid; // the scene's law's
     if (membrane_)
         membrane_->restore(std::move(*s.membrane));
+    to.pair_contacts.birth_overlap_release = now_.pair_contacts.birth_overlap_release;
     now_ = std::move(to);
     broad_phase_.restore(std::move(s.broad_phase));
     fit_to_lists();

@@ -130,8 +130,9 @@ public:
     // One step; every stability.check_every steps, the stability checks
     // (InstabilityError).
     void step();
-    // The stability checks now: before anything is written.
-    void check_stability() const { stability_.check(*this); }
+    // The stability checks now: before anything is written. Between the
+    // steps' checks the energy balance waits while fragments separate.
+    void check_stability() const;
     const StabilityMonitor& stability() const { return stability_; }
 
     // The particles. Their stress and q (scenes that have them) are as of
@@ -221,6 +222,9 @@ public:
     std::vector<std::size_t> particles_by_generation() const;
 
 private:
+    // Whether any pair still holds inert overlap it is releasing
+    // (sibling_contact = "separating").
+    bool releasing_birth_overlap() const;
     // visit(i, j, u) for each touching pair's stored elastic energy u, and
     // visit(i, nullopt, u) for each wall contact's and, with `membrane`,
     // each membrane contact's.
@@ -298,6 +302,7 @@ private:
     std::uint64_t spatial_sorts_ = 0;
     std::vector<BreakageEvent> breakage_events_;
     std::optional<BreakageSettings> breakage_;
+    bool released_since_check_ = false; // releasing_birth_overlap() at the last check
     std::uint64_t seed_ = 1;
     std::unique_ptr<Graph> graph_;
     StabilityMonitor stability_;

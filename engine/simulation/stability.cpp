@@ -275,11 +275,11 @@ void StabilityMonitor::check_positions(const Simulation& sim) const {
     check_escape(sim, domain_);
 }
 
-void StabilityMonitor::check(const Simulation& sim) const {
+void StabilityMonitor::check(const Simulation& sim, bool energy) const {
     check_positions(sim);
     if (settings_.max_overlap.value_or(0.0) > 0.0)
         check_overlap(sim, *settings_.max_overlap);
-    if (settings_.energy_tolerance <= 0.0)
+    if (!energy || settings_.energy_tolerance <= 0.0)
         return;
     // Energy may only grow by the work done on the particles. Numerical
     // error is measured against what the energy could be exchanged with:

@@ -101,8 +101,9 @@ public:
     // over the loads before and after it.
     void begin_step(const Simulation& sim);
     void end_step(const Simulation& sim);
-    // Throws InstabilityError on the first failed check.
-    void check(const Simulation& sim) const;
+    // Throws InstabilityError on the first failed check; the energy
+    // balance only with `energy`.
+    void check(const Simulation& sim, bool energy = true) const;
     // The position checks alone (finite, inside the domain), before a
     // neighbour-list rebuild, whose grid a runaway particle would blow up.
     void check_positions(const Simulation& sim) const;
