@@ -126,8 +126,10 @@ template <class Io, class C> void contact_columns(Io& io, C& c) {
     io.column(c.overlap), io.column(c.birth_overlap);
 }
 
-template <class Io, class C> void pair_contacts(Io& io, C& c) {
+template <class Io, class C> void pair_contacts(Io& io, C& c, std::uint32_t version) {
     io.column(c.shear), io.column(c.birth_overlap), io.column(c.loads);
+    if (version >= 8)
+        io.column(c.birth_cap);
 }
 
 template <class Io, class L> void pair_list(Io& io, L& l) {
@@ -203,7 +205,7 @@ template <class Io, class C> void checkpoint_body(Io& io, C& c, std::uint32_t ve
         io.column(s.broad_phase.position_at_prune);
         io.value(s.broad_phase.prunes);
     }
-    pair_contacts(io, s.step.pair_contacts);
+    pair_contacts(io, s.step.pair_contacts, version);
     contact_columns(io, s.step.wall_contacts);
     io.maybe(s.membrane, [&](auto& m) { membrane(io, m); });
 

@@ -279,11 +279,14 @@ std::optional<BreakageSettings> read_breakage(TomlTable& br) {
                                   {{"relaxed", SiblingContact::relaxed},
                                    {"full", SiblingContact::full},
                                    {"energy", SiblingContact::energy},
-                                   {"separating", SiblingContact::separating}},
+                                   {"separating", SiblingContact::separating},
+                                   {"separating_capped", SiblingContact::separating_capped}},
                                   SiblingContact::relaxed);
-    if (b.sibling_contact == SiblingContact::separating && b.relax_steps == 0)
-        br.fail("sibling_contact", "\"separating\" releases the halves' overlap over "
-                                   "breakage.relax_steps, which is 0: set it");
+    if ((b.sibling_contact == SiblingContact::separating ||
+         b.sibling_contact == SiblingContact::separating_capped) &&
+        b.relax_steps == 0)
+        br.fail("sibling_contact", "\"separating\" and \"separating_capped\" release the "
+                                   "halves' overlap over breakage.relax_steps, which is 0: set it");
     b.criterion = static_cast<BreakageCriterion>(br.choice("criterion", criterion_names(), 0));
     b.density_scaling = br.boolean("density_scaling").value_or(false);
     b.density_scaling_below = br.non_negative("density_scaling_below", 0.0);

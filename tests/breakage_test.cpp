@@ -386,11 +386,14 @@ TEST_CASE("Separating siblings release their birth overlap over one relaxation",
     // (before output is written), here the only ones.
     const std::uint64_t relax_steps = 400;
     const std::string check_every = GENERATE(as<std::string>{}, "100", "1000000");
+    const std::string policy = GENERATE(as<std::string>{}, "separating", "separating_capped");
     auto sim = simulation_from(platen_scene(
         "[[particle]]\nmaterial = \"sand\"\nradius = 0.002\nposition = [0.0, 0.0, 0.002]\n"
         "strength = 3e6\n[stability]\ncheck_every = " +
             check_every + "\n",
-        "sibling_contact = \"separating\"\nrelax_steps = " + std::to_string(relax_steps) + "\n"));
+        "sibling_contact = \"" + policy + "\"\nrelax_steps = " + std::to_string(relax_steps) +
+            "\n"));
+    INFO(policy);
     const double dt0 = sim->dt();
     Energies before;
     while (sim->breakages() == 0) {
@@ -405,21 +408,31 @@ TEST_CASE("Separating siblings release their birth overlap over one relaxation",
     const double birth = (4.0 - std::cbrt(16.0)) * r; // halves 2 (R - r) apart
     CHECK(overlap() == Approx(birth).epsilon(1e-9));
     const double relaxation = static_cast<double>(relax_steps) * dt0;
-    double peak_kinetic = 0.0;
+    double peak_kinetic = 0.0, peak_elastic = 0.0;
+    const auto step_until = [&](double t) {
+        while (sim->time() < born_at + t) {
+            sim->step();
+            const Energies e = sim->energies();
+            peak_kinetic = std::max(peak_kinetic, e.translational);
+            peak_elastic = std::max(peak_elastic, e.elastic);
+        }
+    };
     // They follow the inert part as it shrinks at its steady pace.
-    while (sim->time() < born_at + 0.5 * relaxation) {
-        sim->step();
-        peak_kinetic = std::max(peak_kinetic, sim->energies().translational);
-    }
+    step_until(0.5 * relaxation);
     INFO("overlap " << overlap() / birth << " of the birth overlap halfway");
     CHECK(overlap() == Approx(0.5 * birth).margin(0.1 * birth));
     CHECK_NOTHROW(sim->check_stability());
-    while (sim->time() < born_at + 1.05 * relaxation) {
-        sim->step();
-        peak_kinetic = std::max(peak_kinetic, sim->energies().translational);
-    }
+    // The capped pair pushes with no more than the parent's energy, which
+    // the halves' damping holds back a little.
+    step_until(1.05 * relaxation);
     INFO("overlap " << overlap() / r << " of the radius after one relaxation");
+    CHECK(overlap() < (policy == "separating" ? 0.02 : 0.1) * r);
+    step_until(2.0 * relaxation);
     CHECK(overlap() < 0.02 * r);
+    INFO("peak elastic energy " << peak_elastic << " J; the parent's contacts held "
+                                << before.elastic << " J");
+    if (policy == "separating_capped")
+        CHECK(peak_elastic <= 1.01 * before.elastic);
     // Moving apart at the pace, each half at birth / relaxation / 2: a far
     // cry from "full", whose spike is over 100 times the energy before.
     const double mass = 1.0 / p.inv_mass[0];

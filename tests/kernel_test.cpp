@@ -303,6 +303,55 @@ TEST_CASE("SIMD pair kernel equals the scalar reference without spin", "[kernel]
     compare(c, table(1), 2e-7, unused);
 }
 
+TEST_CASE("Separating halves: the inert overlap shrinks at its pace, no faster than the cap "
+          "allows, the same in both kernels",
+          "[kernel]") {
+    const double dt = 2e-7;
+    Case c = make_case(11, 1, true);
+    c.contacts.birth_overlap_release = 1e-4 / dt; // a ten-thousandth of the smaller radius a step
+    c.contacts.tracks_birth_cap = true;
+    c.contacts.birth_cap.assign(c.contacts.size(), 0.0);
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    std::vector<double> expected(c.contacts.size());
+    std::size_t paced = 0, capped = 0;
+    for (std::size_t k = 0; k < c.contacts.size(); ++k) {
+        const std::size_t i = c.pairs.first[k], j = c.pairs.partner[k];
+        const double overlap =
+            c.p.radius[i] + c.p.radius[j] - norm(c.p.position.get(i) - c.p.position.get(j));
+        const double born = c.contacts.birth_overlap[k];
+        if (born <= 0.0 || overlap <= 0.0)
+            continue;
+        // Caps on either side of what the pace leaves to push.
+        const double step = 1e-4 * std::min(c.p.radius[i], c.p.radius[j]);
+        const double cap = (overlap - born) + step * (u01(rng) < 0.5 ? 0.25 : 4.0);
+        c.contacts.birth_cap[k] = cap;
+        const double closest = std::min(overlap, born);
+        const double kept = std::max(closest - step, overlap - cap);
+        (kept > closest - step ? capped : paced) += 1;
+        expected[k] = std::max(kept, 0.0);
+    }
+    REQUIRE(paced > 3);
+    REQUIRE(capped > 3);
+    for (const ForceKernel kernel : {ForceKernel::simd, ForceKernel::scalar}) {
+        PairContacts contacts = c.contacts;
+        PairPacking packing;
+        compute_pair_forces(ParticleBlocks{}, c.p, table(1), c.pairs, contacts, packing, dt,
+                            kernel);
+        INFO((kernel == ForceKernel::simd ? "SIMD" : "scalar") << " kernel");
+        for (std::size_t k = 0; k < contacts.size(); ++k) {
+            INFO("pair " << k);
+            CHECK(contacts.birth_overlap[k] == Approx(expected[k]).margin(1e-18));
+            if (expected[k] > 0.0) {
+                CHECK(contacts.birth_cap[k] == c.contacts.birth_cap[k]);
+                CHECK(contacts.elastic_overlap(k) <= c.contacts.birth_cap[k] * (1.0 + 1e-6));
+            } else {
+                CHECK(contacts.birth_cap[k] == 0.0);
+            }
+        }
+    }
+}
+
 TEST_CASE("Grains of one material among several: their pair's constants, broadcast, give the "
           "lane-by-lane look-up's bits",
           "[kernel]") {

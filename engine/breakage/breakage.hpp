@@ -31,6 +31,10 @@ enum class SiblingContact {
     // along the split line, as the paper's fragments do, pushing their
     // neighbours aside as hard as it takes, without `full`'s release.
     separating,
+    // As `separating`, but the pair's elastic overlap while it parts is held
+    // to the `energy` policy's: the halves push their neighbours no harder
+    // than the parent's own stored energy would, and a jammed pair waits.
+    separating_capped,
 };
 
 // The pace of `separating`: the inert overlap each pair loses per second,

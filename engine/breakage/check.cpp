@@ -193,7 +193,7 @@ void set_birth_overlaps(const Particles& p, const PairList& pairs, PairContacts&
         if (a > c)
             std::swap(a, c);
         const double overlap = geometric_overlap(p, a, c);
-        double inert = overlap;
+        double inert = overlap, cap = 0.0;
         if (!held.empty()) {
             // The overlap whose law's energy is what the parent held.
             const double r_eff = p.radius[a] * p.radius[c] / (p.radius[a] + p.radius[c]);
@@ -201,11 +201,18 @@ void set_birth_overlaps(const Particles& p, const PairList& pairs, PairContacts&
                 return Law::overlap_storing(materials.pair<Law>(p.material[a], p.material[c]),
                                             r_eff, held[e]);
             });
-            inert = overlap - std::min(elastic, overlap);
+            // Pushed at once ("energy"), or at most while parting ("separating_capped").
+            if (pair_contacts.tracks_birth_cap)
+                cap = std::min(elastic, overlap);
+            else
+                inert = overlap - std::min(elastic, overlap);
         }
         for (std::uint32_t k = pairs.offset[a]; k < pairs.offset[a + 1]; ++k)
-            if (pairs.partner[k] == c)
+            if (pairs.partner[k] == c) {
                 pair_contacts.birth_overlap[k] = inert;
+                if (pair_contacts.tracks_birth_cap)
+                    pair_contacts.birth_cap[k] = cap;
+            }
         if (before.empty())
             continue;
         for (const std::size_t half : {a, c})
@@ -216,6 +223,8 @@ void set_birth_overlaps(const Particles& p, const PairList& pairs, PairContacts&
                 if (it == before.end())
                     return;
                 const double deeper = geometric_overlap(p, half, other) - it->second;
+                if (deeper > pair_contacts.birth_overlap[k] && pair_contacts.tracks_birth_cap)
+                    pair_contacts.birth_cap[k] = it->second; // no harder than the parent
                 pair_contacts.birth_overlap[k] = std::max(pair_contacts.birth_overlap[k], deeper);
             });
     }

@@ -68,11 +68,14 @@ InertContacts inert_contacts(const Particles& p, const PairList& pairs,
 // - each event's two halves take their whole birth overlap as inert
 //   (sibling_contact = "relaxed"), or, given `held` (the normal elastic
 //   energy each parent's contacts held, by event), all of it but the part
-//   whose elastic energy under the law is that (sibling_contact = "energy");
+//   whose elastic energy under the law is that (sibling_contact = "energy"),
+//   or all of it with that part as the cap on their elastic overlap while
+//   they part (sibling_contact = "separating_capped");
 // - a half overlaps a partner of its parent no deeper than its parent did,
 //   being inside it, but it may overlap it deeper than the parent's elastic
 //   overlap when the parent's overlap was partly inert: it then feels only
-//   the parent's elastic overlap, and the rest is inert. Without this, a
+//   the parent's elastic overlap, and the rest is inert (that overlap its
+//   cap, with caps). Without this, a
 //   fragment breaking again would press its own fragments into its sibling
 //   with the whole of their birth overlap.
 void set_birth_overlaps(const Particles& p, const PairList& pairs, PairContacts& pair_contacts,

@@ -25,6 +25,7 @@ struct SavedHistory {
     IdPairKey key;
     Vec3 shear;
     double birth_overlap;
+    double birth_cap;
     bool operator<(const SavedHistory& o) const { return key < o.key; }
 };
 
@@ -36,8 +37,11 @@ std::vector<SavedHistory> save_history(const Contacts& c, KeyOf key_of) {
     for (std::size_t k = 0; k < c.size(); ++k) {
         const Vec3 s = c.shear.get(k);
         const double born = c.tracks_birth_overlap ? c.birth_overlap[k] : 0.0;
+        double cap = 0.0;
+        if constexpr (requires { c.birth_cap; })
+            cap = c.tracks_birth_cap ? c.birth_cap[k] : 0.0;
         if (s.x != 0.0 || s.y != 0.0 || s.z != 0.0 || born != 0.0)
-            saved.push_back({key_of(k), s, born});
+            saved.push_back({key_of(k), s, born, cap});
     }
     std::sort(saved.begin(), saved.end());
     return saved;
@@ -50,12 +54,15 @@ void restore_history(Contacts& c, const std::vector<SavedHistory>& saved, KeyOf 
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, c.size(), 4096),
                       [&](const tbb::blocked_range<std::size_t>& r) {
                           for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                              const SavedHistory probe{key_of(k), {}, 0.0};
+                              const SavedHistory probe{key_of(k), {}, 0.0, 0.0};
                               auto it = std::lower_bound(saved.begin(), saved.end(), probe);
                               if (it != saved.end() && it->key == probe.key) {
                                   c.shear.set(k, it->shear);
                                   if (c.tracks_birth_overlap)
                                       c.birth_overlap[k] = it->birth_overlap;
+                                  if constexpr (requires { c.birth_cap; })
+                                      if (c.tracks_birth_cap)
+                                          c.birth_cap[k] = it->birth_cap;
                               }
                           }
                       });
@@ -226,8 +233,10 @@ void BroadPhase::prune(const Particles& p, PairContacts& pair_contacts) {
     const std::vector<std::uint32_t> before = std::move(candidate_of_);
     Vec3Column shear = std::move(pair_contacts.shear);
     std::vector<double> born = std::move(pair_contacts.birth_overlap);
+    std::vector<double> cap = std::move(pair_contacts.birth_cap);
     pair_contacts.shear = {};
     pair_contacts.birth_overlap = {};
+    pair_contacts.birth_cap = {};
     prune_candidates(p);
     pair_contacts.resize(pairs_.size());
     std::size_t o = 0;
@@ -239,6 +248,8 @@ void BroadPhase::prune(const Particles& p, PairContacts& pair_contacts) {
         pair_contacts.shear.set(k, shear.get(o));
         if (pair_contacts.tracks_birth_overlap)
             pair_contacts.birth_overlap[k] = born[o];
+        if (pair_contacts.tracks_birth_cap)
+            pair_contacts.birth_cap[k] = cap[o];
     }
     ++prunes_;
 }

@@ -70,6 +70,11 @@ struct PairContacts {
     // second, over its smaller radius (0: kept). A setting of the scene, not
     // history: the simulation sets it.
     double birth_overlap_release = 0.0;
+    // sibling_contact = "separating_capped": the most elastic overlap a pair
+    // may take while its inert part is released (history, like the inert
+    // part; 0 once that part has gone).
+    std::vector<double> birth_cap;
+    bool tracks_birth_cap = false;
     std::vector<float, xsimd::aligned_allocator<float, 64>> loads;
 
     void resize(std::size_t n) {
@@ -77,6 +82,8 @@ struct PairContacts {
         loads.assign(n * Load::stride, 0.0f);
         if (tracks_birth_overlap)
             birth_overlap.assign(n, 0.0);
+        if (tracks_birth_cap)
+            birth_cap.assign(n, 0.0);
     }
     std::size_t size() const { return shear.x.size(); }
     const float* load(std::size_t k) const { return loads.data() + k * Load::stride; }

@@ -113,6 +113,8 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
         store3(c.shear, {});
         if (c.tracks_birth_overlap)
             L::store(&c.birth_overlap[k], zero);
+        if (c.tracks_birth_cap)
+            L::store(&c.birth_cap[k], zero);
         const T none[Load::stride] = {zero, zero, zero, zero, zero, zero, zero, zero};
         L::store_float_lines(none, load_lines);
         return;
@@ -131,8 +133,15 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
         if (c.birth_overlap_release > 0.0) {
             // "separating": the inert part shrinks, so the halves push apart.
             const T smaller = select(ri < rj, ri, rj);
-            const T kept = closest - T(c.birth_overlap_release * dt) * smaller;
+            T kept = closest - T(c.birth_overlap_release * dt) * smaller;
+            if (c.tracks_birth_cap) {
+                // No faster than the pair's elastic overlap stays within its cap.
+                const T held = overlap - L::load(&c.birth_cap[k]);
+                kept = select(held > kept, select(held < closest, held, closest), kept);
+            }
             closest = select(relaxed && kept > zero, kept, zero);
+            if (c.tracks_birth_cap)
+                L::store(&c.birth_cap[k], select(closest > zero, L::load(&c.birth_cap[k]), zero));
         }
         elastic_overlap = select(relaxed, overlap - closest, overlap);
         L::store(&c.birth_overlap[k], select(touching, closest, zero));

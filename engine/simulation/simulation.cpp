@@ -101,6 +101,8 @@ Simulation::Simulation(WorldDef def)
         p.strength.resize(n);
         now_.pair_contacts.tracks_birth_overlap =
             breakage_->sibling_contact != SiblingContact::full;
+        now_.pair_contacts.tracks_birth_cap =
+            breakage_->sibling_contact == SiblingContact::separating_capped;
     }
 
     now_.rayleigh_min = INFINITY;
@@ -158,7 +160,8 @@ Simulation::Simulation(WorldDef def)
                              critical + " of");
         now_.dt = def.dt_fraction * now_.rayleigh_min;
     }
-    if (breakable() && breakage_->sibling_contact == SiblingContact::separating)
+    if (breakable() && (breakage_->sibling_contact == SiblingContact::separating ||
+                        breakage_->sibling_contact == SiblingContact::separating_capped))
         now_.pair_contacts.birth_overlap_release =
             sibling_release_rate(breakage_->relax_steps, now_.dt);
 
@@ -505,6 +508,11 @@ void Simulation::restore(SimulationState s) {
     if (membrane_)
         membrane_->restore(std::move(*s.membrane));
     to.pair_contacts.birth_overlap_release = now_.pair_contacts.birth_overlap_release;
+    to.pair_contacts.tracks_birth_cap = now_.pair_contacts.tracks_birth_cap;
+    if (to.pair_contacts.tracks_birth_cap &&
+        to.pair_contacts.birth_cap.size() != to.pair_contacts.size())
+        throw InputError("checkpoint: it holds no birth caps, which sibling_contact = "
+                         "\"separating_capped\" needs (written by an older build)");
     now_ = std::move(to);
     broad_phase_.restore(std::move(s.broad_phase));
     fit_to_lists();
@@ -524,8 +532,10 @@ std::size_t Simulation::check_breakage() {
     const BreakingGrains breaking = find_breaking(b, {now_.particles, largest});
     if (breaking.size() == 0)
         return 0;
-    // By each breaking grain's contacts, for sibling_contact = "energy".
-    const std::vector<double> held = b.sibling_contact == SiblingContact::energy
+    // By each breaking grain's contacts, for sibling_contact = "energy" and
+    // "separating_capped".
+    const std::vector<double> held = b.sibling_contact == SiblingContact::energy ||
+                                             b.sibling_contact == SiblingContact::separating_capped
                                          ? contact_energy(breaking.grains)
                                          : std::vector<double>{};
     const InertContacts inert =
