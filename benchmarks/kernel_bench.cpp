@@ -10,8 +10,8 @@
 
 #include "engine/core/forces.hpp"
 #include "engine/core/integrator.hpp"
-#include "engine/simulation/simulation.hpp"
 #include "engine/core/stress.hpp"
+#include "engine/simulation/simulation.hpp"
 #include "io/scene.hpp"
 
 #include <iostream>
@@ -43,9 +43,11 @@ void time_stages(const std::string& name) {
         sim.step();
     };
     // The pair stage apart from the packing of its partner records.
+    const auto grains = shared_material(p.material);
     const auto pair_stage = [&](ForceKernel kernel) {
         blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-            pair_forces(p, sim.materials(), bp.pairs(), pairs, packing, 2e-7, first, last, kernel);
+            pair_forces(p, sim.materials(), bp.pairs(), pairs, packing, 2e-7, first, last, grains,
+                        kernel);
         });
     };
     size_pair_packing(packing, p.size());

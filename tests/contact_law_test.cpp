@@ -1,5 +1,6 @@
 // The Hertz–Mindlin evaluator on its own: force values, stiffness, slip.
 
+#include "helpers.hpp"
 #include "kernels/laws/hertz_mindlin.hpp"
 #include "kernels/laws/linear_spring.hpp"
 
@@ -167,4 +168,36 @@ TEST_CASE("Both laws' energy and overlap_storing are inverses", "[contact]") {
         const ContactState s{{0, 0, 1}, delta, 1e-3, 1e-4, {}, {}};
         CHECK(slope == Approx(HertzMindlin::evaluate(h, s, shear, 0.0).normal_force).epsilon(1e-8));
     }
+}
+
+TEST_CASE("The contact stages follow a material reassigned mid-run", "[contact]") {
+    // Two grains pressed together and sliding past each other, first of a
+    // frictionless material, then given one with friction (as the triaxial
+    // protocol restores the grains' friction after isotropic compression).
+    // Every grain shares one material throughout, so the stages broadcast
+    // one pair's constants: they must be the new pair's.
+    auto sim = test::simulation_from(
+        "[run]\nduration = 1.0\ndt = 1e-8\n" + test::material("smooth", "none", 0.5, 0.0) +
+        test::material("rough", "none", 0.5, 0.5) +
+        "[[particle]]\nmaterial = \"smooth\"\nradius = 0.002\nposition = [0.0, 0.0, 0.0]\n"
+        "[[particle]]\nmaterial = \"smooth\"\nradius = 0.002\nposition = [0.00399, 0.0, 0.0]\n"
+        "velocity = [0.0, 0.1, 0.0]\n");
+    const auto index = [&](const std::string& name) {
+        for (std::uint32_t m = 0; m < sim->materials().size(); ++m)
+            if (sim->materials().material(m).name == name)
+                return m;
+        FAIL("no material " << name);
+        return 0u;
+    };
+    const auto tangential = [&] { // the force across the line of centres
+        const Particles& p = sim->particles();
+        const Vec3 d = p.position.get(0) - p.position.get(1);
+        const Vec3 n = (1.0 / norm(d)) * d, f = p.force.get(0);
+        return norm(f - dot(f, n) * n) / norm(f);
+    };
+    sim->step();
+    CHECK(tangential() < 1e-12);
+    sim->reassign_material(index("smooth"), index("rough"));
+    sim->step();
+    CHECK(tangential() > 1e-6);
 }

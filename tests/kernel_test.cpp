@@ -624,8 +624,11 @@ TEST_CASE("SIMD wall kernel equals the scalar reference, at any split into block
             size_pair_packing(packing, n);
             pack_partners(c.p, 0, n, 2e-7, packing);
             ContactColumns simd = c.contacts, scalar = c.contacts;
-            wall_forces(c.p, m, c.walls, c.pairs, simd, packing, 2e-7, 0, n, ForceKernel::simd);
-            wall_forces(c.p, m, c.walls, c.pairs, scalar, packing, 2e-7, 0, n, ForceKernel::scalar);
+            const auto grains = shared_material(c.p.material);
+            wall_forces(c.p, m, c.walls, c.pairs, simd, packing, 2e-7, 0, n, grains,
+                        ForceKernel::simd);
+            wall_forces(c.p, m, c.walls, c.pairs, scalar, packing, 2e-7, 0, n, grains,
+                        ForceKernel::scalar);
             check_column(simd.force.x, scalar.force.x, "force x");
             check_column(simd.force.y, scalar.force.y, "force y");
             check_column(simd.force.z, scalar.force.z, "force z");
@@ -658,9 +661,9 @@ TEST_CASE("SIMD wall kernel equals the scalar reference, at any split into block
             for (std::size_t split : {std::size_t(1), std::size_t(13), n - 7, n - 5, n - 1}) {
                 INFO("split at " << split);
                 ContactColumns blocks = c.contacts;
-                wall_forces(c.p, m, c.walls, c.pairs, blocks, packing, 2e-7, 0, split,
+                wall_forces(c.p, m, c.walls, c.pairs, blocks, packing, 2e-7, 0, split, grains,
                             ForceKernel::simd);
-                wall_forces(c.p, m, c.walls, c.pairs, blocks, packing, 2e-7, split, n,
+                wall_forces(c.p, m, c.walls, c.pairs, blocks, packing, 2e-7, split, n, grains,
                             ForceKernel::simd);
                 CHECK(blocks.force.x == simd.force.x);
                 CHECK(blocks.shear.y == simd.shear.y);

@@ -35,33 +35,31 @@ lane_constants(const typename Law::template ConstantsT<T>* shared, Of of) {
     return Law::template lanes<T>(pair, false);
 }
 
-// The material every particle has, if they share one. The table holds the
-// walls' and the membrane's materials besides, so its size does not tell:
-// in the paper's specimen, the lane-by-lane look-up of one pair's
-// constants cost a sixth of the pair kernel (docs/performance.md, session 16).
-std::optional<std::uint32_t> shared_material(const std::vector<std::uint32_t>& material) {
-    if (material.empty())
-        return std::nullopt;
-    std::uint32_t differ = 0; // a branch-free pass, which vectorises
-    for (const std::uint32_t m : material)
-        differ |= m ^ material[0];
-    if (differ != 0)
-        return std::nullopt;
-    return material[0];
-}
-
-// One pair's constants for the batch and the scalar lanes.
+// One pair's constants for the batch and the scalar lanes, when every
+// contact of a stage has that pair: in the paper's specimen, the
+// lane-by-lane look-up cost a sixth of the pair kernel (docs/performance.md,
+// session 16).
 template <class Law> struct SharedConstants {
-    typename Law::template ConstantsT<SimdDouble> batch;
-    typename Law::Constants scalar;
+    std::optional<typename Law::template ConstantsT<SimdDouble>> batch;
+    std::optional<typename Law::Constants> scalar;
 
-    explicit SharedConstants(const typename Law::Constants& c)
-        : batch(Law::template lanes<SimdDouble>(std::array{&c}.data(), true)), scalar(c) {}
+    SharedConstants(const MaterialTable& materials, std::optional<std::uint32_t> a,
+                    std::optional<std::uint32_t> b) {
+        if (!a || !b)
+            return;
+        scalar = materials.pair<Law>(*a, *b);
+        batch = Law::template lanes<SimdDouble>(std::array{&*scalar}.data(), true);
+    }
+    bool any() const { return scalar.has_value(); }
+    // For the kernel of lane type T: the pair's constants, or null to look
+    // each lane's up.
     template <class T> const typename Law::template ConstantsT<T>* get() const {
+        if (!scalar)
+            return nullptr;
         if constexpr (std::is_same_v<T, double>)
-            return &scalar;
+            return &*scalar;
         else
-            return &batch;
+            return &*batch;
     }
 };
 
@@ -252,6 +250,17 @@ void pack_partners(const Particles& p, std::size_t first, std::size_t last, doub
     pack<false>(p, first, last, dt, packing);
 }
 
+std::optional<std::uint32_t> shared_material(const std::vector<std::uint32_t>& material) {
+    if (material.empty())
+        return std::nullopt;
+    std::uint32_t differ = 0; // a branch-free pass, which vectorises
+    for (const std::uint32_t m : material)
+        differ |= m ^ material[0];
+    if (differ != 0)
+        return std::nullopt;
+    return material[0];
+}
+
 void kick_drift_and_pack(Particles& p, std::size_t first, std::size_t last, double dt,
                          PairPacking& packing) {
     pack<true>(p, first, last, dt, packing);
@@ -262,7 +271,7 @@ namespace {
 template <class Law>
 double law_pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
                        PairContacts& c, const PairPacking& packing, double dt, std::size_t first,
-                       std::size_t last, ForceKernel kernel) {
+                       std::size_t last, std::optional<std::uint32_t> grains, ForceKernel kernel) {
     const std::size_t width = kernel == ForceKernel::simd ? Lanes<SimdDouble>::width : 1;
     const std::size_t total = pairs.offset[p.size()];
     const std::size_t batched = total - total % width;
@@ -274,15 +283,12 @@ double law_pair_forces(const Particles& p, const MaterialTable& materials, const
         return std::min(batched, (k + width - 1) / width * width);
     };
     const double* partners = packing.partners.data();
-    std::optional<SharedConstants<Law>> one_pair;
-    if (const auto m = shared_material(p.material))
-        one_pair.emplace(materials.pair<Law>(*m, *m));
-    const bool several_materials = !one_pair; // the lanes look their materials up
+    const SharedConstants<Law> one_pair(materials, grains, grains);
+    const bool several_materials = !one_pair.any(); // the lanes look their materials up
     const bool reduced_mass = materials.any_viscous_damping();
     const std::size_t end = aligned(pairs.offset[last]);
     double largest = 0.0;
     SimdDouble largest_lanes(0.0);
-    const auto shared = [&]<class T>() { return one_pair ? one_pair->template get<T>() : nullptr; };
     for (std::size_t k = aligned(pairs.offset[first]); k < end; k += width) {
         // The partners' records are where the kernel misses cache when the
         // table outgrows it (27.6 MB on dense-60): ask for those of the pairs
@@ -307,16 +313,16 @@ double law_pair_forces(const Particles& p, const MaterialTable& materials, const
             }
         if (kernel == ForceKernel::simd)
             pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest_lanes,
-                            shared.template operator()<SimdDouble>());
+                            one_pair.template get<SimdDouble>());
         else
             pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest,
-                            shared.template operator()<double>());
+                            one_pair.template get<double>());
     }
     // The pairs after the last full batch take the scalar lane.
     if (last == p.size() && first != last)
         for (std::size_t k = batched; k < total; ++k)
             pair_lanes<Law>(p, materials, pairs, c, partners, dt, k, largest,
-                            shared.template operator()<double>());
+                            one_pair.template get<double>());
     return std::max(largest, Lanes<SimdDouble>::reduce_max(largest_lanes));
 }
 
@@ -324,9 +330,10 @@ double law_pair_forces(const Particles& p, const MaterialTable& materials, const
 
 double pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
                    PairContacts& c, const PairPacking& packing, double dt, std::size_t first,
-                   std::size_t last, ForceKernel kernel) {
+                   std::size_t last, std::optional<std::uint32_t> grains, ForceKernel kernel) {
     return with_law(materials.law(), [&]<class Law>() {
-        return law_pair_forces<Law>(p, materials, pairs, c, packing, dt, first, last, kernel);
+        return law_pair_forces<Law>(p, materials, pairs, c, packing, dt, first, last, grains,
+                                    kernel);
     });
 }
 
@@ -338,8 +345,10 @@ double compute_pair_forces(const ParticleBlocks& blocks, const Particles& p,
         pack_partners(p, first, last, dt, packing);
     });
     std::atomic<double> largest{0.0};
+    const auto grains = shared_material(p.material);
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        raise_to(largest, pair_forces(p, materials, pairs, c, packing, dt, first, last, kernel));
+        raise_to(largest,
+                 pair_forces(p, materials, pairs, c, packing, dt, first, last, grains, kernel));
     });
     return largest.load();
 }
@@ -455,7 +464,7 @@ template <class Law>
 double law_wall_forces(const Particles& p, const MaterialTable& materials,
                        const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
                        ContactColumns& c, const PairPacking& packing, double dt, std::size_t first,
-                       std::size_t last, ForceKernel kernel) {
+                       std::size_t last, std::optional<std::uint32_t> grains, ForceKernel kernel) {
     const double* partners = packing.partners.data();
     const WallColumns wc(walls);
     // Batches along the whole list, as in pair_forces: the same lanes, and
@@ -469,26 +478,25 @@ double law_wall_forces(const Particles& p, const MaterialTable& materials,
     const std::size_t end = aligned(wall_pairs.offset[last]);
     double largest = 0.0;
     SimdDouble largest_lanes(0.0);
-    std::optional<SharedConstants<Law>> one_pair;
-    const auto grains = shared_material(p.material);
-    const bool one_wall_material = std::all_of(walls.begin(), walls.end(), [&](const WallDef& w) {
-        return w.material == walls.front().material;
-    });
-    if (grains && !walls.empty() && one_wall_material)
-        one_pair.emplace(materials.pair<Law>(*grains, walls.front().material));
-    const auto shared = [&]<class T>() { return one_pair ? one_pair->template get<T>() : nullptr; };
+    const bool one_wall_material =
+        !walls.empty() && std::all_of(walls.begin(), walls.end(), [&](const WallDef& w) {
+            return w.material == walls.front().material;
+        });
+    const SharedConstants<Law> one_pair(materials, grains,
+                                        one_wall_material ? std::optional(walls.front().material)
+                                                          : std::nullopt);
     for (std::size_t k = aligned(wall_pairs.offset[first]); k < end; k += width) {
         if (kernel == ForceKernel::simd)
             wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest_lanes,
-                            shared.template operator()<SimdDouble>());
+                            one_pair.template get<SimdDouble>());
         else
             wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest,
-                            shared.template operator()<double>());
+                            one_pair.template get<double>());
     }
     if (last == p.size() && first != last)
         for (std::size_t k = batched; k < total; ++k)
             wall_lanes<Law>(p, materials, walls, wc, wall_pairs, c, partners, dt, k, largest,
-                            shared.template operator()<double>());
+                            one_pair.template get<double>());
     return std::max(largest, Lanes<SimdDouble>::reduce_max(largest_lanes));
 }
 
@@ -497,10 +505,10 @@ double law_wall_forces(const Particles& p, const MaterialTable& materials,
 double wall_forces(const Particles& p, const MaterialTable& materials,
                    const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
                    ContactColumns& c, const PairPacking& packing, double dt, std::size_t first,
-                   std::size_t last, ForceKernel kernel) {
+                   std::size_t last, std::optional<std::uint32_t> grains, ForceKernel kernel) {
     return with_law(materials.law(), [&]<class Law>() {
         return law_wall_forces<Law>(p, materials, walls, wall_pairs, c, packing, dt, first, last,
-                                    kernel);
+                                    grains, kernel);
     });
 }
 
@@ -532,9 +540,10 @@ double compute_wall_forces(const ParticleBlocks& blocks, const Particles& p,
                            const PairPacking& packing, double dt, std::vector<WallLoad>& wall_load,
                            ForceKernel kernel) {
     std::atomic<double> largest{0.0};
+    const auto grains = shared_material(p.material);
     blocks.for_each(p.size(), [&](std::size_t first, std::size_t last) {
-        raise_to(largest,
-                 wall_forces(p, materials, walls, wall_pairs, c, packing, dt, first, last, kernel));
+        raise_to(largest, wall_forces(p, materials, walls, wall_pairs, c, packing, dt, first, last,
+                                      grains, kernel));
     });
     sum_wall_loads(p, materials, walls, wall_pairs, c, wall_load);
     return largest.load();

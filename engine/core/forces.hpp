@@ -11,6 +11,7 @@
 
 #include <xsimd/memory/xsimd_aligned_allocator.hpp>
 
+#include <optional>
 #include <vector>
 
 namespace crumble {
@@ -56,21 +57,30 @@ void pack_partners(const Particles& p, std::size_t first, std::size_t last, doub
 // in one run of 6 alternating rounds, 0.95x and 0.95x in another.
 void kick_drift_and_pack(Particles& p, std::size_t first, std::size_t last, double dt,
                          PairPacking& packing);
+// The material every particle has, if they share one (the table also holds
+// the walls' and the membrane's, so its size does not tell). The contact
+// stages take it from their caller, who finds it when the particles change
+// (Simulation::fit_to_lists), not once per block and step.
+std::optional<std::uint32_t> shared_material(const std::vector<std::uint32_t>& material);
+
 // The scene's contact law (MaterialTable::law) on the block's candidate
 // pairs; every partner must be packed. `dt` advances the springs (0
-// evaluates forces without advancing them). Returns the largest elastic
-// overlap over the smaller radius of the block's pairs, what the law's
-// valid_overlap is held to.
+// evaluates forces without advancing them). With `grains`, the material of
+// every particle (shared_material), one pair's constants serve every
+// contact. Returns the largest elastic overlap over the smaller radius of
+// the block's pairs, what the law's valid_overlap is held to.
 double pair_forces(const Particles& p, const MaterialTable& materials, const PairList& pairs,
                    PairContacts& contacts, const PairPacking& packing, double dt, std::size_t first,
-                   std::size_t last, ForceKernel kernel = ForceKernel::simd);
+                   std::size_t last, std::optional<std::uint32_t> grains,
+                   ForceKernel kernel = ForceKernel::simd);
 // The contact law on the block's candidate sphere–wall pairs; the walled
-// particles must be packed, as for the pair stage. Returns the largest
-// overlap over the grain's radius.
+// particles must be packed, as for the pair stage. `grains` as for
+// pair_forces. Returns the largest overlap over the grain's radius.
 double wall_forces(const Particles& p, const MaterialTable& materials,
                    const std::vector<WallDef>& walls, const WallPairList& wall_pairs,
                    ContactColumns& contacts, const PairPacking& packing, double dt,
-                   std::size_t first, std::size_t last, ForceKernel kernel = ForceKernel::simd);
+                   std::size_t first, std::size_t last, std::optional<std::uint32_t> grains,
+                   ForceKernel kernel = ForceKernel::simd);
 // Per particle: gravity plus its contacts' forces and moments, then local
 // damping for materials that use it (the particles' stress is its own pass,
 // engine/core/stress.hpp). The SIMD and scalar kernels give the same bits.

@@ -310,11 +310,12 @@ void Simulation::stage_contacts() {
     std::atomic<double> largest{0.0};
     contact_blocks_.for_each(now_.particles.size(), [&](std::size_t first, std::size_t last) {
         double m = pair_forces(now_.particles, materials_, broad_phase_.pairs(), now_.pair_contacts,
-                               pair_packing_, now_.dt, first, last, force_kernel_);
+                               pair_packing_, now_.dt, first, last, grain_material_, force_kernel_);
         if (walls)
-            m = std::max(m, wall_forces(now_.particles, materials_, now_.walls,
-                                        broad_phase_.wall_pairs(), now_.wall_contacts,
-                                        pair_packing_, now_.dt, first, last, force_kernel_));
+            m = std::max(m,
+                         wall_forces(now_.particles, materials_, now_.walls,
+                                     broad_phase_.wall_pairs(), now_.wall_contacts, pair_packing_,
+                                     now_.dt, first, last, grain_material_, force_kernel_));
         raise_to(largest, m);
     });
     note_overlap(largest.load());
@@ -372,6 +373,7 @@ void Simulation::rebuild_lists(const std::vector<std::uint64_t>* ids_of_old_list
 }
 
 void Simulation::fit_to_lists() {
+    grain_material_ = shared_material(now_.particles.material);
     blocks_.split(now_.particles.size(), broad_phase_.pairs().offset.data());
     contact_blocks_.split(now_.particles.size(), broad_phase_.pairs().offset.data());
     size_pair_packing(pair_packing_, now_.particles.size());
@@ -588,6 +590,7 @@ void Simulation::reassign_material(std::uint32_t from, std::uint32_t to) {
     for (std::uint32_t& m : now_.particles.material)
         if (m == from)
             m = to;
+    grain_material_ = shared_material(now_.particles.material);
 }
 
 void Simulation::scale_radii(double factor) {

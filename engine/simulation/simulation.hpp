@@ -289,7 +289,10 @@ private:
     // for its slower block).
     ParticleBlocks blocks_;
     ParticleBlocks contact_blocks_;
-    PairPacking pair_packing_;        // partner records and pair loads of the step
+    PairPacking pair_packing_; // partner records and pair loads of the step
+    // Every particle's material, if they share one (shared_material): found
+    // when the particles change, for the contact stages.
+    std::optional<std::uint32_t> grain_material_;
     Displacement2 max_displacement2_; // since the lists' build and pruning, found by the drift
     std::unique_ptr<Membrane> membrane_;
     bool dt_auto_ = true;
