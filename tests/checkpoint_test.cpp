@@ -10,6 +10,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -42,6 +43,8 @@ void require_same(const Simulation& a, const Simulation& b) {
     REQUIRE(same_bits(p.radius, q.radius));
     REQUIRE(same_bits(p.strength, q.strength));
     REQUIRE(same_bits(a.pair_contacts().shear, b.pair_contacts().shear));
+    REQUIRE(same_bits(a.pair_contacts().birth_overlap, b.pair_contacts().birth_overlap));
+    REQUIRE(same_bits(a.pair_contacts().birth_cap, b.pair_contacts().birth_cap));
     REQUIRE(a.broad_phase().rebuilds() == b.broad_phase().rebuilds());
     REQUIRE(a.broad_phase().prunes() == b.broad_phase().prunes());
     for (std::size_t w = 0; w < a.walls().size(); ++w) {
@@ -77,7 +80,14 @@ std::unique_ptr<Simulation> restored_copy(const Simulation& sim, const std::stri
 } // namespace
 
 TEST_CASE("Checkpoint: a restored simulation continues with the same bits", "[checkpoint]") {
-    const std::string scene = crushing_lattice();
+    // With the default inert birth overlaps, and with halves that part
+    // within a cap (their pace and caps are history too).
+    const std::string policy = GENERATE(as<std::string>{}, "relaxed", "separating_capped");
+    std::string scene = crushing_lattice();
+    const std::string breakage = "[breakage]\n";
+    scene.replace(scene.find(breakage), breakage.size(),
+                  breakage + "sibling_contact = \"" + policy + "\"\nrelax_steps = 200\n");
+    INFO(policy);
     auto a = simulation_from(scene);
     for (int s = 0; s < 30; ++s)
         a->step();
@@ -89,9 +99,15 @@ TEST_CASE("Checkpoint: a restored simulation continues with the same bits", "[ch
     REQUIRE(a->breakages() > 0);
     require_same(*a, *b);
     // After it: lineage, fragment strengths and birth overlaps go through the file.
+    const auto& caps = b->pair_contacts().birth_cap;
+    if (policy == "separating_capped")
+        REQUIRE(std::any_of(caps.begin(), caps.end(), [](double cap) { return cap > 0.0; }));
     auto c = restored_copy(*b, scene);
     REQUIRE(a->walls()[1].velocity.z != 0.0); // the servo is moving
-    for (int s = 0; s < 3000; ++s)
+    // With parting halves this lattice's breakage runs on (3,000 steps take
+    // 25 s, a plain run checking every 50): 400 keep the test short.
+    const int steps = policy == "relaxed" ? 3000 : 400;
+    for (int s = 0; s < steps; ++s)
         a->step(), b->step(), c->step();
     require_same(*a, *b);
     require_same(*a, *c);
