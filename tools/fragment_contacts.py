@@ -26,24 +26,15 @@ Generation 0 are the original grains.
 """
 import argparse
 import csv
-import os
-import subprocess
 import sys
-import tempfile
 
 import numpy as np
 
+from frame_rows import frame_rows
+
 
 def frame_particles(crumble, trajectory, frame):
-    with tempfile.TemporaryDirectory() as scratch:
-        path = os.path.join(scratch, "frame.csv")
-        out = subprocess.run([crumble, "replay", trajectory, "export", "--frame", str(frame),
-                              "-o", path], capture_output=True, text=True)
-        if out.returncode != 0:
-            sys.exit(f"fragment_contacts: crumble replay {trajectory} export --frame {frame}: "
-                     f"{out.stderr.strip()}")
-        with open(path) as f:
-            rows = list(csv.DictReader(f))
+    rows = frame_rows("fragment_contacts", crumble, trajectory, frame)
     if not rows or "generation" not in rows[0]:
         sys.exit(f"fragment_contacts: {trajectory} frame {frame} holds no lineage "
                  "(a breakable run's trajectory has it)")

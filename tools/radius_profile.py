@@ -17,24 +17,15 @@ in the shift.
 """
 import argparse
 import csv
-import os
-import subprocess
 import sys
-import tempfile
 
 import numpy as np
 
+from frame_rows import frame_rows
+
 
 def frame_particles(crumble, trajectory, frame):
-    with tempfile.TemporaryDirectory() as scratch:
-        path = os.path.join(scratch, "frame.csv")
-        out = subprocess.run([crumble, "replay", trajectory, "export", "--frame", str(frame),
-                              "-o", path], capture_output=True, text=True)
-        if out.returncode != 0:
-            sys.exit(f"radius_profile: crumble replay {trajectory} export --frame {frame}: "
-                     f"{out.stderr.strip()}")
-        with open(path) as f:
-            rows = list(csv.DictReader(f))
+    rows = frame_rows("radius_profile", crumble, trajectory, frame)
     return {k: np.array([float(r[k]) for r in rows]) for k in ("x", "y", "z", "radius")}
 
 
