@@ -150,7 +150,7 @@ template <class Io, class W> void wall(Io& io, W& w) {
     io.maybe(w.servo, [&](auto& servo) { io.value(servo); });
 }
 
-template <class Io, class S> void scalars(Io& io, S& s) {
+template <class Io, class S> void scalars(Io& io, S& s, std::uint32_t version) {
     io.value(s.step.dt), io.value(s.step.rayleigh_min), io.value(s.step.time),
         io.value(s.step.steps);
     io.value(s.step.breakage.next_id), io.value(s.step.breakage.breakages);
@@ -162,6 +162,8 @@ template <class Io, class S> void scalars(Io& io, S& s) {
         io.value(s.step.wall_contacts.tracks_birth_overlap);
     io.value(s.broad_phase.rebuilds), io.value(s.broad_phase.steps_since_build);
     io.value(s.broad_phase.levels_used);
+    if (version >= 9)
+        io.value(s.released_since_check);
 }
 
 template <class Io, class M> void membrane(Io& io, M& m) {
@@ -190,7 +192,7 @@ template <class Io, class C> void checkpoint_body(Io& io, C& c, std::uint32_t ve
     io.value(c.scene_hash);
     io.text(c.build);
     auto& s = c.state;
-    scalars(io, s);
+    scalars(io, s, version);
     particle_columns(io, s.step.particles);
     io.sequence(s.step.walls, [&](auto& w) { wall(io, w); });
     io.column(s.step.wall_loads);

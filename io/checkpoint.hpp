@@ -19,7 +19,7 @@ namespace crumble {
 // Version 8 added the pairs' birth caps (sibling_contact =
 // "separating_capped"), version 7 the contact list's Verlet list; versions 6
 // and 7 are read too.
-inline constexpr std::uint32_t checkpoint_version = 8;
+inline constexpr std::uint32_t checkpoint_version = 9;
 inline constexpr std::uint32_t oldest_checkpoint_version = 6;
 inline constexpr const char* checkpoint_file = "checkpoint.bin";
 

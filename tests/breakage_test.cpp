@@ -2,6 +2,7 @@
 // effect, conservation and lineage at splits, thread independence.
 
 #include "engine/breakage/breakage.hpp"
+#include "engine/breakage/check.hpp"
 #include "engine/core/stress.hpp"
 #include "helpers.hpp"
 
@@ -11,6 +12,7 @@
 #include <algorithm>
 #include <map>
 #include <numbers>
+#include <tuple>
 
 using namespace crumble;
 using namespace crumble::test;
@@ -400,38 +402,43 @@ TEST_CASE("Separating siblings release their birth overlap over one relaxation",
         before = sim->energies();
         sim->step();
     }
-    const double born_at = sim->time();
+    const std::uint64_t born_at = sim->steps();
     const Particles& p = sim->particles();
     REQUIRE(p.size() == 2);
     const double r = p.radius[0];
     const auto overlap = [&] { return 2.0 * r - norm(p.position.get(0) - p.position.get(1)); };
     const double birth = (4.0 - std::cbrt(16.0)) * r; // halves 2 (R - r) apart
     CHECK(overlap() == Approx(birth).epsilon(1e-9));
-    const double relaxation = static_cast<double>(relax_steps) * dt0;
+    // The pace is counted in steps, whose length falls with the halves' size.
+    REQUIRE(sim->dt() < dt0);
+    const double relaxation = static_cast<double>(relax_steps) * sim->dt();
     double peak_kinetic = 0.0, peak_elastic = 0.0;
-    const auto step_until = [&](double t) {
-        while (sim->time() < born_at + t) {
+    const auto step_until = [&](double relaxations) {
+        while (sim->steps() < born_at + relaxations * relax_steps) {
             sim->step();
             const Energies e = sim->energies();
             peak_kinetic = std::max(peak_kinetic, e.translational);
             peak_elastic = std::max(peak_elastic, e.elastic);
         }
     };
-    // They follow the inert part as it shrinks at its steady pace.
-    step_until(0.5 * relaxation);
+    // They follow the inert part as it shrinks at its steady pace; the
+    // capped pair, pushed with no more than the parent's force, lags it.
+    const bool capped = policy == "separating_capped";
+    step_until(0.5);
     INFO("overlap " << overlap() / birth << " of the birth overlap halfway");
-    CHECK(overlap() == Approx(0.5 * birth).margin(0.1 * birth));
+    if (capped)
+        CHECK((overlap() > 0.55 * birth && overlap() < 0.8 * birth));
+    else
+        CHECK(overlap() == Approx(0.5 * birth).margin(0.05 * birth));
     CHECK_NOTHROW(sim->check_stability());
-    // The capped pair pushes with no more than the parent's energy, which
-    // the halves' damping holds back a little.
-    step_until(1.05 * relaxation);
+    step_until(1.05);
     INFO("overlap " << overlap() / r << " of the radius after one relaxation");
-    CHECK(overlap() < (policy == "separating" ? 0.02 : 0.1) * r);
-    step_until(2.0 * relaxation);
+    CHECK(overlap() < (capped ? 0.5 : 0.02) * r);
+    step_until(2.0);
     CHECK(overlap() < 0.02 * r);
     INFO("peak elastic energy " << peak_elastic << " J; the parent's contacts held "
                                 << before.elastic << " J");
-    if (policy == "separating_capped")
+    if (capped)
         CHECK(peak_elastic <= 1.01 * before.elastic);
     // Moving apart at the pace, each half at birth / relaxation / 2: a far
     // cry from "full", whose spike is over 100 times the energy before.
@@ -440,6 +447,51 @@ TEST_CASE("Separating siblings release their birth overlap over one relaxation",
     INFO("peak kinetic energy " << peak_kinetic << " J; at the pace " << mass * pace * pace
                                 << " J; before the split " << before.total() << " J");
     CHECK(peak_kinetic < 4.0 * mass * pace * pace);
+}
+
+TEST_CASE("A fragment breaking again before its halves part hands their cap to its own halves",
+          "[breakage]") {
+    // Parent 7 (radius R at the origin) had not yet parted from its sibling
+    // 5 (at 1.5 R along x) when it split along z into halves 10 and 11.
+    const double R = 1e-3, r = R / std::cbrt(2.0);
+    MaterialDef sand;
+    sand.name = "sand", sand.shear_modulus = 28e9, sand.poisson = 0.25, sand.density = 2650.0;
+    const MaterialTable materials({sand}, {});
+    Particles p;
+    for (const auto& [x, radius, id] :
+         {std::tuple{Vec3{0.0, 0.0, R - r}, r, 10u}, std::tuple{Vec3{0.0, 0.0, r - R}, r, 11u},
+          std::tuple{Vec3{1.5 * R, 0.0, 0.0}, R, 5u}}) {
+        p.position.push_back(x), p.radius.push_back(radius), p.material.push_back(0);
+        p.id.push_back(id);
+    }
+    // The halves' pair, then each half with the sibling.
+    PairList pairs{{0, 2, 3, 3}, {0, 0, 1}, {1, 2, 2}, {0, 0, 1, 3}, {0, 1, 2}};
+    PairContacts contacts;
+    contacts.tracks_birth_overlap = contacts.tracks_birth_cap = true;
+    contacts.resize(3);
+    BreakageEvent split;
+    split.parent = 7, split.children[0] = 10, split.children[1] = 11;
+    const std::vector<double> held{1e-5}; // J, in the parent's contacts
+    const auto overlap = [&](std::size_t a, std::size_t b) {
+        return p.radius[a] + p.radius[b] - norm(p.position.get(a) - p.position.get(b));
+    };
+    // The parent against its sibling: elastic overlap and cap, as the
+    // kernel left them.
+    const double elastic = GENERATE(0.0, 0.08e-3), parent_cap = 0.05 * R;
+    INFO("parent's elastic overlap " << elastic / R << " R, its cap " << parent_cap / R << " R");
+    set_birth_overlaps(p, pairs, contacts, {&split, 1}, held, materials,
+                       {{{5, 7}, {elastic, parent_cap}}});
+    // The halves' own pair: inert at birth, capped at what the parent held.
+    CHECK(contacts.birth_overlap[0] == Approx(overlap(0, 1)));
+    CHECK(contacts.birth_cap[0] > 0.0);
+    CHECK(contacts.birth_cap[0] < 0.01 * overlap(0, 1)); // 1e-5 J: microns
+    // Each half against the sibling: the parent's elastic overlap stays
+    // elastic, and it may push as hard as the parent might have.
+    for (std::size_t k : {1, 2}) {
+        REQUIRE(overlap(k - 1, 2) > 0.2 * R);
+        CHECK(contacts.birth_overlap[k] == Approx(overlap(k - 1, 2) - elastic));
+        CHECK(contacts.birth_cap[k] == std::max(elastic, parent_cap));
+    }
 }
 
 TEST_CASE("Breakage scene keys are checked", "[breakage][scene]") {

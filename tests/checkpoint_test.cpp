@@ -47,6 +47,8 @@ void require_same(const Simulation& a, const Simulation& b) {
     REQUIRE(same_bits(a.pair_contacts().shear, b.pair_contacts().shear));
     REQUIRE(same_bits(a.pair_contacts().birth_overlap, b.pair_contacts().birth_overlap));
     REQUIRE(same_bits(a.pair_contacts().birth_cap, b.pair_contacts().birth_cap));
+    // Whether the next energy check takes a new reference (separating halves).
+    REQUIRE(a.state().released_since_check == b.state().released_since_check);
     REQUIRE(a.broad_phase().rebuilds() == b.broad_phase().rebuilds());
     REQUIRE(a.broad_phase().prunes() == b.broad_phase().prunes());
     for (std::size_t w = 0; w < a.walls().size(); ++w) {
@@ -102,8 +104,14 @@ TEST_CASE("Checkpoint: a restored simulation continues with the same bits", "[ch
     require_same(*a, *b);
     // After it: lineage, fragment strengths and birth overlaps go through the file.
     const auto& caps = b->pair_contacts().birth_cap;
-    if (policy == "separating_capped")
+    if (policy == "separating_capped") {
         REQUIRE(std::any_of(caps.begin(), caps.end(), [](double cap) { return cap > 0.0; }));
+        // Past the check at step 100, which saw halves parting: the file
+        // must carry that the next check rebases the energy.
+        for (int s = 0; s < 90; ++s)
+            a->step(), b->step();
+        REQUIRE(b->state().released_since_check);
+    }
     auto c = restored_copy(*b, scene);
     REQUIRE(a->walls()[1].velocity.z != 0.0); // the servo is moving
     // With parting halves this lattice's breakage runs on (3,000 steps take

@@ -308,7 +308,7 @@ TEST_CASE("Separating halves: the inert overlap shrinks at its pace, no faster t
           "[kernel]") {
     const double dt = 2e-7;
     Case c = make_case(11, 1, true);
-    c.contacts.birth_overlap_release = 1e-4 / dt; // a ten-thousandth of the smaller radius a step
+    c.contacts.birth_overlap_release = 1e-4; // a ten-thousandth of the smaller radius a step
     c.contacts.tracks_birth_cap = true;
     c.contacts.birth_cap.assign(c.contacts.size(), 0.0);
     std::mt19937_64 rng(3);

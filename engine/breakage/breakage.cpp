@@ -21,10 +21,10 @@ Split split_along(double radius, Vec3 minor_direction) {
     return {child, (radius - child) * minor_direction};
 }
 
-double sibling_release_rate(std::uint64_t relax_steps, double dt0) {
+double sibling_release_per_step(std::uint64_t relax_steps) {
     // Halves of radius c = r 2^(-1/3), centres 2 (r - c) apart.
     const double birth_overlap = 4.0 - std::cbrt(16.0);
-    return birth_overlap / (static_cast<double>(relax_steps) * dt0);
+    return birth_overlap / static_cast<double>(relax_steps);
 }
 
 } // namespace crumble

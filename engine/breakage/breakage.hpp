@@ -37,10 +37,12 @@ enum class SiblingContact {
     separating_capped,
 };
 
-// The pace of `separating`: the inert overlap each pair loses per second,
+// The pace of `separating`: the inert overlap each pair loses per step,
 // over its smaller radius. A split's halves are born overlapping by
-// (4 - 2^(4/3)) of their radius, which goes in relax_steps steps of dt0.
-double sibling_release_rate(std::uint64_t relax_steps, double dt0);
+// (4 - 2^(4/3)) of their radius, which goes in relax_steps steps whatever
+// the step's length (it falls as fragments shrink, or with the triaxial
+// protocol's pacing = "steps").
+double sibling_release_per_step(std::uint64_t relax_steps);
 
 struct BreakageSettings {
     double q0 = 20e6;              // Pa, 37 % strength at d_ref

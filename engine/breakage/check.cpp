@@ -165,8 +165,9 @@ InertContacts inert_contacts(const Particles& p, const PairList& pairs,
         for_each_pair_of(pairs, i, [&](std::size_t k, std::size_t other) {
             const double inert = pair_contacts.birth_overlap[k];
             if (inert > 0.0)
-                out[id_pair(id, p.id[other])] =
-                    std::max(0.0, geometric_overlap(p, i, other) - inert);
+                out[id_pair(id, p.id[other])] = {
+                    std::max(0.0, geometric_overlap(p, i, other) - inert),
+                    pair_contacts.tracks_birth_cap ? pair_contacts.birth_cap[k] : 0.0};
         });
     }
     return out;
@@ -222,9 +223,10 @@ void set_birth_overlaps(const Particles& p, const PairList& pairs, PairContacts&
                 const auto it = before.find(id_pair(events[e].parent, parent_or_self(p.id[other])));
                 if (it == before.end())
                     return;
-                const double deeper = geometric_overlap(p, half, other) - it->second;
+                const double deeper = geometric_overlap(p, half, other) - it->second.elastic;
                 if (deeper > pair_contacts.birth_overlap[k] && pair_contacts.tracks_birth_cap)
-                    pair_contacts.birth_cap[k] = it->second; // no harder than the parent
+                    // No harder than the parent pushed, or might have.
+                    pair_contacts.birth_cap[k] = std::max(it->second.elastic, it->second.cap);
                 pair_contacts.birth_overlap[k] = std::max(pair_contacts.birth_overlap[k], deeper);
             });
     }

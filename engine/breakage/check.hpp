@@ -58,9 +58,14 @@ std::vector<BreakageEvent> split_grains(Particles& p, const BreakingGrains& brea
 
 // Before the splits: the elastic overlap (the overlap less its inert part)
 // of each breaking grain with each partner it overlaps inertly (a sibling
-// of its own birth, or one it was pressed into by another's split), keyed
-// by the pair's ids, smaller first.
-using InertContacts = std::map<std::pair<std::uint64_t, std::uint64_t>, double>;
+// of its own birth, or one it was pressed into by another's split), and
+// the pair's cap on it (sibling_contact = "separating_capped"; else 0),
+// keyed by the pair's ids, smaller first.
+struct InertContact {
+    double elastic = 0.0; // m
+    double cap = 0.0;     // m
+};
+using InertContacts = std::map<std::pair<std::uint64_t, std::uint64_t>, InertContact>;
 InertContacts inert_contacts(const Particles& p, const PairList& pairs,
                              const PairContacts& pair_contacts, const BreakingGrains& breaking);
 
@@ -74,8 +79,9 @@ InertContacts inert_contacts(const Particles& p, const PairList& pairs,
 // - a half overlaps a partner of its parent no deeper than its parent did,
 //   being inside it, but it may overlap it deeper than the parent's elastic
 //   overlap when the parent's overlap was partly inert: it then feels only
-//   the parent's elastic overlap, and the rest is inert (that overlap its
-//   cap, with caps). Without this, a
+//   the parent's elastic overlap, and the rest is inert (with caps, the
+//   larger of that overlap and the parent's cap is its cap, so halves of a
+//   fragment that had not yet parted part as it would have). Without this, a
 //   fragment breaking again would press its own fragments into its sibling
 //   with the whole of their birth overlap.
 void set_birth_overlaps(const Particles& p, const PairList& pairs, PairContacts& pair_contacts,

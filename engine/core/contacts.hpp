@@ -67,8 +67,8 @@ struct PairContacts {
     std::vector<double> birth_overlap;
     bool tracks_birth_overlap = false;
     // sibling_contact = "separating": the inert overlap each pair loses per
-    // second, over its smaller radius (0: kept). A setting of the scene, not
-    // history: the simulation sets it.
+    // step that advances the springs, over its smaller radius (0: kept). A
+    // setting of the scene, not history: the simulation sets it.
     double birth_overlap_release = 0.0;
     // sibling_contact = "separating_capped": the most elastic overlap a pair
     // may take while its inert part is released (history, like the inert

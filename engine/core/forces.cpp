@@ -128,10 +128,10 @@ void pair_lanes(const Particles& p, const MaterialTable& materials, const PairLi
         const T born = L::load(&c.birth_overlap[k]);
         const auto relaxed = born > zero;
         T closest = select(relaxed, select(overlap < born, overlap, born), born);
-        if (c.birth_overlap_release > 0.0) {
+        if (c.birth_overlap_release > 0.0 && dt > 0.0) {
             // "separating": the inert part shrinks, so the halves push apart.
             const T smaller = select(ri < rj, ri, rj);
-            T kept = closest - T(c.birth_overlap_release * dt) * smaller;
+            T kept = closest - T(c.birth_overlap_release) * smaller;
             if (c.tracks_birth_cap) {
                 // No faster than the pair's elastic overlap stays within its cap.
                 const T held = overlap - L::load(&c.birth_cap[k]);

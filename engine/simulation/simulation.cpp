@@ -163,7 +163,7 @@ Simulation::Simulation(WorldDef def)
     if (breakable() && (breakage_->sibling_contact == SiblingContact::separating ||
                         breakage_->sibling_contact == SiblingContact::separating_capped))
         now_.pair_contacts.birth_overlap_release =
-            sibling_release_rate(breakage_->relax_steps, now_.dt);
+            sibling_release_per_step(breakage_->relax_steps);
 
     double r_min = INFINITY;
     for (double r : p.radius)
@@ -475,7 +475,7 @@ bool Simulation::releasing_birth_overlap() const {
 SimulationState Simulation::state() const {
     particles_with_stress();
     return {now_, broad_phase_.state(), stability_.budget(),
-            membrane_ ? std::optional(membrane_->state()) : std::nullopt};
+            membrane_ ? std::optional(membrane_->state()) : std::nullopt, released_since_check_};
 }
 
 void Simulation::restore(SimulationState s) {
@@ -519,6 +519,7 @@ void Simulation::restore(SimulationState s) {
     broad_phase_.restore(std::move(s.broad_phase));
     fit_to_lists();
     stability_.set_budget(s.energy_budget);
+    released_since_check_ = s.released_since_check;
     breakage_events_.clear();
     stress_current_ = true; // saved by state(), which brings it up to date
 }
@@ -548,6 +549,9 @@ std::size_t Simulation::check_breakage() {
     if (now_.pair_contacts.tracks_birth_overlap)
         set_birth_overlaps(now_.particles, broad_phase_.pairs(), now_.pair_contacts, events, held,
                            materials_, inert);
+    // Their halves may have parted before the next check: it rebases.
+    if (now_.pair_contacts.birth_overlap_release > 0.0)
+        released_since_check_ = true;
     breakage_events_.insert(breakage_events_.end(), events.begin(), events.end());
     refresh();
     return breaking.size();

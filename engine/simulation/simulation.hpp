@@ -117,6 +117,10 @@ struct SimulationState {
     BroadPhaseState broad_phase;
     EnergyBudget energy_budget;
     std::optional<MembraneState> membrane; // in a scene with one
+    // Halves may have separated since the last check (a split under a
+    // separating policy, or a release seen at it), so the next check takes
+    // a new energy reference even if they have parted by then.
+    bool released_since_check = false;
 };
 
 class Simulation {
@@ -305,7 +309,9 @@ private:
     std::uint64_t spatial_sorts_ = 0;
     std::vector<BreakageEvent> breakage_events_;
     std::optional<BreakageSettings> breakage_;
-    bool released_since_check_ = false; // releasing_birth_overlap() at the last check
+    // Halves may have separated since the last check: a split under a
+    // separating policy, or releasing_birth_overlap() at that check.
+    bool released_since_check_ = false;
     std::uint64_t seed_ = 1;
     std::unique_ptr<Graph> graph_;
     StabilityMonitor stability_;
