@@ -162,8 +162,7 @@ Simulation::Simulation(WorldDef def)
     }
     if (breakable() && (breakage_->sibling_contact == SiblingContact::separating ||
                         breakage_->sibling_contact == SiblingContact::separating_capped))
-        now_.pair_contacts.birth_overlap_release =
-            sibling_release_per_step(breakage_->relax_steps);
+        now_.pair_contacts.birth_overlap_release = sibling_release_per_step(breakage_->relax_steps);
 
     double r_min = INFINITY;
     for (double r : p.radius)
