@@ -97,9 +97,12 @@ struct HertzMindlin {
     static double tangential_stiffness(const Constants& c, double r_eff, double overlap) {
         return 8.0 * c.g_star * std::sqrt(r_eff * overlap);
     }
-    // The integral of F_n d(delta).
+    // The integral of F_n d(delta). delta^2.5 as delta^2 sqrt(delta): the
+    // energy check sums it over every contact, and pow took 5 % of the
+    // settled bed's run (docs/performance.md, session 18).
     static double stored_energy(const Constants& c, double r_eff, double overlap) {
-        return (8.0 / 15.0) * c.e_star * std::sqrt(r_eff) * std::pow(overlap, 2.5);
+        return (8.0 / 15.0) * c.e_star * std::sqrt(r_eff) *
+               (overlap * overlap * std::sqrt(overlap));
     }
     static double overlap_storing(const Constants& c, double r_eff, double energy) {
         return std::pow(15.0 * energy / (8.0 * c.e_star * std::sqrt(r_eff)), 0.4);
