@@ -507,6 +507,13 @@ TEST_CASE("Breakage scene keys are checked", "[breakage][scene]") {
     CHECK_THROWS_WITH(
         parse_scene(grain + "[breakage]\nsibling_contact = \"separating\"\n", "s.toml", "."),
         Catch::Contains("breakage.sibling_contact") && Catch::Contains("relax_steps"));
+    // A definition built in code, past the reader, is refused by the simulation.
+    Scene separating = parse_scene(
+        grain + "[breakage]\nsibling_contact = \"separating\"\nrelax_steps = 10\n", "s.toml", ".");
+    REQUIRE(separating.world.breakage);
+    separating.world.breakage->relax_steps = 0;
+    CHECK_THROWS_WITH(Simulation(separating.world), Catch::Contains("breakage.sibling_contact") &&
+                                                        Catch::Contains("relax_steps"));
     CHECK_THROWS_WITH(parse_scene(grain + "[breakage]\nweibull_m = -1\n", "s.toml", "."),
                       Catch::Contains("breakage.weibull_m") && Catch::Contains("positive"));
     const Scene off = parse_scene(grain + "[breakage]\nenabled = false\n", "s.toml", ".");

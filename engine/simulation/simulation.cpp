@@ -161,8 +161,13 @@ Simulation::Simulation(WorldDef def)
         now_.dt = def.dt_fraction * now_.rayleigh_min;
     }
     if (breakable() && (breakage_->sibling_contact == SiblingContact::separating ||
-                        breakage_->sibling_contact == SiblingContact::separating_capped))
+                        breakage_->sibling_contact == SiblingContact::separating_capped)) {
+        // The scene reader refuses it too; a definition built in code meets it here.
+        if (breakage_->relax_steps == 0)
+            throw InputError("breakage.sibling_contact: the separating policies release the "
+                             "halves' overlap over breakage.relax_steps, which is 0");
         now_.pair_contacts.birth_overlap_release = sibling_release_per_step(breakage_->relax_steps);
+    }
 
     double r_min = INFINITY;
     for (double r : p.radius)
@@ -506,14 +511,15 @@ void Simulation::restore(SimulationState s) {
         to.walls[w] = wall;
     }
     to.overlap.valid = now_.overlap.valid; // the scene's law's
-    if (membrane_)
-        membrane_->restore(std::move(*s.membrane));
     to.pair_contacts.birth_overlap_release = now_.pair_contacts.birth_overlap_release;
     to.pair_contacts.tracks_birth_cap = now_.pair_contacts.tracks_birth_cap;
+    // Refused before anything is restored: a refused checkpoint changes nothing.
     if (to.pair_contacts.tracks_birth_cap &&
         to.pair_contacts.birth_cap.size() != to.pair_contacts.size())
         throw InputError("checkpoint: it holds no birth caps, which sibling_contact = "
                          "\"separating_capped\" needs (written by an older build)");
+    if (membrane_)
+        membrane_->restore(std::move(*s.membrane));
     now_ = std::move(to);
     broad_phase_.restore(std::move(s.broad_phase));
     fit_to_lists();
