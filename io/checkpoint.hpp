@@ -16,9 +16,10 @@
 
 namespace crumble {
 
-// Version 8 added the pairs' birth caps (sibling_contact =
-// "separating_capped"), version 7 the contact list's Verlet list; versions 6
-// and 7 are read too.
+// Version 9 added whether the next stability check rebases the energy
+// (separating halves), version 8 the pairs' birth caps (sibling_contact =
+// "separating_capped"), version 7 the contact list's Verlet list; versions
+// 6 to 8 are read too.
 inline constexpr std::uint32_t checkpoint_version = 9;
 inline constexpr std::uint32_t oldest_checkpoint_version = 6;
 inline constexpr const char* checkpoint_file = "checkpoint.bin";

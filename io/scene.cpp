@@ -282,9 +282,7 @@ std::optional<BreakageSettings> read_breakage(TomlTable& br) {
                                    {"separating", SiblingContact::separating},
                                    {"separating_capped", SiblingContact::separating_capped}},
                                   SiblingContact::relaxed);
-    if ((b.sibling_contact == SiblingContact::separating ||
-         b.sibling_contact == SiblingContact::separating_capped) &&
-        b.relax_steps == 0)
+    if (separates(b.sibling_contact) && b.relax_steps == 0)
         br.fail("sibling_contact", "\"separating\" and \"separating_capped\" release the "
                                    "halves' overlap over breakage.relax_steps, which is 0: set it");
     b.criterion = static_cast<BreakageCriterion>(br.choice("criterion", criterion_names(), 0));

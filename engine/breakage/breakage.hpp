@@ -37,6 +37,12 @@ enum class SiblingContact {
     separating_capped,
 };
 
+// The policies whose halves part: their inert birth overlap is released
+// over relax_steps, which must then be above 0.
+inline bool separates(SiblingContact s) {
+    return s == SiblingContact::separating || s == SiblingContact::separating_capped;
+}
+
 // The pace of `separating`: the inert overlap each pair loses per step,
 // over its smaller radius. A split's halves are born overlapping by
 // (4 - 2^(4/3)) of their radius, which goes in relax_steps steps whatever

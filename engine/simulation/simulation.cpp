@@ -160,8 +160,7 @@ Simulation::Simulation(WorldDef def)
                              critical + " of");
         now_.dt = def.dt_fraction * now_.rayleigh_min;
     }
-    if (breakable() && (breakage_->sibling_contact == SiblingContact::separating ||
-                        breakage_->sibling_contact == SiblingContact::separating_capped)) {
+    if (breakable() && separates(breakage_->sibling_contact)) {
         // The scene reader refuses it too; a definition built in code meets it here.
         if (breakage_->relax_steps == 0)
             throw InputError("breakage.sibling_contact: the separating policies release the "
