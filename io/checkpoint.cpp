@@ -166,7 +166,7 @@ template <class Io, class S> void scalars(Io& io, S& s, std::uint32_t version) {
         io.value(s.released_since_check);
 }
 
-template <class Io, class M> void membrane(Io& io, M& m) {
+template <class Io, class M> void membrane(Io& io, M& m, std::uint32_t version) {
     io.column(m.node_position), io.column(m.node_velocity), io.column(m.node_force);
     wall_pair_list(io, m.candidates);
     io.value(m.contacts.tracks_birth_overlap);
@@ -174,6 +174,11 @@ template <class Io, class M> void membrane(Io& io, M& m) {
     io.column(m.weight);
     io.value(m.built_with);
     io.column(m.node_at_build);
+    if (version >= 10) {
+        wall_pair_list(io, m.within_skin);
+        io.value(m.narrowed_with);
+        io.column(m.node_at_narrowing);
+    }
 }
 
 // The rows go out as their bytes: all of them are 8-byte fields, so there
@@ -209,7 +214,7 @@ template <class Io, class C> void checkpoint_body(Io& io, C& c, std::uint32_t ve
     }
     pair_contacts(io, s.step.pair_contacts, version);
     contact_columns(io, s.step.wall_contacts);
-    io.maybe(s.membrane, [&](auto& m) { membrane(io, m); });
+    io.maybe(s.membrane, [&](auto& m) { membrane(io, m, version); });
 
     auto& r = c.progress;
     io.value(r.step), io.value(r.particle_steps), io.value(r.series_bytes);

@@ -16,11 +16,12 @@
 
 namespace crumble {
 
-// Version 9 added whether the next stability check rebases the energy
-// (separating halves), version 8 the pairs' birth caps (sibling_contact =
-// "separating_capped"), version 7 the contact list's Verlet list; versions
-// 6 to 8 are read too.
-inline constexpr std::uint32_t checkpoint_version = 9;
+// Version 10 added the membrane's triangles within the skin (its
+// candidates are narrowed from them to the contact margin), version 9
+// whether the next stability check rebases the energy (separating halves),
+// version 8 the pairs' birth caps (sibling_contact = "separating_capped"),
+// version 7 the contact list's Verlet list; versions 6 to 9 are read too.
+inline constexpr std::uint32_t checkpoint_version = 10;
 inline constexpr std::uint32_t oldest_checkpoint_version = 6;
 inline constexpr const char* checkpoint_file = "checkpoint.bin";
 

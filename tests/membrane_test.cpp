@@ -8,7 +8,9 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <random>
 
@@ -17,6 +19,14 @@ using namespace crumble;
 namespace {
 
 constexpr double pi = std::numbers::pi;
+
+bool same_bits(const Vec3Column& a, const Vec3Column& b) {
+    const auto same = [](const std::vector<double>& u, const std::vector<double>& v) {
+        return u.size() == v.size() &&
+               std::memcmp(u.data(), v.data(), u.size() * sizeof(double)) == 0;
+    };
+    return same(a.x, b.x) && same(a.y, b.y) && same(a.z, b.z);
+}
 
 MaterialDef sand() {
     MaterialDef m;
@@ -74,6 +84,31 @@ WorldDef cored_membrane(double core, double radius, double pressure, double heig
     // A skin as the grains' (the default, a fifth of the smallest radius,
     // would make every core sphere a candidate of half the membrane).
     w.skin = 2e-4;
+    return w;
+}
+
+// Fragments of the given radii, `each` of each, in the 0.2 mm gap between a
+// rigid core and a membrane under `pressure`, with the smallest's step.
+WorldDef pressed_fragments(double pressure, std::vector<double> radii, int each,
+                           std::uint64_t seed) {
+    WorldDef w = cored_membrane(0.0248, 0.025, pressure, 0.02);
+    w.membrane->node_mass = 1e-6;
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> angle(0.0, 2.0 * pi), z(0.004, 0.016);
+    for (double r : radii)
+        for (int k = 0; k < each; ++k) {
+            ParticleDef d;
+            d.radius = r;
+            const double t = angle(rng), at = 0.0249;
+            d.position = {at * std::cos(t), at * std::sin(t), z(rng)};
+            d.origin = "fragment";
+            w.particles.push_back(d);
+        }
+    MaterialDef sand;
+    sand.shear_modulus = 28e9, sand.poisson = 0.25;
+    w.dt = 0.2 * HertzMindlin::critical_step(sand, *std::min_element(radii.begin(), radii.end()),
+                                             2650.0, 0.0);
+    w.skin = 2e-5;
     return w;
 }
 
@@ -221,25 +256,7 @@ TEST_CASE("fragments pressed against the membrane do not pass it", "[membrane]")
     const double pressure = GENERATE(1e6, 2e6, 3e6, 4e6);
     // The membrane starts 0.2 mm off the core; fragments of 0.02 to 0.16 mm
     // across lie in the gap and are pressed onto the core.
-    WorldDef w = cored_membrane(0.0248, 0.025, pressure, 0.02);
-    w.membrane->node_mass = 1e-6;
-    std::mt19937_64 rng(11);
-    std::uniform_real_distribution<double> angle(0.0, 2.0 * pi), z(0.004, 0.016);
-    const double sizes[] = {0.08e-3, 0.03e-3, 0.01e-3};
-    for (double r : sizes)
-        for (int k = 0; k < 20; ++k) {
-            ParticleDef d;
-            d.radius = r;
-            const double t = angle(rng), at = 0.0249;
-            d.position = {at * std::cos(t), at * std::sin(t), z(rng)};
-            d.origin = "fragment";
-            w.particles.push_back(d);
-        }
-    MaterialDef sand;
-    sand.shear_modulus = 28e9, sand.poisson = 0.25;
-    w.dt = 0.2 * HertzMindlin::critical_step(sand, 0.01e-3, 2650.0, 0.0);
-    w.skin = 2e-5;
-    Simulation sim(w);
+    Simulation sim(pressed_fragments(pressure, {0.08e-3, 0.03e-3, 0.01e-3}, 20, 11));
     const Membrane& m = *sim.membrane();
     const std::size_t first = 21; // after the core
     // Under load, the smallest fragments sink into the sheet, a surface of
@@ -274,6 +291,61 @@ TEST_CASE("fragments pressed against the membrane do not pass it", "[membrane]")
     for (std::size_t i = first; i < sim.particles().size(); ++i)
         outermost = std::min(outermost, m.signed_distance(sim.particles().position.get(i)));
     CHECK(outermost > 0.0);
+}
+
+TEST_CASE("the membrane's candidates narrowed to the contact margin give the run of the "
+          "triangles within the skin, bit for bit",
+          "[membrane]") {
+    // Fragments pressed into the sheet at 4 MPa, as above: the smallest sink
+    // beyond the surface and are held by their nearest triangle's plane,
+    // which the narrowing must keep. Without a contact margin nothing is
+    // narrowed: every triangle within the skin stays a candidate.
+    const WorldDef w = pressed_fragments(4e6, {0.08e-3, 0.03e-3, 0.01e-3}, 20, 11);
+    WorldDef whole_def = w;
+    whole_def.contact_margin = 0.0;
+    Simulation narrowed(w), whole(whole_def);
+    std::size_t fewer = 0, sunk = 0;
+    for (int s = 0; s < 6000; ++s) {
+        narrowed.step(), whole.step();
+        fewer += narrowed.membrane()->candidates().size() < whole.membrane()->candidates().size();
+        if (s % 200 == 199)
+            for (std::size_t i = 21; i < narrowed.particles().size(); ++i)
+                sunk += narrowed.membrane()->signed_distance(narrowed.particles().position.get(i)) <
+                        0.0;
+    }
+    REQUIRE(narrowed.broad_phase().prunes() > 0);
+    CHECK(fewer > 5000);
+    CHECK(sunk > 0); // the path that holds a sunk centre was taken
+    const Particles &p = narrowed.particles(), &q = whole.particles();
+    CHECK(same_bits(p.position, q.position));
+    CHECK(same_bits(p.velocity, q.velocity));
+    CHECK(narrowed.membrane()->volume() == whole.membrane()->volume());
+    CHECK(narrowed.membrane()->transmitted_pressure() == whole.membrane()->transmitted_pressure());
+}
+
+TEST_CASE("a membrane state saved before the narrowing is narrowed at its first step and goes "
+          "on with the same bits",
+          "[membrane][checkpoint]") {
+    // A version 9 checkpoint holds the triangles within the skin as its
+    // candidates, with their contacts, and no narrowing.
+    const WorldDef w = pressed_fragments(2e6, {0.08e-3, 0.03e-3}, 20, 3);
+    Simulation a(w), b(w);
+    for (int s = 0; s < 3000; ++s)
+        a.step();
+    SimulationState saved = a.state();
+    MembraneState& m = *saved.membrane;
+    REQUIRE(m.candidates.size() < m.within_skin.size());
+    m.candidates = m.within_skin;
+    m.within_skin = {};
+    m.contacts.resize(m.candidates.size());
+    m.weight.resize(m.candidates.size());
+    b.restore(std::move(saved));
+    for (int s = 0; s < 2000; ++s)
+        a.step(), b.step();
+    CHECK(b.membrane()->candidates().size() < b.membrane()->state().within_skin.size());
+    CHECK(same_bits(a.particles().position, b.particles().position));
+    CHECK(same_bits(a.particles().velocity, b.particles().velocity));
+    CHECK(a.membrane()->volume() == b.membrane()->volume());
 }
 
 TEST_CASE("a grain outside the membrane, held by nothing, stops the run", "[membrane][stability]") {

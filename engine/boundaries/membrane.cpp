@@ -178,8 +178,9 @@ void Membrane::follow_platens(double bottom_z, double top_z, double bottom_vz, d
 }
 
 MembraneState Membrane::state() const {
-    return {node_position_, node_velocity_, node_force_, candidates_,
-            contacts_,      weight_,        built_with_, node_at_build_};
+    return {node_position_, node_velocity_, node_force_,       candidates_,
+            contacts_,      weight_,        built_with_,       node_at_build_,
+            within_skin_,   narrowed_with_, node_at_narrowing_};
 }
 
 void Membrane::restore(MembraneState s) {
@@ -196,18 +197,90 @@ void Membrane::restore(MembraneState s) {
     weight_ = std::move(s.weight);
     built_with_ = s.built_with;
     node_at_build_ = std::move(s.node_at_build);
+    if (s.within_skin.offset.empty()) {
+        // Saved before the narrowing: its candidates are the triangles
+        // within the skin, narrowed at the next step.
+        within_skin_ = candidates_;
+        narrowed_with_ = ~std::size_t{0};
+        node_at_narrowing_ = node_at_build_;
+    } else {
+        within_skin_ = std::move(s.within_skin);
+        narrowed_with_ = s.narrowed_with;
+        node_at_narrowing_ = std::move(s.node_at_narrowing);
+    }
     if (!candidates_.offset.empty())
         blocks_.split(candidates_.offset.size() - 1, candidates_.offset.data());
 }
 
-bool Membrane::needs_rebuild(double skin) const {
-    const double limit2 = 0.25 * skin * skin;
+bool Membrane::moved(const Vec3Column& at, double limit) const {
+    if (at.x.size() != node_count())
+        return true;
+    const double limit2 = limit * limit;
     for (std::size_t k = 0; k < node_count(); ++k) {
-        const Vec3 d = node(k) - node_at_build_.get(k);
+        const Vec3 d = node(k) - at.get(k);
         if (dot(d, d) > limit2)
             return true;
     }
     return false;
+}
+
+void Membrane::update_candidates(const Particles& p, double skin, double margin,
+                                 std::size_t rebuilds, std::size_t lists) {
+    if (built_with_ != rebuilds || moved(node_at_build_, 0.5 * skin)) {
+        rebuild(p, skin);
+        built_with_ = rebuilds;
+    } else if (narrowed_with_ == lists && !moved(node_at_narrowing_, 0.5 * margin)) {
+        return;
+    }
+    narrow(p, margin);
+    narrowed_with_ = lists;
+}
+
+void Membrane::narrow(const Particles& p, double margin) {
+    candidates_.offset.assign(p.size() + 1, 0);
+    candidates_.particle.clear();
+    candidates_.wall.clear();
+    std::vector<double> distance;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        candidates_.offset[i] = static_cast<std::uint32_t>(candidates_.particle.size());
+        const std::uint32_t first = within_skin_.offset[i], last = within_skin_.offset[i + 1];
+        const Vec3 x = p.position.get(i);
+        distance.resize(last - first);
+        double nearest = INFINITY;
+        bool inside = false; // of the nearest triangle's plane
+        for (std::uint32_t k = first; k < last; ++k) {
+            const std::uint32_t t = within_skin_.wall[k];
+            const auto& tri = triangles_[t];
+            const Vec3 d =
+                x - closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2])).point;
+            distance[k - first] = norm(d);
+            if (distance[k - first] < nearest) {
+                nearest = distance[k - first];
+                inside = dot(d, outward_area(t)) < 0.0;
+            }
+        }
+        // Until the next narrowing a grain and a triangle come closer by
+        // less than the margin, so a triangle beyond this never touches, nor
+        // is the nearest or ties with it (which decides a grain that has
+        // sunk beyond the sheet, as small fragments do under load: it is
+        // pushed back by its nearest triangle's plane), nor shares a nearest
+        // edge or vertex with a touching one (it would be as near). A grain
+        // inside, farther than that from every triangle, can neither touch
+        // nor get out before then: it keeps none.
+        if (inside && nearest > p.radius[i] + 2.0 * margin)
+            continue;
+        const double keep = std::max(p.radius[i], nearest + 2.0 * margin) + margin;
+        for (std::uint32_t k = first; k < last; ++k)
+            if (distance[k - first] <= keep) {
+                candidates_.particle.push_back(static_cast<std::uint32_t>(i));
+                candidates_.wall.push_back(within_skin_.wall[k]);
+            }
+    }
+    candidates_.offset[p.size()] = static_cast<std::uint32_t>(candidates_.particle.size());
+    contacts_.resize(candidates_.size());
+    weight_.resize(candidates_.size());
+    blocks_.split(p.size(), candidates_.offset.data());
+    node_at_narrowing_ = node_position_;
 }
 
 void Membrane::rebuild(const Particles& p, double skin) {
@@ -262,12 +335,12 @@ void Membrane::rebuild(const Particles& p, double skin) {
         for_cells(
             t, [&](std::size_t c) { cell_triangles_[fill[c]++] = static_cast<std::uint32_t>(t); });
 
-    candidates_.offset.assign(p.size() + 1, 0);
-    candidates_.particle.clear();
-    candidates_.wall.clear();
+    within_skin_.offset.assign(p.size() + 1, 0);
+    within_skin_.particle.clear();
+    within_skin_.wall.clear();
     for (std::size_t i = 0; i < p.size(); ++i) {
         const Vec3 x = p.position.get(i);
-        candidates_.offset[i] = static_cast<std::uint32_t>(candidates_.particle.size());
+        within_skin_.offset[i] = static_cast<std::uint32_t>(within_skin_.particle.size());
         if (x.x < grid_lo.x || x.y < grid_lo.y || x.z < grid_lo.z || x.x > grid_hi.x ||
             x.y > grid_hi.y || x.z > grid_hi.z)
             continue;
@@ -280,15 +353,12 @@ void Membrane::rebuild(const Particles& p, double skin) {
             const Vec3 d =
                 x - closest_point_on_triangle(x, node(tri[0]), node(tri[1]), node(tri[2])).point;
             if (dot(d, d) <= limit * limit) {
-                candidates_.particle.push_back(static_cast<std::uint32_t>(i));
-                candidates_.wall.push_back(t);
+                within_skin_.particle.push_back(static_cast<std::uint32_t>(i));
+                within_skin_.wall.push_back(t);
             }
         }
     }
-    candidates_.offset[p.size()] = static_cast<std::uint32_t>(candidates_.particle.size());
-    contacts_.resize(candidates_.size());
-    weight_.resize(candidates_.size());
-    blocks_.split(p.size(), candidates_.offset.data());
+    within_skin_.offset[p.size()] = static_cast<std::uint32_t>(within_skin_.particle.size());
     node_at_build_ = node_position_;
 }
 
@@ -359,8 +429,7 @@ double Membrane::compute_forces(const Particles& p, const MaterialTable& materia
             // square's rounding, so that only the others take a root.
             const auto beyond = [](double distance2, double bound) {
                 return distance2 > bound * bound * (1.0 + 1e-12) ||
-                       (distance2 > bound * bound * (1.0 - 1e-12) &&
-                        std::sqrt(distance2) > bound);
+                       (distance2 > bound * bound * (1.0 - 1e-12) && std::sqrt(distance2) > bound);
             };
             const auto find_escape = [&] {
                 nearest = std::sqrt(nearest2);
@@ -461,14 +530,13 @@ double Membrane::compute_forces(const Particles& p, const MaterialTable& materia
                     surface_v_end += n.at.weight[m] *
                                      (vm + (0.5 * dt / def_.node_mass) * node_force_.get(tri[m]));
                 }
-                const ContactState s{normal,
-                                     overlap,
-                                     p.radius[i],
-                                     materials.any_viscous_damping()
-                                         ? 1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass)
-                                         : 0.0,
-                                     v - surface_v,
-                                     v_end - surface_v_end};
+                const ContactState s{
+                    normal,
+                    overlap,
+                    p.radius[i],
+                    materials.any_viscous_damping() ? 1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass) : 0.0,
+                    v - surface_v,
+                    v_end - surface_v_end};
                 // The membrane is frictionless: its contacts take no spring.
                 const Vec3 force = with_law(materials.law(), [&]<class Law>() {
                     auto law = materials.pair<Law>(p.material[i], def_.material);
@@ -585,13 +653,16 @@ std::optional<Membrane::Escape> Membrane::find_escape(const Particles& p) const 
         const Vec3 x = node(k);
         furthest_node = std::max(furthest_node, std::hypot(x.x, x.y));
     }
-    // Candidates of another particle count (before the first build after a
+    // Lists of another particle count (before the first build after a
     // split) are not read: every centre then gets the node-cylinder test.
-    const bool listed = candidates_.offset.size() == p.size() + 1;
+    // The triangles within the skin give the nearest, the candidates the
+    // contacts that may hold the grain.
+    const bool listed =
+        within_skin_.offset.size() == p.size() + 1 && candidates_.offset.size() == p.size() + 1;
     for (std::size_t i = 0; i < p.size(); ++i) {
         const Vec3 x = p.position.get(i);
-        const std::uint32_t first = listed ? candidates_.offset[i] : 0;
-        const std::uint32_t last = listed ? candidates_.offset[i + 1] : 0;
+        const std::uint32_t first = listed ? within_skin_.offset[i] : 0;
+        const std::uint32_t last = listed ? within_skin_.offset[i + 1] : 0;
         if (first == last) {
             // The surface lies within the cylinder of its furthest node, so
             // a centre outside it is outside the membrane.
@@ -601,14 +672,14 @@ std::optional<Membrane::Escape> Membrane::find_escape(const Particles& p) const 
             continue;
         }
         bool held = false;
-        for (std::uint32_t k = first; k < last && !held; ++k)
+        for (std::uint32_t k = candidates_.offset[i]; k < candidates_.offset[i + 1] && !held; ++k)
             held = dot(contacts_.force.get(k), contacts_.force.get(k)) > 0.0;
         if (held)
             continue;
-        // Which side of its nearest candidate triangle the centre is on.
+        // Which side of its nearest triangle the centre is on.
         Nearest nearest;
         for (std::uint32_t k = first; k < last; ++k)
-            nearest.consider(*this, x, candidates_.wall[k]);
+            nearest.consider(*this, x, within_skin_.wall[k]);
         if (nearest.signed_distance < -p.radius[i])
             return Escape{i, -nearest.signed_distance};
     }

@@ -37,10 +37,10 @@ struct MembraneDef {
     std::optional<std::size_t> bottom_wall, top_wall;
 };
 
-
 // What changes in a membrane as it runs, for checkpoints: the nodes, the
-// grains' candidate triangles and contacts, and where the nodes stood at the
-// last build (the mesh's connectivity is remade from the definition).
+// grains' triangles within the skin and the candidates among them, the
+// contacts, and where the nodes stood at the last build and narrowing (the
+// mesh's connectivity is remade from the definition).
 struct MembraneState {
     Vec3Column node_position, node_velocity, node_force;
     WallPairList candidates;
@@ -48,6 +48,11 @@ struct MembraneState {
     Vec3Column weight;
     std::size_t built_with = 0;
     Vec3Column node_at_build;
+    // Empty in a state written before the narrowing (checkpoint version 9
+    // and older), whose `candidates` are the triangles within the skin.
+    WallPairList within_skin;
+    std::size_t narrowed_with = 0;
+    Vec3Column node_at_narrowing;
 };
 
 class Membrane {
@@ -60,13 +65,19 @@ public:
     void kick(double dt);
     void follow_platens(double bottom_z, double top_z, double bottom_vz, double top_vz);
 
-    // A node has moved half the skin since the last build. The particles'
-    // half-skin moves are the broad phase's to detect: the simulation
-    // rebuilds this list with every rebuild of the particles' list.
-    bool needs_rebuild(double skin) const;
-    // Candidate (particle, triangle) pairs: every triangle within reach of
-    // the radius plus the skin of each particle, in particle order.
-    void rebuild(const Particles& p, double skin);
+    // The grains' triangles, as the particles' pairs are kept: every
+    // triangle within the radius plus the skin of each grain (rebuilt with
+    // every rebuild of the particles' list, `rebuilds`, and when a node has
+    // moved half the skin), and among them the candidates, within the
+    // radius plus `margin` (narrowed again with every rebuild and pruning
+    // of the particles' lists, `lists`, and when a node has moved half the
+    // margin). A triangle left out can neither touch nor be a grain's
+    // nearest before the next narrowing: a grain and a node each move less
+    // than half the margin, and the nearest point moves no more than its
+    // triangle's nodes. Only the candidates are looked at each step
+    // (docs/membrane.md, "Cost").
+    void update_candidates(const Particles& p, double skin, double margin, std::size_t rebuilds,
+                           std::size_t lists);
     // The grains' contacts with the triangles (force on the particle), and
     // the nodes' forces: pressure, springs, contact reactions, damping.
     // Returns the largest contact overlap over its grain's radius.
@@ -74,8 +85,6 @@ public:
 
     const WallPairList& candidates() const { return candidates_; }
     const ContactColumns& contacts() const { return contacts_; }
-    std::size_t built_with() const { return built_with_; }
-    void set_built_with(std::size_t rebuilds) { built_with_ = rebuilds; }
 
     MembraneState state() const;
     // Throws InputError when the state is of a mesh of another size.
@@ -130,6 +139,10 @@ private:
         void consider(const Membrane& m, Vec3 x, std::size_t t);
     };
     bool free(std::size_t t) const; // no node of it on an end ring
+    // Whether a node has moved more than `limit` since it stood at `at`.
+    bool moved(const Vec3Column& at, double limit) const;
+    void rebuild(const Particles& p, double skin);  // within_skin_
+    void narrow(const Particles& p, double margin); // candidates_ from within_skin_
 
     MembraneDef def_;
     int around_ = 0, rings_ = 0;
@@ -138,14 +151,15 @@ private:
     std::vector<std::array<std::uint32_t, 2>> edges_;
     std::vector<std::uint32_t> family_start_; // edges_ is sorted by family
 
-    WallPairList candidates_; // `wall` holds the triangle
+    WallPairList within_skin_; // `wall` holds the triangle
+    WallPairList candidates_;  // of within_skin_, those within the margin
     // The grains split among the threads by their candidates, not by the
     // step's blocks, whose bounds balance the other stages.
     ParticleBlocks blocks_;
     ContactColumns contacts_;
     Vec3Column weight_; // barycentric weights of each contact on its triangle's nodes
-    std::size_t built_with_ = ~std::size_t{0};
-    Vec3Column node_at_build_;
+    std::size_t built_with_ = ~std::size_t{0}, narrowed_with_ = ~std::size_t{0};
+    Vec3Column node_at_build_, node_at_narrowing_;
 
     // This step's faces: area x outward normal, and the unit inward normal.
     Vec3Column face_area_, face_inward_;

@@ -113,6 +113,9 @@ public:
     const WallPairList& wall_pairs() const { return wall_pairs_; }
     std::uint64_t rebuilds() const { return rebuilds_; }
     double skin() const { return settings_.skin; }
+    // How far beyond touching the contact list reaches: the margin when
+    // pruning, else the skin.
+    double contact_reach() const { return pruning() ? settings_.contact_margin : settings_.skin; }
     GridKind grid() const { return settings_.grid; }
     // Levels of the hierarchical grid that held particles at the last build
     // (1 for the single grid).

@@ -413,10 +413,9 @@ const Particles& Simulation::particles_with_stress() const {
 
 void Simulation::update_membrane(double spring_dt) {
     Membrane& m = *membrane_;
-    if (m.built_with() != broad_phase_.rebuilds() || m.needs_rebuild(broad_phase_.skin())) {
-        m.rebuild(now_.particles, broad_phase_.skin());
-        m.set_built_with(broad_phase_.rebuilds());
-    }
+    const BroadPhase& b = broad_phase_;
+    m.update_candidates(now_.particles, b.skin(), b.contact_reach(), b.rebuilds(),
+                        b.rebuilds() + b.prunes());
     note_overlap(m.compute_forces(now_.particles, materials_, spring_dt));
 }
 
