@@ -212,24 +212,29 @@ void Membrane::restore(MembraneState s) {
         blocks_.split(candidates_.offset.size() - 1, candidates_.offset.data());
 }
 
-bool Membrane::moved(const Vec3Column& at, double limit) const {
-    if (at.x.size() != node_count())
-        return true;
-    const double limit2 = limit * limit;
+Membrane::NodeMoves Membrane::node_moves() const {
+    const bool built = node_at_build_.x.size() == node_count();
+    const bool narrowed = node_at_narrowing_.x.size() == node_count();
+    if (!built || !narrowed)
+        return {INFINITY, INFINITY};
+    NodeMoves m;
     for (std::size_t k = 0; k < node_count(); ++k) {
-        const Vec3 d = node(k) - at.get(k);
-        if (dot(d, d) > limit2)
-            return true;
+        const Vec3 x = node(k);
+        const Vec3 b = x - node_at_build_.get(k), n = x - node_at_narrowing_.get(k);
+        m.since_build2 = std::max(m.since_build2, dot(b, b));
+        m.since_narrowing2 = std::max(m.since_narrowing2, dot(n, n));
     }
-    return false;
+    return m;
 }
 
 void Membrane::update_candidates(const Particles& p, double skin, double margin,
                                  std::size_t rebuilds, std::size_t lists) {
-    if (built_with_ != rebuilds || moved(node_at_build_, 0.5 * skin)) {
+    // One pass over the nodes a step for both tests.
+    const NodeMoves moves = node_moves();
+    if (built_with_ != rebuilds || moves.since_build2 > 0.25 * skin * skin) {
         rebuild(p, skin);
         built_with_ = rebuilds;
-    } else if (narrowed_with_ == lists && !moved(node_at_narrowing_, 0.5 * margin)) {
+    } else if (narrowed_with_ == lists && !(moves.since_narrowing2 > 0.25 * margin * margin)) {
         return;
     }
     narrow(p, margin);
@@ -429,7 +434,8 @@ double Membrane::compute_forces(const Particles& p, const MaterialTable& materia
             // square's rounding, so that only the others take a root.
             const auto beyond = [](double distance2, double bound) {
                 return distance2 > bound * bound * (1.0 + 1e-12) ||
-                       (distance2 > bound * bound * (1.0 - 1e-12) && std::sqrt(distance2) > bound);
+                       (distance2 > bound * bound * (1.0 - 1e-12) &&
+                        std::sqrt(distance2) > bound);
             };
             const auto find_escape = [&] {
                 nearest = std::sqrt(nearest2);
@@ -530,13 +536,14 @@ double Membrane::compute_forces(const Particles& p, const MaterialTable& materia
                     surface_v_end += n.at.weight[m] *
                                      (vm + (0.5 * dt / def_.node_mass) * node_force_.get(tri[m]));
                 }
-                const ContactState s{
-                    normal,
-                    overlap,
-                    p.radius[i],
-                    materials.any_viscous_damping() ? 1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass) : 0.0,
-                    v - surface_v,
-                    v_end - surface_v_end};
+                const ContactState s{normal,
+                                     overlap,
+                                     p.radius[i],
+                                     materials.any_viscous_damping()
+                                         ? 1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass)
+                                         : 0.0,
+                                     v - surface_v,
+                                     v_end - surface_v_end};
                 // The membrane is frictionless: its contacts take no spring.
                 const Vec3 force = with_law(materials.law(), [&]<class Law>() {
                     auto law = materials.pair<Law>(p.material[i], def_.material);

@@ -139,8 +139,12 @@ private:
         void consider(const Membrane& m, Vec3 x, std::size_t t);
     };
     bool free(std::size_t t) const; // no node of it on an end ring
-    // Whether a node has moved more than `limit` since it stood at `at`.
-    bool moved(const Vec3Column& at, double limit) const;
+    // The largest squared distance a node has moved since the last build
+    // and since the last narrowing (infinite before either).
+    struct NodeMoves {
+        double since_build2 = 0.0, since_narrowing2 = 0.0;
+    };
+    NodeMoves node_moves() const;
     void rebuild(const Particles& p, double skin);  // within_skin_
     void narrow(const Particles& p, double margin); // candidates_ from within_skin_
 
