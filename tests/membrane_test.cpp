@@ -7,6 +7,8 @@
 #include "helpers.hpp"
 
 #include <catch2/catch.hpp>
+#include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <cmath>
@@ -321,6 +323,39 @@ TEST_CASE("the membrane's candidates narrowed to the contact margin give the run
     CHECK(same_bits(p.velocity, q.velocity));
     CHECK(narrowed.membrane()->volume() == whole.membrane()->volume());
     CHECK(narrowed.membrane()->transmitted_pressure() == whole.membrane()->transmitted_pressure());
+}
+
+TEST_CASE("the membrane's mesh dealt out by rings to 2, 3 and 4 blocks gives the run of one "
+          "block, bit for bit",
+          "[membrane][threads]") {
+    // Fragments pressed into the sheet at 4 MPa: contacts on nodes of every
+    // share, and on the rings where two shares meet. 3 and 4 blocks split
+    // the rings unevenly; a node, face or edge a share left out, or took
+    // twice, would change the bits.
+    const WorldDef w = pressed_fragments(4e6, {0.08e-3, 0.03e-3}, 20, 5);
+    const int rings = Membrane(*w.membrane).rings();
+    REQUIRE((rings % 3 != 0 && rings % 4 != 0));
+    const auto run = [&](int blocks) {
+        tbb::global_control allowed(tbb::global_control::max_allowed_parallelism,
+                                    static_cast<std::size_t>(blocks));
+        tbb::task_arena arena(blocks);
+        return arena.execute([&] {
+            Simulation sim(w);
+            for (int s = 0; s < 3000; ++s)
+                sim.step();
+            return std::pair(sim.particles().position, sim.membrane()->state());
+        });
+    };
+    const auto [position, membrane] = run(1);
+    REQUIRE(membrane.contacts.size() > 0);
+    for (int blocks : {2, 3, 4}) {
+        INFO(blocks << " blocks");
+        const auto [p, m] = run(blocks);
+        CHECK(same_bits(p, position));
+        CHECK(same_bits(m.node_position, membrane.node_position));
+        CHECK(same_bits(m.node_velocity, membrane.node_velocity));
+        CHECK(same_bits(m.node_force, membrane.node_force));
+    }
 }
 
 TEST_CASE("a membrane state saved before the narrowing is narrowed at its first step and goes "

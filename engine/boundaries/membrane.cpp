@@ -117,6 +117,13 @@ Membrane::Membrane(const MembraneDef& def) : def_(def), around_(def.nodes_around
     for (std::size_t e = 1; e <= edges_.size(); ++e)
         if (e == edges_.size() || family(edges_[e]) != family(edges_[e - 1]))
             family_start_.push_back(static_cast<std::uint32_t>(e));
+    for (int r = 0; r <= rings_; ++r) {
+        const auto from = static_cast<std::uint32_t>(r * around_);
+        slanted_start_.push_back(static_cast<std::uint32_t>(
+            std::lower_bound(edges_.begin() + family_start_[rings_], edges_.end(), from,
+                             [](const auto& e, std::uint32_t node) { return e[0] < node; }) -
+            edges_.begin()));
+    }
 
     // Each node's faces and edges, by index (an edge's low bit: the node is its second).
     node_face_start_.assign(node_count() + 1, 0);
@@ -149,9 +156,23 @@ Vec3 Membrane::outward_area(std::size_t t) const {
     return 0.5 * cross(b - a, c - a);
 }
 
-void Membrane::kick_and_drift(double dt) {
+Membrane::MeshShare Membrane::mesh_share(BlockShare share) const {
+    const auto ring = [&](std::size_t b) {
+        return static_cast<std::uint32_t>(static_cast<std::size_t>(rings_) * b / share.count);
+    };
+    const std::uint32_t first = ring(share.index), last = ring(share.index + 1);
+    const auto around = static_cast<std::uint32_t>(around_);
+    const auto pairs_to = [&](std::uint32_t r) {
+        return 2 * around * std::min(r, static_cast<std::uint32_t>(rings_ - 1));
+    };
+    return {first,           last,           first * around,        last * around,
+            pairs_to(first), pairs_to(last), slanted_start_[first], slanted_start_[last]};
+}
+
+void Membrane::kick_and_drift(double dt, BlockShare share) {
     const double half = 0.5 * dt / def_.node_mass;
-    for (std::size_t k = 0; k < node_count(); ++k) {
+    const MeshShare s = mesh_share(share);
+    for (std::size_t k = s.first_node; k < s.last_node; ++k) {
         if (pinned(k))
             continue;
         const Vec3 v = node_velocity_.get(k) + half * node_force_.get(k);
@@ -160,9 +181,10 @@ void Membrane::kick_and_drift(double dt) {
     }
 }
 
-void Membrane::kick(double dt) {
+void Membrane::kick(double dt, BlockShare share) {
     const double half = 0.5 * dt / def_.node_mass;
-    for (std::size_t k = 0; k < node_count(); ++k)
+    const MeshShare s = mesh_share(share);
+    for (std::size_t k = s.first_node; k < s.last_node; ++k)
         if (!pinned(k))
             node_velocity_.add(k, half * node_force_.get(k));
 }
@@ -210,31 +232,63 @@ void Membrane::restore(MembraneState s) {
     }
     if (!candidates_.offset.empty())
         blocks_.split(candidates_.offset.size() - 1, candidates_.offset.data());
+    index_contacts();
+    moved_since_build2_ = 0.0;
+    moved_since_narrowing2_ = 0.0;
 }
 
-Membrane::NodeMoves Membrane::node_moves() const {
-    const bool built = node_at_build_.x.size() == node_count();
-    const bool narrowed = node_at_narrowing_.x.size() == node_count();
-    if (!built || !narrowed)
-        return {INFINITY, INFINITY};
-    NodeMoves m;
-    for (std::size_t k = 0; k < node_count(); ++k) {
+void Membrane::shape(BlockShare share) {
+    const MeshShare s = mesh_share(share);
+    for (std::size_t t = s.first_triangle; t < s.last_triangle; ++t) {
+        const Vec3 area = outward_area(t);
+        face_area_.set(t, area);
+        face_inward_.set(t, (-1.0 / norm(area)) * area);
+    }
+    const auto measure = [&](std::uint32_t e) {
+        edge_delta_.set(e, node(edges_[e][1]) - node(edges_[e][0]));
+        edge_length_[e] = norm(edge_delta_.get(e));
+    };
+    // Each edge resists stretching unlike its family: the even part, a
+    // bulge or a shortening, is relieved (no hoop tension), the uneven
+    // part, a node sinking into a pore, is not.
+    const double stiffness = edge_stiffness();
+    for (std::uint32_t f = s.first_ring; f < s.last_ring; ++f) {
+        const std::uint32_t first = family_start_[f], last = family_start_[f + 1];
+        double mean = 0.0;
+        for (std::uint32_t e = first; e < last; ++e) {
+            measure(e);
+            mean += edge_length_[e];
+        }
+        mean /= static_cast<double>(last - first);
+        for (std::uint32_t e = first; e < last; ++e)
+            edge_tension_[e] = tension(stiffness, edge_length_[e], mean);
+    }
+    for (std::uint32_t e = s.first_slanted; e < s.last_slanted; ++e)
+        measure(e);
+    // Both of update_candidates' tests in this one pass over the nodes.
+    if (node_at_build_.x.size() != node_count() || node_at_narrowing_.x.size() != node_count())
+        return;
+    double since_build2 = 0.0, since_narrowing2 = 0.0;
+    for (std::size_t k = s.first_node; k < s.last_node; ++k) {
         const Vec3 x = node(k);
         const Vec3 b = x - node_at_build_.get(k), n = x - node_at_narrowing_.get(k);
-        m.since_build2 = std::max(m.since_build2, dot(b, b));
-        m.since_narrowing2 = std::max(m.since_narrowing2, dot(n, n));
+        since_build2 = std::max(since_build2, dot(b, b));
+        since_narrowing2 = std::max(since_narrowing2, dot(n, n));
     }
-    return m;
+    raise_to(moved_since_build2_, since_build2);
+    raise_to(moved_since_narrowing2_, since_narrowing2);
 }
 
 void Membrane::update_candidates(const Particles& p, double skin, double margin,
                                  std::size_t rebuilds, std::size_t lists) {
-    // One pass over the nodes a step for both tests.
-    const NodeMoves moves = node_moves();
-    if (built_with_ != rebuilds || moves.since_build2 > 0.25 * skin * skin) {
+    const bool measured =
+        node_at_build_.x.size() == node_count() && node_at_narrowing_.x.size() == node_count();
+    const double since_build2 = measured ? moved_since_build2_.exchange(0.0) : INFINITY;
+    const double since_narrowing2 = measured ? moved_since_narrowing2_.exchange(0.0) : INFINITY;
+    if (built_with_ != rebuilds || since_build2 > 0.25 * skin * skin) {
         rebuild(p, skin);
         built_with_ = rebuilds;
-    } else if (narrowed_with_ == lists && !(moves.since_narrowing2 > 0.25 * margin * margin)) {
+    } else if (narrowed_with_ == lists && !(since_narrowing2 > 0.25 * margin * margin)) {
         return;
     }
     narrow(p, margin);
@@ -286,6 +340,7 @@ void Membrane::narrow(const Particles& p, double margin) {
     weight_.resize(candidates_.size());
     blocks_.split(p.size(), candidates_.offset.data());
     node_at_narrowing_ = node_position_;
+    index_contacts();
 }
 
 void Membrane::rebuild(const Particles& p, double skin) {
@@ -367,25 +422,28 @@ void Membrane::rebuild(const Particles& p, double skin) {
     node_at_build_ = node_position_;
 }
 
-void Membrane::update_faces() {
-    for (std::size_t t = 0; t < triangles_.size(); ++t) {
-        const Vec3 area = outward_area(t);
-        face_area_.set(t, area);
-        face_inward_.set(t, (-1.0 / norm(area)) * area);
-    }
-}
-
 double Membrane::compute_forces(const Particles& p, const MaterialTable& materials, double dt) {
     struct Near {
         TrianglePoint at;
         double distance2; // squared, from the nearest point; infinite for one not looked at
         double side;      // of that point's offset along the triangle's inward normal
     };
-    update_faces();
+    // The slanted edges' family spans the mesh: its mean is one sum, in
+    // edge order, between the shares' measures and tensions.
+    const std::uint32_t slanted = family_start_[rings_], slanted_end = family_start_[rings_ + 1];
+    double slanted_mean = 0.0;
+    for (std::uint32_t e = slanted; e < slanted_end; ++e)
+        slanted_mean += edge_length_[e];
+    slanted_mean /= static_cast<double>(slanted_end - slanted);
+    const double stiffness = edge_stiffness();
     // Taken in the blocks: a pass after them would read every block's
     // contacts on one core.
     std::atomic<double> largest_overlap{0.0};
-    blocks_.for_each(p.size(), [&](std::size_t first_particle, std::size_t last_particle) {
+    blocks_.for_each(p.size(), [&](std::size_t first_particle, std::size_t last_particle,
+                                   BlockShare share) {
+        const MeshShare mesh = mesh_share(share);
+        for (std::uint32_t e = mesh.first_slanted; e < mesh.last_slanted; ++e)
+            edge_tension_[e] = tension(stiffness, edge_length_[e], slanted_mean);
         static thread_local std::vector<Near> near;
         double largest = 0.0;
         for (std::size_t i = first_particle; i != last_particle; ++i) {
@@ -434,8 +492,7 @@ double Membrane::compute_forces(const Particles& p, const MaterialTable& materia
             // square's rounding, so that only the others take a root.
             const auto beyond = [](double distance2, double bound) {
                 return distance2 > bound * bound * (1.0 + 1e-12) ||
-                       (distance2 > bound * bound * (1.0 - 1e-12) &&
-                        std::sqrt(distance2) > bound);
+                       (distance2 > bound * bound * (1.0 - 1e-12) && std::sqrt(distance2) > bound);
             };
             const auto find_escape = [&] {
                 nearest = std::sqrt(nearest2);
@@ -536,14 +593,13 @@ double Membrane::compute_forces(const Particles& p, const MaterialTable& materia
                     surface_v_end += n.at.weight[m] *
                                      (vm + (0.5 * dt / def_.node_mass) * node_force_.get(tri[m]));
                 }
-                const ContactState s{normal,
-                                     overlap,
-                                     p.radius[i],
-                                     materials.any_viscous_damping()
-                                         ? 1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass)
-                                         : 0.0,
-                                     v - surface_v,
-                                     v_end - surface_v_end};
+                const ContactState s{
+                    normal,
+                    overlap,
+                    p.radius[i],
+                    materials.any_viscous_damping() ? 1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass) : 0.0,
+                    v - surface_v,
+                    v_end - surface_v_end};
                 // The membrane is frictionless: its contacts take no spring.
                 const Vec3 force = with_law(materials.law(), [&]<class Law>() {
                     auto law = materials.pair<Law>(p.material[i], def_.material);
@@ -561,55 +617,54 @@ double Membrane::compute_forces(const Particles& p, const MaterialTable& materia
         raise_to(largest_overlap, largest);
     });
     blocks_.end_step();
+    return largest_overlap.load();
+}
 
-    // Each edge resists stretching unlike its family: the even part, a
-    // bulge or a shortening, is relieved (no hoop tension), the uneven
-    // part, a node sinking into a pore, is not. A triangular lattice of
-    // springs k has a sheet stiffness E t = 2k / sqrt(3).
-    const double k_edge = std::sqrt(3.0) / 2.0 * def_.tension_stiffness;
-    for (std::size_t f = 0; f + 1 < family_start_.size(); ++f) {
-        const std::uint32_t first = family_start_[f], last = family_start_[f + 1];
-        double mean = 0.0;
-        for (std::uint32_t e = first; e < last; ++e) {
-            edge_delta_.set(e, node(edges_[e][1]) - node(edges_[e][0]));
-            edge_length_[e] = norm(edge_delta_.get(e));
-            mean += edge_length_[e];
-        }
-        mean /= static_cast<double>(last - first);
-        for (std::uint32_t e = first; e < last; ++e)
-            edge_tension_[e] = k_edge * (edge_length_[e] - mean) / edge_length_[e];
-    }
-    // Each node sums its faces' pressure, then its edges' springs, in a
-    // fixed order (faces and edges by index) in registers: a scatter from
-    // the faces and edges would chain every add through memory.
+void Membrane::node_forces(BlockShare share) {
+    // Each node sums its faces' pressure, its edges' springs, then its
+    // contacts' reactions, in a fixed order (faces and edges by index,
+    // contacts by candidate) in registers: a scatter from the faces and
+    // edges would chain every add through memory.
     const double third = -def_.pressure / 3.0;
-    for (std::size_t k = 0; k < node_count(); ++k) {
+    const double a = def_.damping;
+    const MeshShare s = mesh_share(share);
+    const double* weight[3] = {weight_.x.data(), weight_.y.data(), weight_.z.data()};
+    for (std::size_t k = s.first_node; k < s.last_node; ++k) {
         Vec3 f{};
-        for (std::uint32_t s = node_face_start_[k]; s < node_face_start_[k + 1]; ++s)
-            f += third * face_area_.get(node_faces_[s]);
-        for (std::uint32_t s = node_edge_start_[k]; s < node_edge_start_[k + 1]; ++s) {
-            const std::uint32_t e = node_edges_[s] >> 1;
-            const double tension = (node_edges_[s] & 1) != 0 ? -edge_tension_[e] : edge_tension_[e];
+        for (std::uint32_t c = node_face_start_[k]; c < node_face_start_[k + 1]; ++c)
+            f += third * face_area_.get(node_faces_[c]);
+        for (std::uint32_t c = node_edge_start_[k]; c < node_edge_start_[k + 1]; ++c) {
+            const std::uint32_t e = node_edges_[c] >> 1;
+            const double tension = (node_edges_[c] & 1) != 0 ? -edge_tension_[e] : edge_tension_[e];
             f += tension * edge_delta_.get(e);
         }
+        // A candidate clear of its grain holds a zero force (and a finite
+        // weight): adding it leaves f as it is, so no branch on the overlap
+        // (it would go either way at random).
+        for (std::uint32_t c = node_contact_start_[k]; c < node_contact_start_[k + 1]; ++c) {
+            const std::uint32_t candidate = node_contacts_[c] / 3, m = node_contacts_[c] % 3;
+            f += -weight[m][candidate] * contacts_.force.get(candidate);
+        }
+        f.x -= a * std::abs(f.x) * sign(node_velocity_.x[k]);
+        f.y -= a * std::abs(f.y) * sign(node_velocity_.y[k]);
+        f.z -= a * std::abs(f.z) * sign(node_velocity_.z[k]);
         node_force_.set(k, f);
     }
-    for (std::size_t k = 0; k < candidates_.size(); ++k) {
-        if (contacts_.overlap[k] <= 0.0)
-            continue;
-        const auto& tri = triangles_[candidates_.wall[k]];
-        const Vec3 f = contacts_.force.get(k), w = weight_.get(k);
-        node_force_.add(tri[0], -w.x * f);
-        node_force_.add(tri[1], -w.y * f);
-        node_force_.add(tri[2], -w.z * f);
-    }
-    const double a = def_.damping;
-    for (std::size_t k = 0; k < node_count(); ++k) {
-        node_force_.x[k] -= a * std::abs(node_force_.x[k]) * sign(node_velocity_.x[k]);
-        node_force_.y[k] -= a * std::abs(node_force_.y[k]) * sign(node_velocity_.y[k]);
-        node_force_.z[k] -= a * std::abs(node_force_.z[k]) * sign(node_velocity_.z[k]);
-    }
-    return largest_overlap.load();
+}
+
+void Membrane::index_contacts() {
+    node_contact_start_.assign(node_count() + 1, 0);
+    for (std::size_t k = 0; k < candidates_.size(); ++k)
+        for (std::uint32_t n : triangles_[candidates_.wall[k]])
+            ++node_contact_start_[n + 1];
+    for (std::size_t n = 0; n < node_count(); ++n)
+        node_contact_start_[n + 1] += node_contact_start_[n];
+    node_contacts_.resize(node_contact_start_.back());
+    std::vector<std::uint32_t> fill(node_contact_start_.begin(), node_contact_start_.end() - 1);
+    for (std::size_t k = 0; k < candidates_.size(); ++k)
+        for (std::uint32_t m = 0; m < 3; ++m)
+            node_contacts_[fill[triangles_[candidates_.wall[k]][m]]++] =
+                3 * static_cast<std::uint32_t>(k) + m;
 }
 
 double Membrane::volume() const {

@@ -14,6 +14,7 @@
 #include "engine/core/particle_blocks.hpp"
 
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <optional>
@@ -59,11 +60,26 @@ class Membrane {
 public:
     explicit Membrane(const MembraneDef& def); // throws InputError naming the bad parameter
 
+    // The work on the nodes, triangles and edges is dealt out by whole
+    // rings to the blocks of the step's loops (`share`, the whole mesh by
+    // default): a share's nodes stay in one core's cache from stage to
+    // stage, and the mesh's work is not left to one thread between the
+    // loops. Each node's, face's and edge's arithmetic is the same in any
+    // share, so the bits do not depend on the split.
+    //
+    // A step: kick_and_drift (with the particles' drift), follow_platens;
+    // shape (with the contact loop); update_candidates, compute_forces;
+    // node_forces and kick (with the particles' sum and kick).
+
     // Integration, as the particles': half kick and drift, then half kick.
     // The end rings are not integrated: they follow their platens.
-    void kick_and_drift(double dt);
-    void kick(double dt);
+    void kick_and_drift(double dt, BlockShare share = {});
+    void kick(double dt, BlockShare share = {});
     void follow_platens(double bottom_z, double top_z, double bottom_vz, double top_vz);
+    // The share's faces (area and inward normal), edges (length, and the
+    // tension of the hoop edges, whose family is its ring), and how far its
+    // nodes have moved since the build and the narrowing.
+    void shape(BlockShare share = {});
 
     // The grains' triangles, as the particles' pairs are kept: every
     // triangle within the radius plus the skin of each grain (rebuilt with
@@ -79,9 +95,11 @@ public:
     void update_candidates(const Particles& p, double skin, double margin, std::size_t rebuilds,
                            std::size_t lists);
     // The grains' contacts with the triangles (force on the particle), and
-    // the nodes' forces: pressure, springs, contact reactions, damping.
+    // the tension of the slanted edges (one family over the whole mesh).
     // Returns the largest contact overlap over its grain's radius.
     double compute_forces(const Particles& p, const MaterialTable& materials, double dt);
+    // The share's node forces: pressure, springs, contact reactions, damping.
+    void node_forces(BlockShare share = {});
 
     const WallPairList& candidates() const { return candidates_; }
     const ContactColumns& contacts() const { return contacts_; }
@@ -131,7 +149,21 @@ private:
                node >= node_count() - static_cast<std::size_t>(around_);
     }
     Vec3 outward_area(std::size_t t) const; // area x outward normal
-    void update_faces();                    // face_area_ and face_inward_ from the nodes
+    // A block's share of the mesh: rings [first_ring, last_ring), their
+    // nodes, the triangles above each of them, their hoop edges, and the
+    // slanted edges from each of them to the ring above.
+    struct MeshShare {
+        std::uint32_t first_ring, last_ring, first_node, last_node, first_triangle, last_triangle;
+        std::uint32_t first_slanted, last_slanted;
+    };
+    MeshShare mesh_share(BlockShare share) const;
+    void index_contacts(); // node_contact_start_, node_contacts_ from candidates_
+    // An edge spring's tension: a triangular lattice of springs k has a
+    // sheet stiffness E t = 2k / sqrt(3).
+    double edge_stiffness() const { return std::sqrt(3.0) / 2.0 * def_.tension_stiffness; }
+    static double tension(double stiffness, double length, double mean) {
+        return stiffness * (length - mean) / length;
+    }
     // The nearest of the triangles considered to a point, and the point's
     // distance from it, positive inside (signed_distance, find_escape).
     struct Nearest {
@@ -141,10 +173,8 @@ private:
     bool free(std::size_t t) const; // no node of it on an end ring
     // The largest squared distance a node has moved since the last build
     // and since the last narrowing (infinite before either).
-    struct NodeMoves {
-        double since_build2 = 0.0, since_narrowing2 = 0.0;
-    };
-    NodeMoves node_moves() const;
+    // Raised by each share's `shape`, taken (and reset) by update_candidates.
+    std::atomic<double> moved_since_build2_{0.0}, moved_since_narrowing2_{0.0};
     void rebuild(const Particles& p, double skin);  // within_skin_
     void narrow(const Particles& p, double margin); // candidates_ from within_skin_
 
@@ -153,7 +183,10 @@ private:
     Vec3Column node_position_, node_velocity_, node_force_;
     std::vector<std::array<std::uint32_t, 3>> triangles_; // counter-clockwise seen from outside
     std::vector<std::array<std::uint32_t, 2>> edges_;
-    std::vector<std::uint32_t> family_start_; // edges_ is sorted by family
+    // edges_ is sorted by family: ring r's hoop edges are family r, the
+    // slanted edges family rings_, sorted by their lower node.
+    std::vector<std::uint32_t> family_start_;
+    std::vector<std::uint32_t> slanted_start_; // the first slanted edge from each ring (rings_ + 1)
 
     WallPairList within_skin_; // `wall` holds the triangle
     WallPairList candidates_;  // of within_skin_, those within the margin
@@ -174,6 +207,10 @@ private:
     std::vector<double> edge_length_, edge_tension_;
     // Each node's faces, and its edges (2 e + 1 where it is the edge's second node).
     std::vector<std::uint32_t> node_face_start_, node_faces_, node_edge_start_, node_edges_;
+    // Each node's candidates, by candidate (3 k + m where it is node m of
+    // candidate k's triangle): a node gathers its contacts' reactions in
+    // the order a scatter over the candidates would add them.
+    std::vector<std::uint32_t> node_contact_start_, node_contacts_;
 
     // Triangle grid scratch.
     std::vector<std::uint32_t> cell_start_, cell_triangles_;

@@ -23,6 +23,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <type_traits>
 #include <vector>
 
 namespace crumble {
@@ -33,6 +34,14 @@ inline void raise_to(std::atomic<double>& seen, double m) {
     while (m > now && !seen.compare_exchange_weak(now, m)) {
     }
 }
+
+// A block's place among a loop's blocks, for work a stage deals out by
+// block rather than by particle (the membrane's nodes, Membrane::MeshShare):
+// block b of every loop runs on thread slot b whenever that slot is free, so
+// a share's data stays with one core from loop to loop.
+struct BlockShare {
+    std::size_t index = 0, count = 1;
+};
 
 class ParticleBlocks {
 public:
@@ -45,9 +54,10 @@ public:
     // towards equal measured times.
     void end_step();
 
-    // body(first, last) once for each block, in parallel. The blocks of the
-    // last split are used (and timed) while they cover n particles at the
-    // same parallelism; otherwise n is split evenly for this call.
+    // body(first, last) or body(first, last, share) once for each block, in
+    // parallel. The blocks of the last split are used (and timed) while they
+    // cover n particles at the same parallelism; otherwise n is split evenly
+    // for this call.
     template <class Body> void for_each(std::size_t n, const Body& body) const {
         if (covers(n)) {
             run(bounds_, body, seconds_.get());
@@ -76,13 +86,19 @@ private:
     template <class Body>
     static void run(const std::vector<std::size_t>& bounds, const Body& body, Seconds* seconds) {
         const std::size_t blocks = bounds.size() - 1;
+        const auto call = [&](std::size_t b) {
+            if constexpr (std::is_invocable_v<const Body&, std::size_t, std::size_t, BlockShare>)
+                body(bounds[b], bounds[b + 1], BlockShare{b, blocks});
+            else
+                body(bounds[b], bounds[b + 1]);
+        };
         if (blocks == 1) {
-            body(bounds[0], bounds[1]);
+            call(0);
             return;
         }
         run_blocks(blocks, [&](std::size_t b) {
             const auto start = std::chrono::steady_clock::now();
-            body(bounds[b], bounds[b + 1]);
+            call(b);
             if (seconds)
                 seconds[b].value +=
                     std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -264,12 +264,15 @@ Simulation::Simulation(WorldDef def)
 void Simulation::stage_drift() {
     // The largest squared moves since the lists' build and pruning.
     std::atomic<double> since_build{0.0}, since_prune{0.0};
-    blocks_.for_each(now_.particles.size(), [&](std::size_t first, std::size_t last) {
-        kick_drift_and_pack(now_.particles, first, last, now_.dt, pair_packing_);
-        const Displacement2 m = broad_phase_.displacement2(now_.particles, first, last);
-        raise_to(since_build, m.since_build);
-        raise_to(since_prune, m.since_prune);
-    });
+    blocks_.for_each(
+        now_.particles.size(), [&](std::size_t first, std::size_t last, BlockShare share) {
+            kick_drift_and_pack(now_.particles, first, last, now_.dt, pair_packing_);
+            const Displacement2 m = broad_phase_.displacement2(now_.particles, first, last);
+            raise_to(since_build, m.since_build);
+            raise_to(since_prune, m.since_prune);
+            if (membrane_)
+                membrane_->kick_and_drift(now_.dt, share);
+        });
     max_displacement2_ = {since_build.load(), since_prune.load()};
     for (std::size_t k = 0; k < now_.walls.size(); ++k) {
         WallDef& w = now_.walls[k];
@@ -291,10 +294,8 @@ void Simulation::stage_drift() {
         w.point += now_.dt * w.velocity;
         w.radius += now_.dt * w.radial_velocity;
     }
-    if (membrane_) {
-        membrane_->kick_and_drift(now_.dt);
+    if (membrane_)
         move_membrane_ends();
-    }
 }
 
 void Simulation::stage_neighbours() {
@@ -311,7 +312,8 @@ void Simulation::stage_neighbours() {
 void Simulation::stage_contacts() {
     const bool walls = !now_.walls.empty();
     std::atomic<double> largest{0.0};
-    contact_blocks_.for_each(now_.particles.size(), [&](std::size_t first, std::size_t last) {
+    contact_blocks_.for_each(now_.particles.size(), [&](std::size_t first, std::size_t last,
+                                                        BlockShare share) {
         double m = pair_forces(now_.particles, materials_, broad_phase_.pairs(), now_.pair_contacts,
                                pair_packing_, now_.dt, first, last, grain_material_, force_kernel_);
         if (walls)
@@ -320,6 +322,9 @@ void Simulation::stage_contacts() {
                                      broad_phase_.wall_pairs(), now_.wall_contacts, pair_packing_,
                                      now_.dt, first, last, grain_material_, force_kernel_));
         raise_to(largest, m);
+        // After the pairs, whose partner records the drift left in cache.
+        if (membrane_)
+            membrane_->shape(share);
     });
     note_overlap(largest.load());
     if (walls)
@@ -329,14 +334,18 @@ void Simulation::stage_contacts() {
 
 void Simulation::stage_finish() {
     const BoundaryContacts membrane = membrane_contacts();
-    blocks_.for_each(now_.particles.size(), [&](std::size_t first, std::size_t last) {
-        sum_particle_forces(now_.particles, materials_, broad_phase_.pairs(), now_.pair_contacts,
-                            broad_phase_.wall_pairs(), now_.wall_contacts, gravity_, membrane,
-                            first, last, force_kernel_);
-        kick(now_.particles, first, last, now_.dt);
-    });
-    if (membrane_)
-        membrane_->kick(now_.dt);
+    blocks_.for_each(
+        now_.particles.size(), [&](std::size_t first, std::size_t last, BlockShare share) {
+            // First, while the membrane's contacts and faces are in cache.
+            if (membrane_) {
+                membrane_->node_forces(share);
+                membrane_->kick(now_.dt, share);
+            }
+            sum_particle_forces(now_.particles, materials_, broad_phase_.pairs(),
+                                now_.pair_contacts, broad_phase_.wall_pairs(), now_.wall_contacts,
+                                gravity_, membrane, first, last, force_kernel_);
+            kick(now_.particles, first, last, now_.dt);
+        });
     now_.time += now_.dt;
     ++now_.steps;
     stress_current_ = false;
@@ -388,8 +397,11 @@ void Simulation::evaluate_forces(double spring_dt) {
     note_overlap(compute_wall_forces(blocks_, now_.particles, materials_, now_.walls,
                                      broad_phase_.wall_pairs(), now_.wall_contacts, pair_packing_,
                                      spring_dt, now_.wall_loads, force_kernel_));
-    if (membrane_)
+    if (membrane_) {
+        membrane_->shape();
         update_membrane(spring_dt);
+        membrane_->node_forces();
+    }
     sum_particle_forces(blocks_, now_.particles, materials_, broad_phase_.pairs(),
                         now_.pair_contacts, broad_phase_.wall_pairs(), now_.wall_contacts, gravity_,
                         membrane_contacts(), force_kernel_);

@@ -245,12 +245,17 @@ private:
     //                                                        nodes, max_displacement2_
     //  stage_neighbours   positions, walls                   pair and wall lists (on rebuild),
     //                                                        blocks, storage order (sort)
-    //  stage_contacts     partner records, lists, springs    pair and wall contacts (springs,
-    //                                                        loads), wall loads, overlap
-    //  update_membrane    positions, velocities, membrane    membrane contacts and nodes'
-    //                                                        forces, overlap
-    //  stage_finish       contacts' loads, gravity           force, torque, velocity, spin
-    //                                                        (the second half kick), time
+    //  stage_contacts     partner records, lists, springs,   pair and wall contacts (springs,
+    //                     membrane nodes                     loads), wall loads, overlap,
+    //                                                        membrane faces and edges
+    //  update_membrane    positions, velocities, membrane    membrane contacts, slanted
+    //                                                        edges' tension, overlap
+    //  stage_finish       contacts' loads, gravity,          force, torque, velocity, spin
+    //                     membrane faces, edges, contacts    (the second half kick), time,
+    //                                                        membrane nodes' force, velocity
+    //
+    // The membrane's nodes, faces and edges are dealt out to the loops'
+    // blocks by rings (Membrane::kick_and_drift, shape, node_forces, kick).
     //  check_breakage     stress (summed from the loads)     storage (splits), lists, dt
     void stage_drift();
     void stage_neighbours();
