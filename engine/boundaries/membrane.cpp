@@ -492,7 +492,8 @@ double Membrane::compute_forces(const Particles& p, const MaterialTable& materia
             // square's rounding, so that only the others take a root.
             const auto beyond = [](double distance2, double bound) {
                 return distance2 > bound * bound * (1.0 + 1e-12) ||
-                       (distance2 > bound * bound * (1.0 - 1e-12) && std::sqrt(distance2) > bound);
+                       (distance2 > bound * bound * (1.0 - 1e-12) &&
+                        std::sqrt(distance2) > bound);
             };
             const auto find_escape = [&] {
                 nearest = std::sqrt(nearest2);
@@ -593,13 +594,14 @@ double Membrane::compute_forces(const Particles& p, const MaterialTable& materia
                     surface_v_end += n.at.weight[m] *
                                      (vm + (0.5 * dt / def_.node_mass) * node_force_.get(tri[m]));
                 }
-                const ContactState s{
-                    normal,
-                    overlap,
-                    p.radius[i],
-                    materials.any_viscous_damping() ? 1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass) : 0.0,
-                    v - surface_v,
-                    v_end - surface_v_end};
+                const ContactState s{normal,
+                                     overlap,
+                                     p.radius[i],
+                                     materials.any_viscous_damping()
+                                         ? 1.0 / (p.inv_mass[i] + 1.0 / def_.node_mass)
+                                         : 0.0,
+                                     v - surface_v,
+                                     v_end - surface_v_end};
                 // The membrane is frictionless: its contacts take no spring.
                 const Vec3 force = with_law(materials.law(), [&]<class Law>() {
                     auto law = materials.pair<Law>(p.material[i], def_.material);
