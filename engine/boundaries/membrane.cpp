@@ -266,7 +266,7 @@ void Membrane::shape(BlockShare share) {
     for (std::uint32_t e = s.first_slanted; e < s.last_slanted; ++e)
         measure(e);
     // Both of update_candidates' tests in this one pass over the nodes.
-    if (node_at_build_.x.size() != node_count() || node_at_narrowing_.x.size() != node_count())
+    if (!moves_measured())
         return;
     double since_build2 = 0.0, since_narrowing2 = 0.0;
     for (std::size_t k = s.first_node; k < s.last_node; ++k) {
@@ -281,8 +281,7 @@ void Membrane::shape(BlockShare share) {
 
 void Membrane::update_candidates(const Particles& p, double skin, double margin,
                                  std::size_t rebuilds, std::size_t lists) {
-    const bool measured =
-        node_at_build_.x.size() == node_count() && node_at_narrowing_.x.size() == node_count();
+    const bool measured = moves_measured();
     const double since_build2 = measured ? moved_since_build2_.exchange(0.0) : INFINITY;
     const double since_narrowing2 = measured ? moved_since_narrowing2_.exchange(0.0) : INFINITY;
     if (built_with_ != rebuilds || since_build2 > 0.25 * skin * skin) {

@@ -172,9 +172,13 @@ private:
     };
     bool free(std::size_t t) const; // no node of it on an end ring
     // The largest squared distance a node has moved since the last build
-    // and since the last narrowing (infinite before either).
-    // Raised by each share's `shape`, taken (and reset) by update_candidates.
+    // and since the last narrowing: raised by each share's `shape`, taken
+    // (and reset) by update_candidates. Measured only once both have been.
     std::atomic<double> moved_since_build2_{0.0}, moved_since_narrowing2_{0.0};
+    bool moves_measured() const {
+        return node_at_build_.x.size() == node_count() &&
+               node_at_narrowing_.x.size() == node_count();
+    }
     void rebuild(const Particles& p, double skin);  // within_skin_
     void narrow(const Particles& p, double margin); // candidates_ from within_skin_
 

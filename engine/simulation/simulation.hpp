@@ -253,10 +253,10 @@ private:
     //  stage_finish       contacts' loads, gravity,          force, torque, velocity, spin
     //                     membrane faces, edges, contacts    (the second half kick), time,
     //                                                        membrane nodes' force, velocity
+    //  check_breakage     stress (summed from the loads)     storage (splits), lists, dt
     //
     // The membrane's nodes, faces and edges are dealt out to the loops'
     // blocks by rings (Membrane::kick_and_drift, shape, node_forces, kick).
-    //  check_breakage     stress (summed from the loads)     storage (splits), lists, dt
     void stage_drift();
     void stage_neighbours();
     void stage_contacts();
