@@ -12,6 +12,7 @@
 
 #include <xsimd/xsimd.hpp>
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 
@@ -26,6 +27,34 @@ inline double select(bool c, double a, double b) {
 }
 template <class Mask, class T> inline Vec3T<T> select(const Mask& c, Vec3T<T> a, Vec3T<T> b) {
     return {select(c, a.x, b.x), select(c, a.y, b.y), select(c, a.z, b.z)};
+}
+
+// a * b + c rounded once where the build has fused multiply-adds, and
+// twice where it has none, alike in a scalar and in every lane of a batch:
+// xsimd 8 has no AVX-512 fma of its own (its generic one multiplies, then
+// adds), and std::fma without the instructions is a slow library call.
+inline double mul_add(double a, double b, double c) {
+#if defined(__FMA__)
+    return std::fma(a, b, c);
+#else
+    return a * b + c;
+#endif
+}
+template <class A>
+inline xsimd::batch<double, A> mul_add(const xsimd::batch<double, A>& a,
+                                       const xsimd::batch<double, A>& b,
+                                       const xsimd::batch<double, A>& c) {
+#if defined(__AVX512F__)
+    if constexpr (xsimd::batch<double, A>::size == 8)
+        return _mm512_fmadd_pd(a, b, c);
+#endif
+#if defined(__FMA__)
+    if constexpr (xsimd::batch<double, A>::size == 4)
+        return _mm256_fmadd_pd(a, b, c);
+    if constexpr (xsimd::batch<double, A>::size == 2)
+        return _mm_fmadd_pd(a, b, c);
+#endif
+    return a * b + c;
 }
 
 template <class T> struct Lanes;

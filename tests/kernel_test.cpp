@@ -278,6 +278,34 @@ TEST_CASE("Record lanes: a gathered line is the lanes' records transposed, and s
             CHECK(float_out[8 * l + f] == float(1.0 + (double(f) + 0.49) * 0x1p-23));
 }
 
+TEST_CASE("mul_add rounds once where the build fuses, twice where it cannot, alike in a scalar "
+          "and in every lane",
+          "[kernel]") {
+    // (1 + 2^-30)(1 - 2^-30) = 1 - 2^-60 rounds to 1 as a product: fused,
+    // a b - 1 is -2^-60; multiplied, then added, it is 0.
+    const double a = 1.0 + 0x1p-30, b = 1.0 - 0x1p-30, c = -1.0;
+#if defined(__FMA__)
+    const double expected = -0x1p-60;
+#else
+    const double expected = 0.0;
+#endif
+    CHECK(mul_add(a, b, c) == expected);
+    const SimdDouble lanes = mul_add(SimdDouble(a), SimdDouble(b), SimdDouble(c));
+    for (std::size_t l = 0; l < SimdDouble::size; ++l)
+        CHECK(lanes.get(l) == expected);
+    std::mt19937_64 random(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (int k = 0; k < 1000; ++k) {
+        alignas(64) double x[SimdDouble::size], y[SimdDouble::size], z[SimdDouble::size];
+        for (std::size_t l = 0; l < SimdDouble::size; ++l)
+            x[l] = u(random), y[l] = u(random), z[l] = u(random);
+        const SimdDouble r = mul_add(SimdDouble::load_aligned(x), SimdDouble::load_aligned(y),
+                                     SimdDouble::load_aligned(z));
+        for (std::size_t l = 0; l < SimdDouble::size; ++l)
+            REQUIRE(r.get(l) == mul_add(x[l], y[l], z[l]));
+    }
+}
+
 TEST_CASE("SIMD pair kernel equals the scalar reference on random and edge-case pairs",
           "[kernel]") {
     for (int materials : {1, 3})

@@ -331,8 +331,12 @@ TEST_CASE("the membrane's mesh dealt out by rings to 2, 3 and 4 blocks gives the
     // Fragments pressed into the sheet at 4 MPa: contacts on nodes of every
     // share, and on the rings where two shares meet. 3 and 4 blocks split
     // the rings unevenly; a node, face or edge a share left out, or took
-    // twice, would change the bits.
-    const WorldDef w = pressed_fragments(4e6, {0.08e-3, 0.03e-3}, 20, 5);
+    // twice, would change the bits. With 39 nodes a ring (the paper's
+    // specimen's), a share's faces, edges and nodes start at another offset
+    // from a batch's lanes in each split: a lane that rounds unlike a
+    // single one would change them too.
+    WorldDef w = pressed_fragments(4e6, {0.08e-3, 0.03e-3}, 20, 5);
+    w.membrane->nodes_around = 39;
     const int rings = Membrane(*w.membrane).rings();
     REQUIRE((rings % 3 != 0 && rings % 4 != 0));
     const auto run = [&](int blocks) {

@@ -1,6 +1,7 @@
 #include "engine/boundaries/membrane.hpp"
 
 #include "engine/core/errors.hpp"
+#include "kernels/lanes.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -21,6 +22,49 @@ double sign(double v) {
 std::array<std::uint32_t, 2> edge_key(std::uint32_t a, std::uint32_t b) {
     return {std::min(a, b), std::max(a, b)};
 }
+
+// Entries first ... last - 1 of the mesh's columns: batches, then single
+// lanes for the rest, with the same operations, so that an entry's bits do
+// not depend on where a share's bounds put it.
+template <class Kernel> void for_lanes(std::size_t first, std::size_t last, Kernel&& kernel) {
+    std::size_t i = first;
+    for (; i + SimdDouble::size <= last; i += SimdDouble::size)
+        kernel.template operator()<SimdDouble>(i);
+    for (; i < last; ++i)
+        kernel.template operator()<double>(i);
+}
+
+template <class T> Vec3T<T> load(const Vec3Column& c, std::size_t i) {
+    return {Lanes<T>::load(c.x.data() + i), Lanes<T>::load(c.y.data() + i),
+            Lanes<T>::load(c.z.data() + i)};
+}
+template <class T> void store(Vec3Column& c, std::size_t i, Vec3T<T> v) {
+    Lanes<T>::store(c.x.data() + i, v.x);
+    Lanes<T>::store(c.y.data() + i, v.y);
+    Lanes<T>::store(c.z.data() + i, v.z);
+}
+
+// The multiply-adds are explicit, so that a batch and a single lane round
+// alike whatever the compiler contracts. Their order is the one GCC's
+// contraction gave dot(a, a) in the scalar code (x² added to y², then z²),
+// so the mesh keeps the bits it had.
+template <class T> T length_squared(Vec3T<T> a) {
+    return mul_add(a.z, a.z, mul_add(a.x, a.x, a.y * a.y));
+}
+// (GCC 12 warns that the AVX-512 root's own undefined pass-through operand
+// is uninitialized once inlined: the false positive kernels/lanes.hpp describes.)
+#if !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+template <class T> T length(Vec3T<T> a) {
+    using std::sqrt;
+    return sqrt(length_squared(a));
+}
+#if !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 } // namespace
 
@@ -150,12 +194,6 @@ Membrane::Membrane(const MembraneDef& def) : def_(def), around_(def.nodes_around
             node_edges_[edge_fill[edges_[e][end]]++] = 2 * e + end;
 }
 
-Vec3 Membrane::outward_area(std::size_t t) const {
-    const auto& tri = triangles_[t];
-    const Vec3 a = node(tri[0]), b = node(tri[1]), c = node(tri[2]);
-    return 0.5 * cross(b - a, c - a);
-}
-
 Membrane::MeshShare Membrane::mesh_share(BlockShare share) const {
     const auto ring = [&](std::size_t b) {
         return static_cast<std::uint32_t>(static_cast<std::size_t>(rings_) * b / share.count);
@@ -239,44 +277,56 @@ void Membrane::restore(MembraneState s) {
 
 void Membrane::shape(BlockShare share) {
     const MeshShare s = mesh_share(share);
-    for (std::size_t t = s.first_triangle; t < s.last_triangle; ++t) {
-        const Vec3 area = outward_area(t);
-        face_area_.set(t, area);
-        face_inward_.set(t, (-1.0 / norm(area)) * area);
-    }
-    const auto measure = [&](std::uint32_t e) {
-        edge_delta_.set(e, node(edges_[e][1]) - node(edges_[e][0]));
-        edge_length_[e] = norm(edge_delta_.get(e));
+    // The face vectors and edges first, then their lengths in batches: the
+    // roots and divisions, one a face and one or two an edge, are the
+    // mesh's cost, and independent.
+    for (std::size_t t = s.first_triangle; t < s.last_triangle; ++t)
+        face_area_.set(t, outward_area(t));
+    for_lanes(s.first_triangle, s.last_triangle, [&]<class T>(std::size_t t) {
+        const Vec3T<T> area = load<T>(face_area_, t);
+        store(face_inward_, t, (T(-1.0) / length(area)) * area);
+    });
+    const auto measure = [&](std::uint32_t first, std::uint32_t last) {
+        for (std::uint32_t e = first; e < last; ++e)
+            edge_delta_.set(e, node(edges_[e][1]) - node(edges_[e][0]));
+        for_lanes(first, last, [&]<class T>(std::size_t e) {
+            Lanes<T>::store(edge_length_.data() + e, length(load<T>(edge_delta_, e)));
+        });
     };
     // Each edge resists stretching unlike its family: the even part, a
     // bulge or a shortening, is relieved (no hoop tension), the uneven
     // part, a node sinking into a pore, is not.
-    const double stiffness = edge_stiffness();
+    measure(family_start_[s.first_ring], family_start_[s.last_ring]);
     for (std::uint32_t f = s.first_ring; f < s.last_ring; ++f) {
         const std::uint32_t first = family_start_[f], last = family_start_[f + 1];
         double mean = 0.0;
-        for (std::uint32_t e = first; e < last; ++e) {
-            measure(e);
-            mean += edge_length_[e];
-        }
-        mean /= static_cast<double>(last - first);
         for (std::uint32_t e = first; e < last; ++e)
-            edge_tension_[e] = tension(stiffness, edge_length_[e], mean);
+            mean += edge_length_[e];
+        set_tensions(first, last, mean / static_cast<double>(last - first));
     }
-    for (std::uint32_t e = s.first_slanted; e < s.last_slanted; ++e)
-        measure(e);
+    measure(s.first_slanted, s.last_slanted);
     // Both of update_candidates' tests in this one pass over the nodes.
     if (!moves_measured())
         return;
     double since_build2 = 0.0, since_narrowing2 = 0.0;
-    for (std::size_t k = s.first_node; k < s.last_node; ++k) {
-        const Vec3 x = node(k);
-        const Vec3 b = x - node_at_build_.get(k), n = x - node_at_narrowing_.get(k);
-        since_build2 = std::max(since_build2, dot(b, b));
-        since_narrowing2 = std::max(since_narrowing2, dot(n, n));
-    }
+    for_lanes(s.first_node, s.last_node, [&]<class T>(std::size_t k) {
+        const Vec3T<T> x = load<T>(node_position_, k);
+        since_build2 = std::max(
+            since_build2, Lanes<T>::reduce_max(length_squared(x - load<T>(node_at_build_, k))));
+        since_narrowing2 =
+            std::max(since_narrowing2,
+                     Lanes<T>::reduce_max(length_squared(x - load<T>(node_at_narrowing_, k))));
+    });
     raise_to(moved_since_build2_, since_build2);
     raise_to(moved_since_narrowing2_, since_narrowing2);
+}
+
+void Membrane::set_tensions(std::uint32_t first, std::uint32_t last, double mean) {
+    const double stiffness = edge_stiffness();
+    for_lanes(first, last, [&]<class T>(std::size_t e) {
+        const T length = Lanes<T>::load(edge_length_.data() + e);
+        Lanes<T>::store(edge_tension_.data() + e, T(stiffness) * (length - T(mean)) / length);
+    });
 }
 
 void Membrane::update_candidates(const Particles& p, double skin, double margin,
@@ -434,15 +484,13 @@ double Membrane::compute_forces(const Particles& p, const MaterialTable& materia
     for (std::uint32_t e = slanted; e < slanted_end; ++e)
         slanted_mean += edge_length_[e];
     slanted_mean /= static_cast<double>(slanted_end - slanted);
-    const double stiffness = edge_stiffness();
     // Taken in the blocks: a pass after them would read every block's
     // contacts on one core.
     std::atomic<double> largest_overlap{0.0};
     blocks_.for_each(p.size(), [&](std::size_t first_particle, std::size_t last_particle,
                                    BlockShare share) {
         const MeshShare mesh = mesh_share(share);
-        for (std::uint32_t e = mesh.first_slanted; e < mesh.last_slanted; ++e)
-            edge_tension_[e] = tension(stiffness, edge_length_[e], slanted_mean);
+        set_tensions(mesh.first_slanted, mesh.last_slanted, slanted_mean);
         static thread_local std::vector<Near> near;
         double largest = 0.0;
         for (std::size_t i = first_particle; i != last_particle; ++i) {

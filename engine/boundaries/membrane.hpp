@@ -148,7 +148,11 @@ private:
         return node < static_cast<std::size_t>(around_) ||
                node >= node_count() - static_cast<std::size_t>(around_);
     }
-    Vec3 outward_area(std::size_t t) const; // area x outward normal
+    Vec3 outward_area(std::size_t t) const { // area x outward normal
+        const auto& tri = triangles_[t];
+        const Vec3 a = node(tri[0]), b = node(tri[1]), c = node(tri[2]);
+        return 0.5 * cross(b - a, c - a);
+    }
     // A block's share of the mesh: rings [first_ring, last_ring), their
     // nodes, the triangles above each of them, their hoop edges, and the
     // slanted edges from each of them to the ring above.
@@ -158,12 +162,11 @@ private:
     };
     MeshShare mesh_share(BlockShare share) const;
     void index_contacts(); // node_contact_start_, node_contacts_ from candidates_
-    // An edge spring's tension: a triangular lattice of springs k has a
+    // An edge spring's stiffness: a triangular lattice of springs k has a
     // sheet stiffness E t = 2k / sqrt(3).
     double edge_stiffness() const { return std::sqrt(3.0) / 2.0 * def_.tension_stiffness; }
-    static double tension(double stiffness, double length, double mean) {
-        return stiffness * (length - mean) / length;
-    }
+    // The tensions of edges first ... last - 1 of one family, whose mean length is `mean`.
+    void set_tensions(std::uint32_t first, std::uint32_t last, double mean);
     // The nearest of the triangles considered to a point, and the point's
     // distance from it, positive inside (signed_distance, find_escape).
     struct Nearest {
