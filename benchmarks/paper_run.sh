@@ -13,11 +13,13 @@
 # Builds that give the same bits do the same work per step; otherwise the
 # ratio is of steps, not of physics done. $CRUMBLE_THREADS sets the worker
 # threads of the timed runs (default: all cores; the study runs each
-# realisation at 1).
+# realisation at 1). $CRUMBLE_BENCH_SCENE runs another of the paper's
+# scenes instead (scenes/triaxial/sigma4-q20.toml, say; give it its own
+# $CRUMBLE_BENCH_DIR).
 set -euo pipefail
 base=$1 new=$2 rounds=$3 seconds=$4 strain=${5:-0.05}
 here=$(cd "$(dirname "$0")/.." && pwd)
-scene=$here/scenes/triaxial/sigma1-q20.toml
+scene=${CRUMBLE_BENCH_SCENE:-$here/scenes/triaxial/sigma1-q20.toml}
 dir=${CRUMBLE_BENCH_DIR:-/tmp/crumble-paper-run}
 cadence=(--set output.checkpoint_every=0.005)
 threads=()

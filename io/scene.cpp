@@ -285,6 +285,29 @@ std::optional<BreakageSettings> read_breakage(TomlTable& br) {
     if (separates(b.sibling_contact) && b.relax_steps == 0)
         br.fail("sibling_contact", "\"separating\" and \"separating_capped\" release the "
                                    "halves' overlap over breakage.relax_steps, which is 0: set it");
+    b.relax_end = br.choice("relax_end", {{"steps", RelaxEnd::steps}, {"quiet", RelaxEnd::quiet}},
+                            RelaxEnd::steps);
+    if (b.relax_end == RelaxEnd::steps) {
+        for (const char* key : {"relax_quiet", "relax_min_steps"})
+            if (br.has(key))
+                br.fail(key, "is read only with relax_end = \"quiet\"");
+    } else {
+        if (b.relax_steps == 0)
+            br.fail("relax_end", "\"quiet\" ends a relaxation of at most relax_steps steps, "
+                                 "which is 0: set it");
+        if (separates(b.sibling_contact))
+            br.fail("relax_end", "\"quiet\" may end a relaxation before the halves of "
+                                 "sibling_contact = \"separating\" or \"separating_capped\" "
+                                 "have parted: use relax_end = \"steps\"");
+        b.relax_quiet = br.non_negative("relax_quiet", b.relax_quiet);
+        if (!(b.relax_quiet < 1.0))
+            br.fail("relax_quiet", "must be below 1, got " + number_text(b.relax_quiet));
+        b.relax_min_steps = br.count("relax_min_steps", b.relax_steps / 5);
+        if (b.relax_min_steps > b.relax_steps)
+            br.fail("relax_min_steps", "must not exceed relax_steps (" +
+                                           std::to_string(b.relax_steps) + "), got " +
+                                           std::to_string(b.relax_min_steps));
+    }
     b.criterion = static_cast<BreakageCriterion>(br.choice("criterion", criterion_names(), 0));
     b.density_scaling = br.boolean("density_scaling").value_or(false);
     b.density_scaling_below = br.non_negative("density_scaling_below", 0.0);

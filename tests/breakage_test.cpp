@@ -292,6 +292,62 @@ TEST_CASE("Check and relax repeats until a check finds no breakage", "[breakage]
     CHECK(sim->check_breakage() == 0);        // the loop ended on a clean check
 }
 
+TEST_CASE("A relaxation runs its steps, or ends once the grains are quiet again",
+          "[breakage][relax]") {
+    BreakageSettings b;
+    std::uint64_t steps = 0, looks = 0;
+    const auto step = [&] { ++steps; };
+    // A split's energy: a rise over 50 steps to 11 times the start, then an
+    // exponential decay with a scale of 30 steps.
+    const auto split = [&] {
+        ++looks;
+        const double s = static_cast<double>(steps);
+        return s <= 50.0 ? 1.0 + 10.0 * s / 50.0 : 1.0 + 10.0 * std::exp(-(s - 50.0) / 30.0);
+    };
+    SECTION("a fixed relaxation takes its steps and never looks") {
+        CHECK(relax(b, 1000, 0, step, split) == 1000);
+        CHECK(steps == 1000);
+        CHECK(looks == 0);
+    }
+    b.relax_end = RelaxEnd::quiet;
+    SECTION("it ends at the first look once the rise has fallen to the fraction") {
+        // 10 exp(-(s - 50) / 30) <= 0.05 x 10 from s = 50 + 30 ln 20 = 139.9;
+        // <= 0.2 x 10 from 50 + 30 ln 5 = 98.3.
+        for (const auto& [fraction, expected] :
+             {std::pair{0.05, std::uint64_t{140}}, std::pair{0.2, std::uint64_t{100}}}) {
+            INFO("relax_quiet " << fraction);
+            b.relax_quiet = fraction;
+            steps = looks = 0;
+            CHECK(relax(b, 1000, 0, step, split) == expected);
+            CHECK(steps == expected);
+            CHECK(looks == 1 + expected / relax_look_every); // the start, then every 10 steps
+        }
+    }
+    SECTION("not before its least steps, when calmer from the start") {
+        const auto calming = [&] { return 1.0 - static_cast<double>(steps) / 2000.0; };
+        CHECK(relax(b, 1000, 200, step, calming) == 200);
+        steps = 0;
+        CHECK(relax(b, 1000, 205, step, calming) == 210); // the next look
+    }
+    SECTION("never past its most steps") {
+        const auto rising = [&] { return 1.0 + static_cast<double>(steps); };
+        CHECK(relax(b, 995, 0, step, rising) == 995);
+        CHECK(steps == 995);
+        steps = 0;
+        CHECK(relax(b, 120, 0, step, split) == 120); // still above 5 % of the rise
+    }
+}
+
+TEST_CASE("The kinetic energy is the energies' translational and rotational parts",
+          "[breakage][relax]") {
+    auto sim = simulation_from(crushing_block());
+    for (int s = 0; s < 500; ++s)
+        sim->step();
+    const Energies e = sim->energies();
+    REQUIRE(e.translational > 0.0);
+    CHECK(sim->kinetic_energy() == Approx(e.translational + e.rotational).epsilon(1e-15));
+}
+
 TEST_CASE("The time step follows the smallest fragment, unless density is scaled", "[breakage]") {
     for (bool scaled : {false, true}) {
         auto sim = simulation_from(crushing_block(scaled ? "density_scaling = true\n" : ""));
@@ -514,6 +570,32 @@ TEST_CASE("Breakage scene keys are checked", "[breakage][scene]") {
     separating.world.breakage->relax_steps = 0;
     CHECK_THROWS_WITH(Simulation(separating.world), Catch::Contains("breakage.sibling_contact") &&
                                                         Catch::Contains("relax_steps"));
+    // A relaxation that ends when quiet: its keys only with it, a count to
+    // end within, and never before separating halves have parted.
+    const std::string relax = grain + "[breakage]\nrelax_steps = 1000\n";
+    CHECK_THROWS_WITH(parse_scene(relax + "relax_quiet = 0.1\n", "s.toml", "."),
+                      Catch::Contains("breakage.relax_quiet") && Catch::Contains("relax_end"));
+    CHECK_THROWS_WITH(parse_scene(relax + "relax_min_steps = 10\n", "s.toml", "."),
+                      Catch::Contains("breakage.relax_min_steps") && Catch::Contains("relax_end"));
+    CHECK_THROWS_WITH(parse_scene(grain + "[breakage]\nrelax_end = \"quiet\"\n", "s.toml", "."),
+                      Catch::Contains("breakage.relax_end") && Catch::Contains("relax_steps"));
+    CHECK_THROWS_WITH(parse_scene(relax + "relax_end = \"calm\"\n", "s.toml", "."),
+                      Catch::Contains("breakage.relax_end") && Catch::Contains("\"quiet\""));
+    CHECK_THROWS_WITH(
+        parse_scene(relax + "relax_end = \"quiet\"\nsibling_contact = \"separating\"\n", "s.toml",
+                    "."),
+        Catch::Contains("breakage.relax_end") && Catch::Contains("parted"));
+    CHECK_THROWS_WITH(
+        parse_scene(relax + "relax_end = \"quiet\"\nrelax_quiet = 1\n", "s.toml", "."),
+        Catch::Contains("breakage.relax_quiet") && Catch::Contains("below 1"));
+    CHECK_THROWS_WITH(
+        parse_scene(relax + "relax_end = \"quiet\"\nrelax_min_steps = 1001\n", "s.toml", "."),
+        Catch::Contains("breakage.relax_min_steps") && Catch::Contains("1000"));
+    const Scene quiet = parse_scene(relax + "relax_end = \"quiet\"\n", "s.toml", ".");
+    REQUIRE(quiet.world.breakage);
+    CHECK(quiet.world.breakage->relax_end == RelaxEnd::quiet);
+    CHECK(quiet.world.breakage->relax_quiet == 0.05);
+    CHECK(quiet.world.breakage->relax_min_steps == 200); // a fifth of relax_steps
     CHECK_THROWS_WITH(parse_scene(grain + "[breakage]\nweibull_m = -1\n", "s.toml", "."),
                       Catch::Contains("breakage.weibull_m") && Catch::Contains("positive"));
     const Scene off = parse_scene(grain + "[breakage]\nenabled = false\n", "s.toml", ".");

@@ -19,6 +19,10 @@ namespace {
 struct Run {
     std::vector<TriaxialRow> rows;
     std::map<std::string, std::string> stages;
+    std::uint64_t shear_steps = 0;
+    // The fewest steps between two checks that broke grains (in shear), seen
+    // as the breakage count's jumps.
+    std::uint64_t fewest_between_rounds = UINT64_MAX;
 };
 
 // The grains' largest friction while the protocol compresses them, and in shear.
@@ -54,12 +58,25 @@ Run triaxial(const std::string& breakage, const std::string& boundary,
     };
     cb.on_row = [&](const TriaxialRow& row, Simulation&) { run.rows.push_back(row); };
     bool shearing = false;
+    std::size_t breakages = 0;
+    std::uint64_t last_round = 0;
     cb.on_step = [&](const Simulation& sim) {
         if (frictions && !shearing)
             frictions->compression = std::max(frictions->compression, largest_friction(sim));
+        if (!shearing)
+            return;
+        ++run.shear_steps;
+        if (sim.breakages() != breakages) {
+            if (last_round > 0)
+                run.fewest_between_rounds =
+                    std::min(run.fewest_between_rounds, run.shear_steps - last_round);
+            breakages = sim.breakages();
+            last_round = run.shear_steps;
+        }
     };
     cb.on_shear_start = [&](const Simulation& sim) {
         shearing = true;
+        breakages = sim.breakages();
         if (frictions)
             frictions->shear = largest_friction(sim);
     };
@@ -135,6 +152,24 @@ TEST_CASE(
         INFO("at axial strain " << r.axial_strain << ", dt " << r.dt);
         CHECK(inverse_duration(r) == Approx(inverse_duration(weak.rows.front())).epsilon(0.02));
     }
+}
+
+TEST_CASE("Triaxial: relaxations that end when the grains are quiet shear as far in fewer steps, "
+          "none shorter than its least",
+          "[triaxial][relax]") {
+    const std::string weak = "[breakage]\nq0 = 5e6\nrelax_steps = 300\n";
+    const Run fixed = triaxial(weak, "membrane", "", nullptr, 0.02);
+    const Run quiet = triaxial(weak + "relax_end = \"quiet\"\nrelax_min_steps = 60\n", "membrane",
+                               "", nullptr, 0.02);
+    for (const Run* run : {&fixed, &quiet}) {
+        REQUIRE(run->rows.size() == 200);
+        CHECK(run->rows.back().axial_strain == Approx(0.02).epsilon(1e-9));
+        CHECK(run->rows.back().breakages > run->rows.front().breakages);
+    }
+    INFO("shear steps: " << fixed.shear_steps << " fixed, " << quiet.shear_steps << " quiet");
+    CHECK(quiet.shear_steps < fixed.shear_steps);
+    CHECK(fixed.fewest_between_rounds >= 300);
+    CHECK(quiet.fewest_between_rounds >= 60);
 }
 
 TEST_CASE("A frictionless isotropic compression packs the specimen denser, and shear has the "

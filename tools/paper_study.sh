@@ -5,7 +5,7 @@
 # across sessions and can be aggregated again.
 #
 #   tools/paper_study.sh run [CASE...]  run or continue the cases' sweeps (all
-#                                       but `policies` by default, cheapest
+#                                       but `policies` and `relax-*` by default, cheapest
 #                                       first) in the
 #                                       study folder, archiving each case
 #                                       when its sweep stops
@@ -50,6 +50,10 @@ cases=(
   "sigma2-q20|scenes/triaxial/sigma2-q20.toml|--seeds 1..5"
   "sigma3-q20|scenes/triaxial/sigma3-q20.toml|--seeds 1..3"
   "sigma4-q20|scenes/triaxial/sigma4-q20.toml|--seeds 1..3"
+  'relax-sigma4|scenes/triaxial/sigma4-q20.toml|--seeds 1..3 --vary breakage.relax_end="steps","quiet"'
+  'relax-sigma4-strict|scenes/triaxial/sigma4-q20.toml|--seeds 1..3 --set breakage.relax_end="quiet" --set breakage.relax_quiet=0.01 --set breakage.relax_min_steps=500'
+  'relax-sigma1|scenes/triaxial/sigma1-q20.toml|--seeds 1..5 --set breakage.relax_end="quiet"'
+  'relax-sigma1-strict|scenes/triaxial/sigma1-q20.toml|--seeds 1..5 --set breakage.relax_end="quiet" --set breakage.relax_quiet=0.01 --set breakage.relax_min_steps=500'
 )
 
 case_field() { # case_field NAME FIELD(1-3)
@@ -194,8 +198,12 @@ case "$command" in
     names=("$@")
     if [ ${#names[@]} -eq 0 ]; then
       # The sibling-contact comparison (docs/reproduction-notes.md) chose
-      # the default; it runs only when named.
-      for c in "${cases[@]}"; do [ "${c%%|*}" = policies ] || names+=("${c%%|*}"); done
+      # the default, and the relax-* cases measure the relaxations that end
+      # when quiet (docs/breakage.md, "Check and relax"): they run only when
+      # named.
+      for c in "${cases[@]}"; do
+        case "${c%%|*}" in policies | relax-*) ;; *) names+=("${c%%|*}") ;; esac
+      done
     fi
     for n in "${names[@]}"; do case_field "$n" 1 > /dev/null; done
     for n in "${names[@]}"; do run_case "$n"; done

@@ -50,6 +50,10 @@ inline bool separates(SiblingContact s) {
 // protocol's pacing = "steps").
 double sibling_release_per_step(std::uint64_t relax_steps);
 
+// How a relaxation after a round of splits ends: after its `relax_steps`
+// (the paper's fixed count), or once the grains are quiet again.
+enum class RelaxEnd { steps, quiet };
+
 struct BreakageSettings {
     double q0 = 20e6;              // Pa, 37 % strength at d_ref
     double weibull_m = 3.3;        // modulus m
@@ -57,6 +61,13 @@ struct BreakageSettings {
     double min_diameter = 0.0;     // fragments smaller than this do not break (0 = no limit)
     std::uint64_t check_every = 1; // steps between checks in a plain run
     std::uint64_t relax_steps = 0; // steps without breakage after a round (the protocol's N)
+    // With RelaxEnd::quiet, relax_steps is the most a relaxation takes: it
+    // ends from relax_min_steps on, at a look every relax_look_every steps,
+    // once the grains' kinetic energy has fallen back to within relax_quiet
+    // of its highest rise above its value when the relaxation began.
+    RelaxEnd relax_end = RelaxEnd::steps;
+    double relax_quiet = 0.05;
+    std::uint64_t relax_min_steps = 0;
     SiblingContact sibling_contact = SiblingContact::relaxed;
     BreakageCriterion criterion = BreakageCriterion::octahedral_shear;
     bool density_scaling = false; // fragments keep the critical step of their original grain

@@ -12,6 +12,7 @@
 #include "engine/core/materials.hpp"
 #include "engine/core/particles.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <map>
 #include <span>
@@ -97,6 +98,39 @@ template <class Check, class Relax> std::size_t break_and_relax(Check check, Rel
         relax();
     }
     return total;
+}
+
+// Steps between the looks at the kinetic energy of a relaxation that ends
+// when quiet: a look sums every grain's energy, a few hundredths of a step.
+inline constexpr std::uint64_t relax_look_every = 10;
+
+// One relaxation after a round of splits, as calls of `step`: `most`, or
+// with RelaxEnd::quiet as few as `least` (a multiple of relax_look_every
+// past it), once kinetic() has come back down to within `b.relax_quiet` of
+// its highest rise above its value at the start: the energy the splits set
+// free (the paper relaxes "to allow the artificial energy ... to
+// dissipate") is then spent, or the grains are calmer than before.
+// Returns the steps taken.
+template <class Step, class Kinetic>
+std::uint64_t relax(const BreakageSettings& b, std::uint64_t most, std::uint64_t least, Step step,
+                    Kinetic kinetic) {
+    if (b.relax_end == RelaxEnd::steps) {
+        for (std::uint64_t s = 0; s < most; ++s)
+            step();
+        return most;
+    }
+    const double start = kinetic();
+    double peak = start;
+    for (std::uint64_t s = 1; s <= most; ++s) {
+        step();
+        if (s % relax_look_every != 0)
+            continue;
+        const double now = kinetic();
+        peak = std::max(peak, now);
+        if (s >= least && now - start <= b.relax_quiet * (peak - start))
+            return s;
+    }
+    return most;
 }
 
 } // namespace crumble

@@ -38,10 +38,14 @@ void run_oedometer(Simulation& sim, const OedometerDef& def,
         bool settled = settle(target);
         if (sim.breakable())
             sim.break_and_relax([&] {
-                for (std::uint64_t s = 0; s < sim.breakage_settings().relax_steps; ++s) {
-                    sim.step();
-                    on_step();
-                }
+                const BreakageSettings& b = sim.breakage_settings();
+                relax(
+                    b, b.relax_steps, b.relax_min_steps,
+                    [&] {
+                        sim.step();
+                        on_step();
+                    },
+                    [&] { return sim.kinetic_energy(); });
                 settled = settle(target) && settled;
             });
         double solid = 0.0;

@@ -310,9 +310,10 @@ void run_triaxial(const WorldDef& world, const TriaxialDef& def, const TriaxialC
         if (!sim.breakable())
             return 0;
         return sim.break_and_relax([&] {
-            const std::uint64_t relax = paced(sim.breakage_settings().relax_steps, 1);
-            for (std::uint64_t s = 0; s < relax; ++s)
-                step(platens);
+            const BreakageSettings& b = sim.breakage_settings();
+            relax(
+                b, paced(b.relax_steps, 1), paced(b.relax_min_steps, 1), [&] { step(platens); },
+                [&] { return sim.kinetic_energy(); });
             settle(platens);
         });
     };

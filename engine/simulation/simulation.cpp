@@ -768,23 +768,36 @@ double Simulation::max_overlap_ratio() const {
     return worst;
 }
 
-Energies Simulation::energies() const {
-    const Particles& p = now_.particles;
+namespace {
+// The energies of the particles' motion and height: fixed particles are
+// boundaries, not part of the system.
+Energies motion_energies(const Particles& p, Vec3 gravity) {
     Energies e;
     for (std::size_t i = 0; i < p.size(); ++i) {
         if (p.inv_mass[i] == 0.0)
-            continue; // fixed particles are boundaries, not part of the system
+            continue;
         const Vec3 v = p.velocity.get(i);
         e.translational += 0.5 * p.mass[i] * dot(v, v);
         if (p.has_spin()) {
             const Vec3 w = p.spin.get(i);
             e.rotational += 0.5 / p.inv_inertia[i] * dot(w, w);
         }
-        e.gravitational -= p.mass[i] * dot(gravity_, p.position.get(i));
+        e.gravitational -= p.mass[i] * dot(gravity, p.position.get(i));
     }
+    return e;
+}
+} // namespace
+
+Energies Simulation::energies() const {
+    Energies e = motion_energies(now_.particles, gravity_);
     visit_stored_energy(false,
                         [&](std::size_t, std::optional<std::size_t>, double u) { e.elastic += u; });
     return e;
+}
+
+double Simulation::kinetic_energy() const {
+    const Energies e = motion_energies(now_.particles, gravity_);
+    return e.translational + e.rotational;
 }
 
 } // namespace crumble

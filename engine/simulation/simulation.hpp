@@ -195,6 +195,8 @@ public:
     // valid range (summary.json's largest_overlap and warnings).
     const OverlapRecord& overlap_record() const { return now_.overlap; }
     Energies energies() const;
+    // Its translational and rotational parts alone, without the contacts'.
+    double kinetic_energy() const;
 
     // For checkpoints. restore() takes a state saved from a simulation of
     // the same scene (InputError when its shape does not fit this one).
