@@ -53,7 +53,6 @@ cases=(
   'relax-sigma4|scenes/triaxial/sigma4-q20.toml|--seeds 1..3 --vary breakage.relax_end="steps","quiet"'
   'relax-sigma4-strict|scenes/triaxial/sigma4-q20.toml|--seeds 1..3 --set breakage.relax_end="quiet" --set breakage.relax_quiet=0.01 --set breakage.relax_min_steps=500'
   'relax-sigma1|scenes/triaxial/sigma1-q20.toml|--seeds 1..5 --set breakage.relax_end="quiet"'
-  'relax-sigma1-strict|scenes/triaxial/sigma1-q20.toml|--seeds 1..5 --set breakage.relax_end="quiet" --set breakage.relax_quiet=0.01 --set breakage.relax_min_steps=500'
 )
 
 case_field() { # case_field NAME FIELD(1-3)
