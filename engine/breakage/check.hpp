@@ -101,7 +101,7 @@ template <class Check, class Relax> std::size_t break_and_relax(Check check, Rel
 }
 
 // Steps between the looks at the kinetic energy of a relaxation that ends
-// when quiet: a look sums every grain's energy, a few hundredths of a step.
+// when quiet: a look is a serial pass over every grain, so not every step.
 inline constexpr std::uint64_t relax_look_every = 10;
 
 // One relaxation after a round of splits, as calls of `step`: `most`, or
